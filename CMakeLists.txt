@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(flowscene VERSION 0.1.0 LANGUAGES CXX)
+
+# flowscene: 3D vector fields to publishable figures. See README.md and docs/.
+
+option(FLOWSCENE_BUILD_TESTS "Build the unit, CLI and render tests" ON)
+option(FLOWSCENE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# Debian installs OpenVDB's find module beside its library, not on CMake's default path.
+list(APPEND CMAKE_MODULE_PATH "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB")
+
+find_package(OpenVDB REQUIRED)
+find_package(OpenImageIO REQUIRED)
+find_package(TBB REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+
+# Warnings live in one INTERFACE target that every flowscene target links.
+add_library(flowscene_warnings INTERFACE)
+target_compile_options(flowscene_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-deprecated-declarations)
+
+add_subdirectory(core)
+add_subdirectory(exporters)
+add_subdirectory(cli)
+
+if(FLOWSCENE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(FLOWSCENE_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

@@ -1,0 +1,1 @@
+"""Builders that turn a parsed flowscene scene into Blender data (needs bpy)."""

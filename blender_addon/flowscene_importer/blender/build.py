@@ -1,0 +1,257 @@
+"""Builds Blender objects from a parsed flowscene scene (io.manifest.Scene).
+
+Curves become one mesh of edges per curve set (built with numpy and foreach_set,
+no per-point Python loops) swept into tubes by a geometry-nodes modifier that
+reads the per-point "radius" and "color" attributes; volumes are VDB objects with
+an emission-absorption material; camera, lights and world follow the manifest.
+Validation scenes use emission-only materials so that Cycles' image can be
+compared with flowscene's reference ray caster.
+"""
+
+import math
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+TUBE_PROFILE_RESOLUTION = 24  # polygon sides of the swept circle
+
+
+def _tube_node_group(name, material):
+    """Geometry nodes: mesh edges -> curves -> radius from attribute -> tube mesh.
+
+    The material is set inside the tree: converting a mesh to curves drops the
+    mesh's material slots.
+    """
+    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    ng.inputs.new("NodeSocketGeometry", "Geometry")
+    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    nodes, links = ng.nodes, ng.links
+    group_in = nodes.new("NodeGroupInput")
+    group_out = nodes.new("NodeGroupOutput")
+    to_curve = nodes.new("GeometryNodeMeshToCurve")
+    radius = nodes.new("GeometryNodeInputNamedAttribute")
+    radius.data_type = "FLOAT"
+    radius.inputs["Name"].default_value = "radius"
+    set_radius = nodes.new("GeometryNodeSetCurveRadius")
+    profile = nodes.new("GeometryNodeCurvePrimitiveCircle")
+    profile.inputs["Resolution"].default_value = TUBE_PROFILE_RESOLUTION
+    profile.inputs["Radius"].default_value = 1.0  # scaled by each point's radius
+    to_mesh = nodes.new("GeometryNodeCurveToMesh")
+    to_mesh.inputs["Fill Caps"].default_value = True
+    smooth = nodes.new("GeometryNodeSetShadeSmooth")
+    set_material = nodes.new("GeometryNodeSetMaterial")
+    set_material.inputs["Material"].default_value = material
+
+    radius_out = next(s for s in radius.outputs if s.enabled and s.type == "VALUE")
+    links.new(group_in.outputs["Geometry"], to_curve.inputs["Mesh"])
+    links.new(to_curve.outputs["Curve"], set_radius.inputs["Curve"])
+    links.new(radius_out, set_radius.inputs["Radius"])
+    links.new(set_radius.outputs["Curve"], to_mesh.inputs["Curve"])
+    links.new(profile.outputs["Curve"], to_mesh.inputs["Profile Curve"])
+    links.new(to_mesh.outputs["Mesh"], smooth.inputs["Geometry"])
+    links.new(smooth.outputs["Geometry"], set_material.inputs["Geometry"])
+    links.new(set_material.outputs["Geometry"], group_out.inputs["Geometry"])
+    return ng
+
+
+def _tube_material(name, shading):
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_type = "GEOMETRY"
+    attr.attribute_name = "flowscene_color"
+    if shading == "emission":
+        shader = nodes.new("ShaderNodeEmission")
+        shader.inputs["Strength"].default_value = 1.0
+        links.new(attr.outputs["Color"], shader.inputs["Color"])
+        links.new(shader.outputs["Emission"], out.inputs["Surface"])
+    else:
+        shader = nodes.new("ShaderNodeBsdfPrincipled")
+        shader.inputs["Roughness"].default_value = 0.45
+        links.new(attr.outputs["Color"], shader.inputs["Base Color"])
+        links.new(shader.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+def build_curves(curves, collection):
+    """One object per curve set: a mesh of edges with a tube modifier."""
+    positions = np.frombuffer(curves.positions, dtype=np.float32)
+    offsets = np.frombuffer(curves.offsets, dtype=np.uint32).astype(np.int64)
+    n = curves.point_count
+    # Edge i -> i+1 exists unless i+1 starts a new curve.
+    starts = np.zeros(n + 1, dtype=bool)
+    starts[offsets] = True
+    first = np.nonzero(~starts[1:n])[0].astype(np.int32)
+    edges = np.empty((first.size, 2), dtype=np.int32)
+    edges[:, 0] = first
+    edges[:, 1] = first + 1
+
+    mesh = bpy.data.meshes.new(curves.name)
+    mesh.vertices.add(n)
+    mesh.vertices.foreach_set("co", positions)
+    mesh.edges.add(first.size)
+    mesh.edges.foreach_set("vertices", edges.ravel())
+    radius = mesh.attributes.new("radius", "FLOAT", "POINT")
+    radius.data.foreach_set("value", np.frombuffer(curves.radius, dtype=np.float32))
+    rgba = np.ones((n, 4), dtype=np.float32)
+    rgba[:, :3] = np.frombuffer(curves.color, dtype=np.float32).reshape(n, 3)
+    color = mesh.attributes.new("flowscene_color", "FLOAT_COLOR", "POINT")
+    color.data.foreach_set("color", rgba.ravel())
+    mesh.update()
+
+    obj = bpy.data.objects.new(curves.name, mesh)
+    modifier = obj.modifiers.new("flowscene tubes", "NODES")
+    material = _tube_material(f"{curves.name} tubes", curves.shading)
+    modifier.node_group = _tube_node_group(f"{curves.name} tubes", material)
+    obj.data.materials.append(material)
+    collection.objects.link(obj)
+    return obj
+
+
+def build_volume(volume, collection):
+    """A VDB volume with sigma_a = absorption * d and emission = emission * d * color."""
+    data = bpy.data.volumes.new(volume.name)
+    data.filepath = volume.path
+    obj = bpy.data.objects.new(volume.name, data)
+    # OpenVDB puts voxel (i, j, k) at index position (i, j, k); Cycles samples the
+    # voxel over the cell [i, i+1], i.e. centred at i + 1/2 (measured against the
+    # reference: 35 dB unshifted, 52 dB shifted). Shift by half a voxel back.
+    data.grids.load()
+    grid = data.grids.get(volume.grid) or (data.grids[0] if len(data.grids) else None)
+    if grid is not None:
+        to_object = grid.matrix_object
+        half = to_object @ Vector((-0.5, -0.5, -0.5)) - to_object @ Vector((0.0, 0.0, 0.0))
+        obj.location = half
+    mat = bpy.data.materials.new(f"{volume.name} emission-absorption")
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_type = "GEOMETRY"
+    attr.attribute_name = volume.grid
+    absorb_scale = nodes.new("ShaderNodeMath")
+    absorb_scale.operation = "MULTIPLY"
+    absorb_scale.inputs[1].default_value = volume.absorption
+    emit_scale = nodes.new("ShaderNodeMath")
+    emit_scale.operation = "MULTIPLY"
+    emit_scale.inputs[1].default_value = volume.emission
+    absorption = nodes.new("ShaderNodeVolumeAbsorption")
+    absorption.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)  # absorbs all wavelengths equally
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Color"].default_value = (*volume.emission_color, 1.0)
+    add = nodes.new("ShaderNodeAddShader")
+    links.new(attr.outputs["Fac"], absorb_scale.inputs[0])
+    links.new(attr.outputs["Fac"], emit_scale.inputs[0])
+    links.new(absorb_scale.outputs["Value"], absorption.inputs["Density"])
+    links.new(emit_scale.outputs["Value"], emission.inputs["Strength"])
+    links.new(absorption.outputs["Volume"], add.inputs[0])
+    links.new(emission.outputs["Emission"], add.inputs[1])
+    links.new(add.outputs["Shader"], out.inputs["Volume"])
+    data.materials.append(mat)
+    collection.objects.link(obj)
+    return obj
+
+
+def _look_at_matrix(position, look_at, up):
+    """World matrix of an object at `position` whose -Z looks at `look_at`, +Y towards `up`."""
+    eye, target, up = Vector(position), Vector(look_at), Vector(up)
+    forward = (target - eye).normalized()
+    right = forward.cross(up).normalized()
+    true_up = right.cross(forward)
+    m = Matrix.Identity(4)
+    for row in range(3):
+        m[row][0], m[row][1], m[row][2], m[row][3] = right[row], true_up[row], -forward[row], eye[row]
+    return m
+
+
+def build_camera(scene, camera, collection):
+    data = bpy.data.cameras.new("camera")
+    data.lens_unit = "FOV"
+    data.sensor_fit = "HORIZONTAL"
+    data.angle = math.radians(camera.fov_horizontal_deg)
+    extent = (Vector(scene.bounds_max) - Vector(scene.bounds_min)).length
+    data.clip_start = 1e-4 * extent
+    data.clip_end = 1e3 * extent + (Vector(camera.position) - Vector(camera.look_at)).length
+    obj = bpy.data.objects.new("camera", data)
+    obj.matrix_world = _look_at_matrix(camera.position, camera.look_at, camera.up)
+    collection.objects.link(obj)
+    return obj
+
+
+def build_lights(scene, collection):
+    objs = []
+    for i, light in enumerate(scene.lights):
+        data = bpy.data.lights.new(f"sun {i}", "SUN")
+        data.energy = light.intensity  # irradiance, W/m^2
+        data.color = light.color
+        data.angle = math.radians(2.0)
+        obj = bpy.data.objects.new(f"sun {i}", data)
+        d = Vector(light.direction).normalized()
+        # A sun shines along its local -Z.
+        obj.rotation_euler = d.to_track_quat("-Z", "Y").to_euler()
+        collection.objects.link(obj)
+        objs.append(obj)
+    return objs
+
+
+def build_world(bl_scene, scene):
+    world = bpy.data.worlds.new(f"{scene.name} background")
+    world.use_nodes = True
+    background = world.node_tree.nodes["Background"]
+    background.inputs["Color"].default_value = (*scene.render.background, 1.0)
+    background.inputs["Strength"].default_value = 1.0
+    bl_scene.world = world
+
+
+def build_scene(bl_scene, scene):
+    """Adds a collection named after the scene with everything the manifest holds."""
+    collection = bpy.data.collections.new(f"flowscene {scene.name}")
+    bl_scene.collection.children.link(collection)
+    for curves in scene.curves:
+        if curves.point_count > 0:
+            build_curves(curves, collection)
+    for volume in scene.volumes:
+        build_volume(volume, collection)
+    bl_scene.camera = build_camera(scene, scene.camera, collection)
+    if not scene.render.validation:
+        build_lights(scene, collection)
+    build_world(bl_scene, scene)
+    return collection
+
+
+def configure_render(bl_scene, scene, samples=None):
+    """Cycles on the CPU with settings that make images comparable with the reference."""
+    r = bl_scene.render
+    r.engine = "CYCLES"
+    r.resolution_x, r.resolution_y = scene.render.width, scene.render.height
+    r.resolution_percentage = 100
+    r.pixel_aspect_x = r.pixel_aspect_y = 1.0
+    r.film_transparent = False
+    r.image_settings.file_format = "PNG"
+    r.image_settings.color_mode = "RGB"
+    r.image_settings.color_depth = "8"
+    c = bl_scene.cycles
+    c.device = "CPU"
+    c.samples = samples or scene.render.samples
+    c.use_adaptive_sampling = False
+    c.use_denoising = False  # Debian's Blender has no OpenImageDenoise
+    c.seed = 0
+    c.pixel_filter_type = "BOX"  # the reference averages over the pixel square
+    c.filter_width = 1.0
+    if scene.volumes:
+        c.volume_step_rate = min(v.step_voxels for v in scene.volumes)
+        c.volume_max_steps = 4096
+    if scene.render.validation:
+        c.max_bounces = 0  # emission only: what the camera sees directly
+        c.transparent_max_bounces = 8
+    vs = bl_scene.view_settings
+    vs.view_transform = "Standard"  # plain sRGB encoding, as the reference writes
+    vs.look = "None"
+    vs.exposure = 0.0
+    vs.gamma = 1.0
+    bl_scene.display_settings.display_device = "sRGB"

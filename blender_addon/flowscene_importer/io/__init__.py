@@ -1,0 +1,1 @@
+"""Pure-Python reading of flowscene's exported scenes (no bpy): testable anywhere."""

@@ -1,0 +1,131 @@
+#include "render_pipeline.h"
+
+#include "backends.h"
+#include "exporters/export_scene.h"
+#include "progress_bar.h"
+#include "render/compare.h"
+#include "render/raycaster.h"
+#include "scene/build_scene.h"
+#include "util/errors.h"
+#include "util/parse_number.h"
+#include "util/write_file.h"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <optional>
+
+namespace flowscene {
+
+std::vector<std::string> parse_backends(const std::string& text) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    std::size_t comma = text.find(',', start);
+    std::string name = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (name != "reference" && name != "blender" && name != "povray")
+      throw UsageError("--backends: unknown backend '" + name + "' (known: reference, blender, povray)");
+    out.push_back(name);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+void parse_size(const std::string& text, int& width, int& height) {
+  auto x = text.find('x');
+  if (x == std::string::npos) throw UsageError("--size: expected WxH, got '" + text + "'");
+  double w = parse_double(text.substr(0, x), "--size width"), h = parse_double(text.substr(x + 1), "--size height");
+  if (w != std::floor(w) || h != std::floor(h) || w < 1 || h < 1 || w > 16384 || h > 16384)
+    throw UsageError("--size: width and height must be whole numbers in 1..16384, got '" + text + "'");
+  width = int(w);
+  height = int(h);
+}
+
+int run_render(SceneSpec spec, const RenderRequest& request) {
+  using nlohmann::ordered_json;
+  if (request.width > 0) spec.render.width = request.width, spec.render.height = request.height;
+  if (request.validation) spec.render.validation = true;
+
+  ProgressCallback progress = terminal_progress();
+  BuiltScene built = build_scene(spec, progress);
+  finish_progress_line();
+
+  auto t_export = std::chrono::steady_clock::now();
+  const std::filesystem::path out = request.out_dir;
+  Manifest manifest = export_scene(spec, built, out);
+  double export_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_export).count();
+
+  ordered_json report;
+  report["scene"] = spec.name;
+  report["validation"] = spec.render.validation;
+  report["width"] = spec.render.width;
+  report["height"] = spec.render.height;
+  ordered_json stages;
+  for (const auto& [stage, s] : built.stage_seconds) stages[stage] = s;
+  stages["export"] = export_seconds;
+  report["stage_seconds"] = stages;
+  std::size_t curves = 0, points = 0;
+  long long steps = 0;
+  for (const auto& t : built.tubes) curves += t.curves.curves(), points += t.curves.points(), steps += t.stats.steps;
+  report["curves"] = curves;
+  report["points"] = points;
+  report["steps"] = steps;
+  report["volume_active_voxels"] = built.density ? built.density->activeVoxelCount() : 0;
+  report["renderers"] = ordered_json::object();
+
+  int exit_code = 0;
+  const std::filesystem::path manifest_file = out / "manifest.json";
+  if (!request.export_only) {
+    std::optional<Image> reference;
+    for (const auto& backend : request.backends) {
+      const std::filesystem::path png = out / (backend + ".png");
+      ordered_json r;
+      r["image"] = backend + ".png";
+      try {
+        if (backend == "reference") {
+          ReferenceStats st;
+          auto t0 = std::chrono::steady_clock::now();
+          Image img = render_reference(manifest_file, {}, &st, progress);
+          finish_progress_line();
+          write_image(png, img);
+          r["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          r["bvh_build_seconds"] = st.build_seconds;
+          r["rays"] = st.rays;
+        } else if (backend == "blender") {
+          std::cerr << "blender: rendering " << png.string() << "\n";
+          r["seconds"] = render_with_blender(manifest_file, png).seconds;
+        } else {
+          std::cerr << "povray: rendering " << png.string() << "\n";
+          int aa = std::max(1, int(std::lround(std::sqrt(double(manifest.render.samples)))));
+          r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, std::min(aa, 9))
+                             .seconds;
+        }
+        // Every image is compared with the reference, when the reference was rendered.
+        if (backend == "reference") {
+          reference = read_image(png);
+        } else if (reference) {
+          Image img = read_image(png);
+          ImageMetrics mt = compare_images(img, *reference);
+          write_image(out / (backend + "_diff.png"), difference_image(img, *reference));
+          r["psnr_vs_reference"] = std::isfinite(mt.psnr) ? mt.psnr : 999.0;
+          r["rmse_vs_reference"] = mt.rmse;
+          r["max_abs_vs_reference"] = mt.max_abs;
+          r["differing_fraction_vs_reference"] = mt.differing_fraction;
+        }
+      } catch (const std::exception& e) {
+        std::cerr << "flowscene: " << e.what() << "\n";
+        r["error"] = e.what();
+        exit_code = 1;
+      }
+      report["renderers"][backend] = r;
+    }
+  }
+  write_file_atomic(out / "report.json", report.dump(2) + "\n");
+  std::cout << report.dump(2) << "\n";
+  return exit_code;
+}
+
+}  // namespace flowscene

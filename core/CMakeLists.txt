@@ -1,0 +1,23 @@
+# flowscene::core — fields, tracing, shapes, volumes, scenes and the reference renderer.
+add_library(flowscene_core
+  util/write_file.cpp
+  field/uniform_grid.cpp
+  field/builtin_fields.cpp
+  field/field_spec.cpp
+  trace/curve_set.cpp
+  trace/seeding.cpp
+  trace/rk4.cpp
+  shape/colormap.cpp
+  volume/speed_density.cpp
+  scene/manifest.cpp
+  scene/scene_spec.cpp
+  scene/build_scene.cpp
+  render/image.cpp
+  render/compare.cpp
+  render/raycaster.cpp
+)
+add_library(flowscene::core ALIAS flowscene_core)
+target_include_directories(flowscene_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(flowscene_core
+  PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE flowscene_warnings embree OpenImageIO::OpenImageIO tomlplusplus::tomlplusplus)

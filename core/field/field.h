@@ -1,0 +1,49 @@
+// The Field interface: a 3D vector field that can be sampled anywhere in world space.
+//
+// Every consumer (integrators, voxelizers, derived quantities) sees a field only
+// through this interface, so uniform, rectilinear, curvilinear and analytic fields
+// are interchangeable. sample() never throws: it reports where the answer is not
+// a valid vector through SampleStatus, which the hot loops turn into a
+// termination reason.
+#pragma once
+
+#include "util/vec3.h"
+
+#include <string>
+
+namespace flowscene {
+
+enum class SampleStatus {
+  ok,
+  outside,  // the point lies outside the field's domain
+  invalid,  // the interpolated vector has a NaN or Inf component
+};
+
+struct Sample {
+  Vec3 v;
+  SampleStatus status = SampleStatus::ok;
+};
+
+enum class GridKind { uniform, rectilinear, curvilinear, analytic };
+
+class Field {
+ public:
+  virtual ~Field() = default;
+
+  // The interpolated vector at p (world units).
+  virtual Sample sample(Point3 p) const = 0;
+
+  // The world-space box holding the domain.
+  virtual Bounds3 bounds() const = 0;
+
+  // A local cell size at p in world units: the natural length for steps given in
+  // cell units. For a uniform grid it is the smallest spacing.
+  virtual double cell_size(Point3 p) const = 0;
+
+  virtual GridKind kind() const = 0;
+
+  // One line for `flowscene info` and reports, e.g. "uniform 96x96x96 over [0,1]^3".
+  virtual std::string describe() const = 0;
+};
+
+}  // namespace flowscene

@@ -1,0 +1,26 @@
+// RGBA float images in linear colour, and their PNG/EXR files through OpenImageIO.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+namespace flowscene {
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<float> rgba;  // 4 floats per pixel, rows from the top, linear RGB, straight alpha
+
+  Image() = default;
+  Image(int w, int h) : width(w), height(h), rgba(std::size_t(w) * h * 4, 0.0f) {}
+  float* pixel(int x, int y) { return &rgba[4 * (std::size_t(y) * width + x)]; }
+  const float* pixel(int x, int y) const { return &rgba[4 * (std::size_t(y) * width + x)]; }
+};
+
+// Writes .png (8-bit sRGB-encoded RGBA) or .exr (half, linear RGBA) by extension.
+void write_image(const std::filesystem::path& path, const Image& image);
+
+// Reads any image OpenImageIO reads, as float RGBA in the file's own encoding
+// (no colour conversion: PNGs stay sRGB-encoded). Throws InputError.
+Image read_image(const std::filesystem::path& path);
+
+}  // namespace flowscene

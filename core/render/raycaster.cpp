@@ -1,0 +1,257 @@
+#include "render/raycaster.h"
+
+#include "render/camera.h"
+#include "scene/manifest.h"
+#include "util/errors.h"
+
+#include <embree3/rtcore.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
+#include <openvdb/tools/Interpolation.h>
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <mutex>
+
+namespace flowscene {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct CurveGeometry {
+  CurvesData data;
+  std::vector<std::uint32_t> segment_start;  // first vertex of each Embree segment
+  Shading shading = Shading::emission;
+};
+
+struct VolumeGeometry {
+  openvdb::FloatGrid::Ptr grid;
+  VolumeDesc desc;
+  Bounds3 world_box;  // active voxels, padded by one voxel, in world space
+  double voxel = 1;
+};
+
+class EmbreeScene {
+ public:
+  EmbreeScene() {
+    device_ = rtcNewDevice(nullptr);
+    if (!device_) throw RunError("Embree: cannot create a device");
+    scene_ = rtcNewScene(device_);
+  }
+  ~EmbreeScene() {
+    rtcReleaseScene(scene_);
+    rtcReleaseDevice(device_);
+  }
+  EmbreeScene(const EmbreeScene&) = delete;
+  EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+  // Adds round linear curves; returns the geometry id.
+  unsigned add_curves(const CurveGeometry& c) {
+    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
+    const std::size_t n = c.data.radius.size();
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), n));
+    for (std::size_t i = 0; i < n; ++i) {
+      v[4 * i] = c.data.positions[3 * i];
+      v[4 * i + 1] = c.data.positions[3 * i + 1];
+      v[4 * i + 2] = c.data.positions[3 * i + 2];
+      v[4 * i + 3] = c.data.radius[i];
+    }
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT,
+                                                               sizeof(unsigned), c.segment_start.size()));
+    for (std::size_t s = 0; s < c.segment_start.size(); ++s) idx[s] = c.segment_start[s];
+    rtcCommitGeometry(g);
+    unsigned id = rtcAttachGeometry(scene_, g);
+    rtcReleaseGeometry(g);
+    return id;
+  }
+  void commit() { rtcCommitScene(scene_); }
+  RTCScene scene() const { return scene_; }
+
+ private:
+  RTCDevice device_ = nullptr;
+  RTCScene scene_ = nullptr;
+};
+
+VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& desc) {
+  openvdb::initialize();
+  const std::string path = (dir / desc.file).string();
+  VolumeGeometry vol;
+  vol.desc = desc;
+  try {
+    openvdb::io::File file(path);
+    file.open();
+    vol.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
+    file.close();
+  } catch (const openvdb::Exception& e) {
+    throw InputError(path, "grid '" + desc.grid + "'", e.what());
+  }
+  if (!vol.grid) throw InputError(path, "grid '" + desc.grid + "'", "not a float grid");
+  vol.voxel = vol.grid->voxelSize()[0];
+  openvdb::CoordBBox bbox = vol.grid->evalActiveVoxelBoundingBox();
+  bbox.expand(1);
+  openvdb::Vec3d a = vol.grid->indexToWorld(bbox.min().asVec3d()), b = vol.grid->indexToWorld(bbox.max().asVec3d());
+  vol.world_box = {{std::min(a.x(), b.x()), std::min(a.y(), b.y()), std::min(a.z(), b.z())},
+                   {std::max(a.x(), b.x()), std::max(a.y(), b.y()), std::max(a.z(), b.z())}};
+  return vol;
+}
+
+// Ray-box slab test; returns false when the ray misses [t0, t1].
+bool clip_ray(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t1) {
+  for (int a = 0; a < 3; ++a) {
+    double inv = 1.0 / d[a];
+    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Image render_reference(const std::filesystem::path& manifest_file, const ReferenceOptions& options,
+                       ReferenceStats* stats, const ProgressCallback& progress) {
+  auto t_load = Clock::now();
+  const Manifest m = read_manifest(manifest_file);
+  const std::filesystem::path dir = manifest_file.parent_path();
+  const int width = options.width > 0 ? options.width : m.render.width;
+  const int height = options.height > 0 ? options.height : m.render.height;
+
+  std::vector<CurveGeometry> curves;
+  for (const auto& cd : m.curves) {
+    CurveGeometry g;
+    g.data = read_curves_file(dir / cd.file, cd.curves, cd.points);
+    g.shading = cd.shading;
+    for (std::size_t c = 0; c + 1 < g.data.offsets.size(); ++c) {
+      std::uint32_t b = g.data.offsets[c], e = g.data.offsets[c + 1];
+      if (e - b == 1) g.segment_start.push_back(b);  // a lone point: a degenerate segment is a sphere
+      for (std::uint32_t k = b; k + 1 < e; ++k) g.segment_start.push_back(k);
+    }
+    curves.push_back(std::move(g));
+  }
+  std::vector<VolumeGeometry> volumes;
+  for (const auto& vd : m.volumes) volumes.push_back(load_volume(dir, vd));
+  const double load_seconds = seconds_since(t_load);
+
+  auto t_build = Clock::now();
+  EmbreeScene embree;
+  std::vector<const CurveGeometry*> by_geom_id;
+  for (const auto& c : curves) {
+    if (c.segment_start.empty()) continue;
+    unsigned id = embree.add_curves(c);
+    if (by_geom_id.size() <= id) by_geom_id.resize(id + 1, nullptr);
+    by_geom_id[id] = &c;
+  }
+  embree.commit();
+  const double build_seconds = seconds_since(t_build);
+
+  auto t_render = Clock::now();
+  PinholeCamera camera(m.camera, width, height);
+  const Rgb bg = m.render.background;
+  const int aa = std::clamp(int(std::lround(std::sqrt(double(m.render.samples)))), 1, std::max(1, options.aa_max));
+  std::vector<Vec3> light_dirs;
+  for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
+
+  // Radiance along one ray: volumes in front of the first surface, then the surface
+  // (or the background) attenuated by the volumes' transmittance.
+  auto trace = [&](Point3 o, Vec3 d) -> Rgb {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh{};
+    rh.ray.org_x = float(o.x), rh.ray.org_y = float(o.y), rh.ray.org_z = float(o.z);
+    rh.ray.dir_x = float(d.x), rh.ray.dir_y = float(d.y), rh.ray.dir_z = float(d.z);
+    rh.ray.tnear = 0.0f;
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    rh.ray.mask = ~0u;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(embree.scene(), &ctx, &rh);
+
+    Rgb surface = bg;
+    double t_surface = std::numeric_limits<double>::infinity();
+    if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      t_surface = rh.ray.tfar;
+      const CurveGeometry& g = *by_geom_id[rh.hit.geomID];
+      std::uint32_t v0 = g.segment_start[rh.hit.primID];
+      std::uint32_t v1 = (v0 + 1 < g.data.radius.size()) ? v0 + 1 : v0;
+      const double u = std::clamp(double(rh.hit.u), 0.0, 1.0);
+      Rgb albedo;
+      for (int k = 0; k < 3; ++k) albedo[k] = (1 - u) * g.data.color[3 * v0 + k] + u * g.data.color[3 * v1 + k];
+      if (g.shading == Shading::emission) {
+        surface = albedo;
+      } else {
+        Vec3 n = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
+        if (dot(n, d) > 0) n = -n;
+        double light = 0.12;
+        for (std::size_t l = 0; l < light_dirs.size(); ++l)
+          light += m.lights[l].intensity * 0.85 * std::max(0.0, dot(n, light_dirs[l]));
+        for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light;
+      }
+    }
+
+    Rgb radiance{0, 0, 0};
+    double transmittance = 1.0;
+    for (const auto& vol : volumes) {
+      double t0 = 0, t1 = t_surface;
+      if (!clip_ray(vol.world_box, o, d, t0, t1)) continue;
+      const double step = vol.voxel * (options.step_voxels > 0 ? options.step_voxels : vol.desc.step_voxels);
+      auto acc = vol.grid->getConstAccessor();
+      openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(
+          acc, vol.grid->transform());
+      // Midpoint rule per step; within a step the medium is taken as homogeneous so
+      // emission and absorption integrate exactly: L += T * e * (1 - exp(-sa*dt)) / sa.
+      for (double t = t0; t < t1 && transmittance > 1e-4; t += step) {
+        double dt = std::min(step, t1 - t);
+        Point3 p = o + d * (t + 0.5 * dt);
+        double density = sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z));
+        if (density <= 0) continue;
+        double sa = vol.desc.absorption * density;
+        double e = vol.desc.emission * density;
+        double weight = sa > 0 ? (1.0 - std::exp(-sa * dt)) / sa : dt;
+        for (int k = 0; k < 3; ++k) radiance[k] += transmittance * e * vol.desc.emission_color[k] * weight;
+        transmittance *= std::exp(-sa * dt);
+      }
+    }
+    for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];
+    return radiance;
+  };
+
+  Image image(width, height);
+  std::atomic<int> rows_done{0};
+  std::mutex progress_mutex;
+  tbb::parallel_for(0, height, [&](int y) {
+    for (int x = 0; x < width; ++x) {
+      Rgb sum{0, 0, 0};
+      for (int sy = 0; sy < aa; ++sy)
+        for (int sx = 0; sx < aa; ++sx) {
+          Vec3 d = camera.direction(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
+          Rgb c = trace(camera.origin(), d);
+          for (int k = 0; k < 3; ++k) sum[k] += c[k];
+        }
+      float* px = image.pixel(x, y);
+      for (int k = 0; k < 3; ++k) px[k] = float(sum[k] / (aa * aa));
+      px[3] = 1.0f;
+    }
+    int done = ++rows_done;
+    if (progress) {
+      std::lock_guard lock(progress_mutex);
+      progress("reference", double(done) / height);
+    }
+  });
+  if (stats) {
+    stats->load_seconds = load_seconds;
+    stats->build_seconds = build_seconds;
+    stats->render_seconds = seconds_since(t_render);
+    stats->rays = (long long)width * height * aa * aa;
+  }
+  return image;
+}
+
+}  // namespace flowscene

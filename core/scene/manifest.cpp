@@ -1,0 +1,219 @@
+#include "scene/manifest.h"
+
+#include "util/errors.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace flowscene {
+
+using nlohmann::ordered_json;
+
+CurvesLayout curves_layout(std::size_t curves, std::size_t points) {
+  CurvesLayout l;
+  l.offsets = 0;
+  l.positions = l.offsets + 4 * (curves + 1);
+  l.radius = l.positions + 12 * points;
+  l.color = l.radius + 4 * points;
+  l.total = l.color + 12 * points;
+  return l;
+}
+
+namespace {
+
+ordered_json to_json(Point3 p) { return {p.x, p.y, p.z}; }
+ordered_json to_json(Vec3 v) { return {v.x, v.y, v.z}; }
+ordered_json to_json(const Rgb& c) { return {c[0], c[1], c[2]}; }
+const char* to_string(Shading s) { return s == Shading::emission ? "emission" : "diffuse"; }
+
+// Reads typed values out of JSON, naming the file and key path on any mismatch.
+class JsonReader {
+ public:
+  explicit JsonReader(std::string file) : file_(std::move(file)) {}
+
+  const ordered_json& at(const ordered_json& j, const std::string& key, const std::string& path) const {
+    if (!j.is_object() || !j.contains(key)) fail(path + key, "missing");
+    return j.at(key);
+  }
+  double number(const ordered_json& j, const std::string& key, const std::string& path) const {
+    const auto& v = at(j, key, path);
+    if (!v.is_number()) fail(path + key, "expected a number");
+    return v.get<double>();
+  }
+  std::string string(const ordered_json& j, const std::string& key, const std::string& path) const {
+    const auto& v = at(j, key, path);
+    if (!v.is_string()) fail(path + key, "expected a string");
+    return v.get<std::string>();
+  }
+  std::array<double, 3> triple(const ordered_json& j, const std::string& key, const std::string& path) const {
+    const auto& v = at(j, key, path);
+    if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
+      fail(path + key, "expected an array of 3 numbers");
+    return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
+  }
+  Point3 point(const ordered_json& j, const std::string& key, const std::string& path) const {
+    auto t = triple(j, key, path);
+    return {t[0], t[1], t[2]};
+  }
+  Vec3 vec(const ordered_json& j, const std::string& key, const std::string& path) const {
+    auto t = triple(j, key, path);
+    return {t[0], t[1], t[2]};
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& problem) const {
+    throw InputError(file_, "key '" + key + "'", problem);
+  }
+
+ private:
+  std::string file_;
+};
+
+}  // namespace
+
+std::string manifest_to_json(const Manifest& m) {
+  ordered_json j;
+  j["format"] = "flowscene-scene";
+  j["manifest_version"] = manifest_version;
+  j["scene_name"] = m.scene_name;
+  j["coordinate_system"] = "right-handed, z up, world units";
+  j["bounds"] = {{"min", to_json(m.bounds.min)}, {"max", to_json(m.bounds.max)}};
+  j["camera"] = {{"type", "perspective"},
+                 {"position", to_json(m.camera.position)},
+                 {"look_at", to_json(m.camera.look_at)},
+                 {"up", to_json(m.camera.up)},
+                 {"fov_horizontal_deg", m.camera.fov_deg}};
+  j["lights"] = ordered_json::array();
+  for (const auto& l : m.lights)
+    j["lights"].push_back({{"type", "sun"},
+                           {"direction", to_json(l.direction)},
+                           {"color", to_json(l.color)},
+                           {"intensity", l.intensity}});
+  j["render"] = {{"width", m.render.width},
+                 {"height", m.render.height},
+                 {"background", to_json(m.render.background)},
+                 {"samples", m.render.samples},
+                 {"validation", m.render.validation}};
+  j["curves"] = ordered_json::array();
+  for (const auto& c : m.curves) {
+    CurvesLayout l = curves_layout(c.curves, c.points);
+    j["curves"].push_back({{"name", c.name},
+                           {"file", c.file},
+                           {"curves", c.curves},
+                           {"points", c.points},
+                           {"shading", to_string(c.shading)},
+                           {"layout",
+                            {{"byte_order", "little"},
+                             {"offsets", {{"byte_offset", l.offsets}, {"dtype", "uint32"}, {"count", c.curves + 1}}},
+                             {"positions", {{"byte_offset", l.positions}, {"dtype", "float32"}, {"components", 3}}},
+                             {"radius", {{"byte_offset", l.radius}, {"dtype", "float32"}, {"components", 1}}},
+                             {"color", {{"byte_offset", l.color}, {"dtype", "float32"}, {"components", 3}}}}}});
+  }
+  j["volumes"] = ordered_json::array();
+  for (const auto& v : m.volumes)
+    j["volumes"].push_back({{"name", v.name},
+                            {"file", v.file},
+                            {"grid", v.grid},
+                            {"emission_color", to_json(v.emission_color)},
+                            {"emission", v.emission},
+                            {"absorption", v.absorption},
+                            {"step_voxels", v.step_voxels}});
+  return j.dump(2) + "\n";
+}
+
+Manifest read_manifest(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), "", "cannot open manifest");
+  ordered_json j;
+  try {
+    j = ordered_json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file.string(), "byte " + std::to_string(e.byte), "not valid JSON");
+  }
+  JsonReader r(file.string());
+  if (r.string(j, "format", "") != "flowscene-scene") r.fail("format", "not a flowscene scene");
+  int version = int(r.number(j, "manifest_version", ""));
+  if (version != manifest_version)
+    r.fail("manifest_version", "version " + std::to_string(version) + " is not supported (this build reads " +
+                                   std::to_string(manifest_version) + ")");
+
+  Manifest m;
+  m.scene_name = r.string(j, "scene_name", "");
+  const auto& b = r.at(j, "bounds", "");
+  m.bounds = {r.point(b, "min", "bounds."), r.point(b, "max", "bounds.")};
+  const auto& c = r.at(j, "camera", "");
+  m.camera.position = r.point(c, "position", "camera.");
+  m.camera.look_at = r.point(c, "look_at", "camera.");
+  m.camera.up = r.vec(c, "up", "camera.");
+  m.camera.fov_deg = r.number(c, "fov_horizontal_deg", "camera.");
+  if (!(m.camera.fov_deg > 0 && m.camera.fov_deg < 180)) r.fail("camera.fov_horizontal_deg", "must be in (0, 180)");
+
+  for (const auto& l : r.at(j, "lights", ""))
+    m.lights.push_back({r.vec(l, "direction", "lights[]."), r.triple(l, "color", "lights[]."),
+                        r.number(l, "intensity", "lights[].")});
+
+  const auto& rd = r.at(j, "render", "");
+  m.render.width = int(r.number(rd, "width", "render."));
+  m.render.height = int(r.number(rd, "height", "render."));
+  if (m.render.width < 1 || m.render.height < 1 || m.render.width > 16384 || m.render.height > 16384)
+    r.fail("render.width/height", "image size must be within 1..16384");
+  m.render.background = r.triple(rd, "background", "render.");
+  m.render.samples = int(r.number(rd, "samples", "render."));
+  if (m.render.samples < 1 || m.render.samples > 65536) r.fail("render.samples", "must be within 1..65536");
+  m.render.validation = r.at(rd, "validation", "render.").get<bool>();
+
+  for (const auto& cj : r.at(j, "curves", "")) {
+    CurvesDesc d;
+    d.name = r.string(cj, "name", "curves[].");
+    d.file = r.string(cj, "file", "curves[].");
+    d.curves = std::size_t(r.number(cj, "curves", "curves[]."));
+    d.points = std::size_t(r.number(cj, "points", "curves[]."));
+    std::string shading = r.string(cj, "shading", "curves[].");
+    if (shading != "emission" && shading != "diffuse") r.fail("curves[].shading", "unknown shading '" + shading + "'");
+    d.shading = shading == "emission" ? Shading::emission : Shading::diffuse;
+    m.curves.push_back(d);
+  }
+  for (const auto& vj : r.at(j, "volumes", "")) {
+    VolumeDesc v;
+    v.name = r.string(vj, "name", "volumes[].");
+    v.file = r.string(vj, "file", "volumes[].");
+    v.grid = r.string(vj, "grid", "volumes[].");
+    v.emission_color = r.triple(vj, "emission_color", "volumes[].");
+    v.emission = r.number(vj, "emission", "volumes[].");
+    v.absorption = r.number(vj, "absorption", "volumes[].");
+    v.step_voxels = r.number(vj, "step_voxels", "volumes[].");
+    if (!(v.step_voxels > 0)) r.fail("volumes[].step_voxels", "must be positive");
+    m.volumes.push_back(v);
+  }
+  return m;
+}
+
+CurvesData read_curves_file(const std::filesystem::path& file, std::size_t curves, std::size_t points) {
+  CurvesLayout l = curves_layout(curves, points);
+  std::error_code ec;
+  auto size = std::filesystem::file_size(file, ec);
+  if (ec) throw InputError(file.string(), "", "cannot read curves file");
+  if (size != l.total)
+    throw InputError(file.string(), "byte " + std::to_string(size),
+                     "size does not match the manifest (" + std::to_string(l.total) + " bytes expected)");
+  std::ifstream in(file, std::ios::binary);
+  CurvesData d;
+  d.offsets.resize(curves + 1);
+  d.positions.resize(3 * points);
+  d.radius.resize(points);
+  d.color.resize(3 * points);
+  in.read(reinterpret_cast<char*>(d.offsets.data()), std::streamsize(4 * d.offsets.size()));
+  in.read(reinterpret_cast<char*>(d.positions.data()), std::streamsize(4 * d.positions.size()));
+  in.read(reinterpret_cast<char*>(d.radius.data()), std::streamsize(4 * d.radius.size()));
+  in.read(reinterpret_cast<char*>(d.color.data()), std::streamsize(4 * d.color.size()));
+  if (!in) throw InputError(file.string(), "", "short read");
+  if (d.offsets.front() != 0 || d.offsets.back() != points)
+    throw InputError(file.string(), "byte 0", "curve offsets do not span the points");
+  for (std::size_t c = 0; c < curves; ++c)
+    if (d.offsets[c + 1] < d.offsets[c])
+      throw InputError(file.string(), "byte " + std::to_string(4 * (c + 1)), "curve offsets decrease");
+  return d;
+}
+
+}  // namespace flowscene

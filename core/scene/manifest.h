@@ -1,0 +1,102 @@
+// The exported scene's manifest (manifest.json): the one description that the
+// reference ray caster, the Blender add-on and the POV-Ray scene all read.
+//
+// The schema is documented in docs/manifest.md; bump manifest_version on any
+// incompatible change. Paths inside the manifest are relative to its folder.
+// Colours are linear RGB (not sRGB-encoded); lengths are world units; the world is
+// right-handed with z up.
+#pragma once
+
+#include "util/vec3.h"
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+inline constexpr int manifest_version = 1;
+
+using Rgb = std::array<double, 3>;
+
+struct CameraDesc {
+  Point3 position{2, -2, 1.5};
+  Point3 look_at{0.5, 0.5, 0.5};
+  Vec3 up{0, 0, 1};
+  double fov_deg = 40;  // full horizontal field of view, degrees
+};
+
+struct LightDesc {
+  Vec3 direction{-1, -1, -1};  // direction the light travels (sun), world
+  Rgb color{1, 1, 1};
+  double intensity = 3.0;  // irradiance at normal incidence, linear units
+};
+
+// How a surface or volume is shaded. `emission` is the validation material: every
+// renderer shows the stored colour exactly, so their pictures can be compared.
+enum class Shading { emission, diffuse };
+
+// A set of curves drawn as round tubes. The binary file holds, little-endian and in
+// this order: offsets (uint32, curves+1), positions (float32 x3, points), radius
+// (float32, points), color (float32 x3, linear RGB, points).
+struct CurvesDesc {
+  std::string name;
+  std::string file;  // relative to the manifest
+  std::size_t curves = 0;
+  std::size_t points = 0;
+  Shading shading = Shading::emission;
+};
+
+// Byte offsets of each array inside a curves file.
+struct CurvesLayout {
+  std::size_t offsets = 0, positions = 0, radius = 0, color = 0, total = 0;
+};
+CurvesLayout curves_layout(std::size_t curves, std::size_t points);
+
+// An emission-absorption volume over a named OpenVDB float grid d(x):
+// absorption coefficient sigma_a = absorption * d (1/world unit), emitted radiance
+// per unit length = emission * d * emission_color.
+struct VolumeDesc {
+  std::string name;
+  std::string file;  // .vdb, relative to the manifest
+  std::string grid = "density";
+  Rgb emission_color{1, 1, 1};
+  double emission = 1.0;
+  double absorption = 1.0;
+  double step_voxels = 0.5;  // ray-march step for the renderers that take one
+};
+
+struct RenderDesc {
+  int width = 320, height = 240;
+  Rgb background{0, 0, 0};
+  int samples = 16;  // per pixel (Cycles samples; reference/POV-Ray AA use its square root)
+  bool validation = true;
+};
+
+struct Manifest {
+  std::string scene_name = "scene";
+  Bounds3 bounds{{0, 0, 0}, {1, 1, 1}};
+  CameraDesc camera;
+  std::vector<LightDesc> lights;
+  RenderDesc render;
+  std::vector<CurvesDesc> curves;
+  std::vector<VolumeDesc> volumes;
+};
+
+// Writes manifest.json text (pretty-printed, stable key order).
+std::string manifest_to_json(const Manifest& m);
+
+// Reads and validates a manifest; throws InputError naming the file and key.
+Manifest read_manifest(const std::filesystem::path& file);
+
+// Data of one curves file, read back and checked against its layout.
+struct CurvesData {
+  std::vector<std::uint32_t> offsets;
+  std::vector<float> positions;  // xyz per point
+  std::vector<float> radius;
+  std::vector<float> color;  // rgb per point
+};
+CurvesData read_curves_file(const std::filesystem::path& file, std::size_t curves, std::size_t points);
+
+}  // namespace flowscene

@@ -1,0 +1,296 @@
+#include "scene/scene_spec.h"
+
+#include "util/errors.h"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace flowscene {
+
+namespace {
+
+// Levenshtein distance, for "did you mean" suggestions on typos.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+class SceneReader {
+ public:
+  explicit SceneReader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const toml::node& node, const std::string& key, const std::string& problem) const {
+    const auto& where = node.source().begin;
+    throw InputError(source_, "line " + std::to_string(where.line) + ", key '" + key + "'", problem);
+  }
+
+  // Every key of `table` must be one of `allowed`; otherwise fail with a suggestion.
+  void check_keys(const toml::table& table, const std::string& path, std::initializer_list<const char*> allowed) const {
+    for (const auto& [k, node] : table) {
+      std::string key(k.str());
+      bool ok = std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
+      if (ok) continue;
+      std::string best;
+      std::size_t best_d = 1000;
+      for (const char* a : allowed)
+        if (auto d = edit_distance(key, a); d < best_d) best_d = d, best = a;
+      std::string hint = best_d <= 3 ? " (did you mean '" + best + "'?)" : "";
+      const auto& where = k.source().begin;
+      throw InputError(source_, "line " + std::to_string(where.line) + ", key '" + path + key + "'",
+                       "unknown key" + hint);
+    }
+  }
+
+  const toml::table& table(const toml::node& node, const std::string& key) const {
+    if (!node.is_table()) fail(node, key, "expected a table");
+    return *node.as_table();
+  }
+
+  double number(const toml::table& t, const std::string& key, double fallback, const std::string& path,
+                double lo = -1e300, double hi = 1e300) const {
+    const toml::node* n = t.get(key);
+    if (!n) return fallback;
+    double v;
+    if (auto i = n->as_integer()) v = double(i->get());
+    else if (auto f = n->as_floating_point()) v = f->get();
+    else fail(*n, path + key, "expected a number");
+    if (!(v >= lo && v <= hi))
+      fail(*n, path + key, "must be within [" + format(lo) + ", " + format(hi) + "], got " + format(v));
+    return v;
+  }
+
+  std::string string(const toml::table& t, const std::string& key, const std::string& fallback,
+                     const std::string& path, std::initializer_list<const char*> choices = {}) const {
+    const toml::node* n = t.get(key);
+    if (!n) return fallback;
+    auto s = n->as_string();
+    if (!s) fail(*n, path + key, "expected a string");
+    std::string v = s->get();
+    if (choices.size() && std::none_of(choices.begin(), choices.end(), [&](const char* c) { return v == c; })) {
+      std::string list;
+      for (const char* c : choices) list += (list.empty() ? "" : ", ") + std::string(c);
+      fail(*n, path + key, "'" + v + "' is not one of " + list);
+    }
+    return v;
+  }
+
+  bool boolean(const toml::table& t, const std::string& key, bool fallback, const std::string& path) const {
+    const toml::node* n = t.get(key);
+    if (!n) return fallback;
+    auto b = n->as_boolean();
+    if (!b) fail(*n, path + key, "expected true or false");
+    return b->get();
+  }
+
+  std::array<double, 3> triple(const toml::table& t, const std::string& key, std::array<double, 3> fallback,
+                               const std::string& path) const {
+    const toml::node* n = t.get(key);
+    if (!n) return fallback;
+    auto a = n->as_array();
+    if (!a || a->size() != 3) fail(*n, path + key, "expected an array of 3 numbers");
+    std::array<double, 3> out{};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const toml::node& e = *a->get(i);
+      if (auto iv = e.as_integer()) out[i] = double(iv->get());
+      else if (auto fv = e.as_floating_point()) out[i] = fv->get();
+      else fail(*n, path + key, "expected an array of 3 numbers");
+      if (!std::isfinite(out[i])) fail(*n, path + key, "values must be finite");
+    }
+    return out;
+  }
+  Point3 point(const toml::table& t, const std::string& key, Point3 fallback, const std::string& path) const {
+    auto v = triple(t, key, {fallback.x, fallback.y, fallback.z}, path);
+    return {v[0], v[1], v[2]};
+  }
+
+ private:
+  static std::string format(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+  std::string source_;
+};
+
+}  // namespace
+
+SceneSpec parse_scene(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw InputError(source, "line " + std::to_string(e.source().begin.line), std::string(e.description()));
+  }
+  SceneReader r(source);
+  r.check_keys(root, "", {"name", "field", "streamlines", "looks", "camera", "light", "render"});
+
+  SceneSpec s;
+  s.name = r.string(root, "name", s.name, "");
+  s.field = r.string(root, "field", s.field, "");
+
+  if (const toml::node* n = root.get("streamlines")) {
+    for (const auto& [k, node] : r.table(*n, "streamlines")) {
+      std::string path = "streamlines." + std::string(k.str()) + ".";
+      const auto& t = r.table(node, path);
+      r.check_keys(t, path, {"seeding", "count", "rng_seed", "box_min", "box_max", "rake_a", "rake_b", "step",
+                             "max_steps", "max_length", "min_speed"});
+      StreamlineSetSpec set;
+      set.name = std::string(k.str());
+      set.seeding.type = r.string(t, "seeding", "random", path, {"random", "rake"});
+      set.seeding.count = int(r.number(t, "count", 32, path, 1, 1e7));
+      set.seeding.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
+      set.seeding.box.min = r.point(t, "box_min", set.seeding.box.min, path);
+      set.seeding.box.max = r.point(t, "box_max", set.seeding.box.max, path);
+      set.seeding.a = r.point(t, "rake_a", set.seeding.a, path);
+      set.seeding.b = r.point(t, "rake_b", set.seeding.b, path);
+      set.trace.step = r.number(t, "step", set.trace.step, path, 1e-12, 1e12);
+      set.trace.max_steps = int(r.number(t, "max_steps", set.trace.max_steps, path, 1, 1e8));
+      set.trace.max_length = r.number(t, "max_length", set.trace.max_length, path, 0, 1e30);
+      set.trace.min_speed = r.number(t, "min_speed", set.trace.min_speed, path, 0, 1e30);
+      s.streamlines.push_back(set);
+    }
+  }
+
+  if (const toml::node* n = root.get("looks")) {
+    auto arr = n->as_array();
+    if (!arr) r.fail(*n, "looks", "expected an array of tables ([[looks]])");
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      std::string path = "looks[" + std::to_string(i) + "].";
+      const auto& t = r.table(*arr->get(i), path);
+      std::string type = r.string(t, "type", "", path, {"tube", "density_volume"});
+      if (type.empty()) r.fail(*arr->get(i), path + "type", "every look needs a type (tube, density_volume)");
+      if (type == "tube") {
+        r.check_keys(t, path, {"type", "streamlines", "radius", "color_by", "colormap", "color"});
+        TubeLookSpec tube;
+        tube.streamlines = r.string(t, "streamlines", "", path);
+        bool found = std::any_of(s.streamlines.begin(), s.streamlines.end(),
+                                 [&](const auto& set) { return set.name == tube.streamlines; });
+        if (!found) r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + tube.streamlines + "'");
+        tube.radius = r.number(t, "radius", tube.radius, path, 1e-9, 1e9);
+        tube.color_by = r.string(t, "color_by", tube.color_by, path, {"speed", "constant"});
+        tube.colormap = r.string(t, "colormap", tube.colormap, path, {"viridis", "magma", "gray"});
+        tube.color = r.triple(t, "color", tube.color, path);
+        s.tubes.push_back(tube);
+      } else {
+        r.check_keys(t, path, {"type", "voxel_size", "low", "emission_color", "emission", "absorption", "step_voxels"});
+        if (s.density) r.fail(*arr->get(i), path + "type", "only one density_volume look per scene");
+        DensityLookSpec d;
+        d.voxel_size = r.number(t, "voxel_size", d.voxel_size, path, 1e-9, 1e9);
+        d.low = r.number(t, "low", d.low, path, 0, 0.999);
+        d.emission_color = r.triple(t, "emission_color", d.emission_color, path);
+        d.emission = r.number(t, "emission", d.emission, path, 0, 1e6);
+        d.absorption = r.number(t, "absorption", d.absorption, path, 0, 1e6);
+        d.step_voxels = r.number(t, "step_voxels", d.step_voxels, path, 0.01, 100);
+        s.density = d;
+      }
+    }
+  }
+
+  if (const toml::node* n = root.get("camera")) {
+    const auto& t = r.table(*n, "camera");
+    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov"});
+    s.camera.position = r.point(t, "position", s.camera.position, "camera.");
+    s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
+    auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
+    s.camera.up = {up[0], up[1], up[2]};
+    s.camera.fov_deg = r.number(t, "fov", s.camera.fov_deg, "camera.", 1, 170);
+    if (distance(s.camera.position, s.camera.look_at) == 0 ||
+        length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)
+      r.fail(t, "camera", "position, look_at and up must span a view (distinct points, up not along the view)");
+  }
+
+  if (const toml::node* n = root.get("light")) {
+    const auto& t = r.table(*n, "light");
+    r.check_keys(t, "light.", {"direction", "color", "intensity"});
+    LightDesc l;
+    auto d = r.triple(t, "direction", {l.direction.x, l.direction.y, l.direction.z}, "light.");
+    l.direction = {d[0], d[1], d[2]};
+    l.color = r.triple(t, "color", l.color, "light.");
+    l.intensity = r.number(t, "intensity", l.intensity, "light.", 0, 1e6);
+    s.lights.push_back(l);
+  }
+
+  if (const toml::node* n = root.get("render")) {
+    const auto& t = r.table(*n, "render");
+    r.check_keys(t, "render.", {"width", "height", "background", "samples", "validation"});
+    s.render.width = int(r.number(t, "width", s.render.width, "render.", 1, 16384));
+    s.render.height = int(r.number(t, "height", s.render.height, "render.", 1, 16384));
+    s.render.background = r.triple(t, "background", s.render.background, "render.");
+    s.render.samples = int(r.number(t, "samples", s.render.samples, "render.", 1, 65536));
+    s.render.validation = r.boolean(t, "validation", s.render.validation, "render.");
+  }
+  return s;
+}
+
+SceneSpec load_scene_file(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError(file.string(), "", "cannot open scene file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_scene(text.str(), file.string());
+}
+
+const std::string& demo_scene_text() {
+  static const std::string text = R"(# The demo: Crawfis's tornado, streamline tubes coloured by speed, and a
+# speed-density volume, rendered by every backend.
+name = "tornado"
+field = "builtin:tornado?res=64&time=0"
+
+[streamlines.core]
+seeding = "random"
+count = 40
+rng_seed = 7
+box_min = [0.25, 0.25, 0.05]
+box_max = [0.75, 0.75, 0.5]
+step = 0.004
+max_steps = 400
+
+[[looks]]
+type = "tube"
+streamlines = "core"
+radius = 0.006
+color_by = "speed"
+colormap = "viridis"
+
+[[looks]]
+type = "density_volume"
+voxel_size = 0.015625
+low = 0.45
+emission_color = [1.0, 0.42, 0.12]
+emission = 3.0
+absorption = 3.0
+
+[camera]
+position = [1.9, -1.5, 1.25]
+look_at = [0.5, 0.5, 0.45]
+fov = 38
+
+[light]
+direction = [-0.5, 0.8, -1.0]
+intensity = 3.0
+
+[render]
+width = 320
+height = 240
+background = [0.015, 0.018, 0.025]
+samples = 64
+validation = false
+)";
+  return text;
+}
+
+}  // namespace flowscene

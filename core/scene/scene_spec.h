@@ -1,0 +1,74 @@
+// Scene files (TOML): what the user asks for. The plan turns a SceneSpec into the
+// artifacts that its looks need and nothing else.
+//
+// This is the foundation subset (one field, named streamline sets, tube and
+// density-volume looks, camera, light, render settings); docs/scene-files.md lists
+// every key with its unit. Unknown keys are errors that name the file, the line and
+// the nearest valid key.
+#pragma once
+
+#include "scene/manifest.h"
+#include "trace/rk4.h"
+
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+struct SeedingSpec {
+  std::string type = "random";  // random | rake
+  int count = 32;
+  std::uint64_t rng_seed = 1;
+  Bounds3 box{{0, 0, 0}, {1, 1, 1}};  // random: where seeds fall (world units)
+  Point3 a{0, 0, 0}, b{1, 1, 1};      // rake: end points (world units)
+};
+
+struct StreamlineSetSpec {
+  std::string name;
+  SeedingSpec seeding;
+  TraceParams trace;
+};
+
+struct TubeLookSpec {
+  std::string streamlines;  // name of a streamline set
+  double radius = 0.005;    // world units
+  std::string color_by = "speed";  // speed | constant
+  std::string colormap = "viridis";
+  Rgb color{0.8, 0.8, 0.8};  // linear RGB, for color_by = "constant"
+};
+
+// A volume of normalized speed: d = clamp((|v|/max|v| - low) / (1 - low), 0, 1),
+// sparse where d = 0.
+struct DensityLookSpec {
+  double voxel_size = 1.0 / 64;  // world units
+  double low = 0.3;              // fraction of the maximum speed that maps to d = 0
+  Rgb emission_color{1.0, 0.45, 0.1};
+  double emission = 4.0;    // emitted radiance per world unit at d = 1
+  double absorption = 4.0;  // absorption coefficient per world unit at d = 1
+  double step_voxels = 0.5;
+};
+
+struct SceneSpec {
+  std::string name = "scene";
+  std::string field = "builtin:tornado";
+  std::vector<StreamlineSetSpec> streamlines;
+  std::vector<TubeLookSpec> tubes;
+  std::optional<DensityLookSpec> density;
+  CameraDesc camera;
+  std::vector<LightDesc> lights;
+  RenderDesc render;
+};
+
+// Parses scene text; `source` names it in error messages (a path or "<demo>").
+// Throws InputError with file:line and, for an unknown key, the nearest valid one.
+SceneSpec parse_scene(const std::string& text, const std::string& source);
+SceneSpec load_scene_file(const std::filesystem::path& file);
+
+// The embedded scene that `flowscene demo` runs: the tornado with streamline tubes
+// coloured by speed and a speed-density volume.
+const std::string& demo_scene_text();
+
+}  // namespace flowscene

@@ -1,0 +1,68 @@
+// Points and vectors in world space, double precision.
+//
+// Point3 and Vec3 are distinct types on purpose: a point minus a point is a
+// vector, a point plus a vector is a point, and a transform can never translate a
+// velocity by accident. Integration state is double (DESIGN.md); stored fields and
+// volumes are float.
+#pragma once
+
+#include <cmath>
+
+namespace flowscene {
+
+struct Vec3 {
+  double x = 0, y = 0, z = 0;
+
+  constexpr Vec3() = default;
+  constexpr Vec3(double x_, double y_, double z_) : x(x_), y(y_), z(z_) {}
+
+  constexpr double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+  constexpr Vec3 operator+(Vec3 o) const { return {x + o.x, y + o.y, z + o.z}; }
+  constexpr Vec3 operator-(Vec3 o) const { return {x - o.x, y - o.y, z - o.z}; }
+  constexpr Vec3 operator-() const { return {-x, -y, -z}; }
+  constexpr Vec3 operator*(double s) const { return {x * s, y * s, z * s}; }
+  constexpr Vec3 operator/(double s) const { return {x / s, y / s, z / s}; }
+  constexpr Vec3& operator+=(Vec3 o) { x += o.x; y += o.y; z += o.z; return *this; }
+};
+
+constexpr Vec3 operator*(double s, Vec3 v) { return v * s; }
+constexpr double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+constexpr Vec3 cross(Vec3 a, Vec3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double length(Vec3 v) { return std::sqrt(dot(v, v)); }
+inline Vec3 normalize(Vec3 v) {
+  double l = length(v);
+  return l > 0 ? v / l : Vec3{};
+}
+inline bool is_finite(Vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+struct Point3 {
+  double x = 0, y = 0, z = 0;
+
+  constexpr Point3() = default;
+  constexpr Point3(double x_, double y_, double z_) : x(x_), y(y_), z(z_) {}
+
+  constexpr double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+  constexpr Point3 operator+(Vec3 v) const { return {x + v.x, y + v.y, z + v.z}; }
+  constexpr Point3 operator-(Vec3 v) const { return {x - v.x, y - v.y, z - v.z}; }
+  constexpr Vec3 operator-(Point3 p) const { return {x - p.x, y - p.y, z - p.z}; }
+};
+
+inline double distance(Point3 a, Point3 b) { return length(a - b); }
+
+// Axis-aligned box in world units.
+struct Bounds3 {
+  Point3 min, max;
+
+  constexpr bool contains(Point3 p) const {
+    return p.x >= min.x && p.x <= max.x && p.y >= min.y && p.y <= max.y && p.z >= min.z &&
+           p.z <= max.z;
+  }
+  constexpr Vec3 extent() const { return max - min; }
+  constexpr Point3 center() const {
+    return {(min.x + max.x) * 0.5, (min.y + max.y) * 0.5, (min.z + max.z) * 0.5};
+  }
+};
+
+}  // namespace flowscene

@@ -1,0 +1,179 @@
+#include "exporters/povray_writer.h"
+
+#include "exporters/povray_template.h"  // generated: the text of povray_templates/flowscene.inc
+#include "util/write_file.h"
+#include "util/errors.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/io/File.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace flowscene {
+
+namespace {
+
+// flowscene's world is right-handed, z up; POV-Ray is left-handed, y up.
+// Swapping y and z converts between them (one swap = one handedness flip).
+std::string pov_vec(double x, double y, double z) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "<%.9g, %.9g, %.9g>", x, z, y);
+  return buf;
+}
+std::string pov_vec(Point3 p) { return pov_vec(p.x, p.y, p.z); }
+std::string pov_vec(Vec3 v) { return pov_vec(v.x, v.y, v.z); }
+std::string pov_rgb(double r, double g, double b) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "rgb <%.7g, %.7g, %.7g>", r, g, b);
+  return buf;
+}
+std::string pov_rgb(const Rgb& c) { return pov_rgb(c[0], c[1], c[2]); }
+
+std::string safe_name(const std::string& name) {
+  std::string s;
+  for (char ch : name) s += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  return s;
+}
+
+// The curve arrays as POV-Ray declarations.
+std::string curves_include(const std::string& id, const CurvesData& d) {
+  std::ostringstream s;
+  const std::size_t n = d.radius.size(), curves = d.offsets.size() - 1;
+  s << "// flowscene curve set '" << id << "': " << curves << " curves, " << n << " points\n";
+  s << "#declare FS_" << id << "_NCurves = " << curves << ";\n";
+  s << "#declare FS_" << id << "_Offsets = array[" << curves + 1 << "] {";
+  for (std::size_t i = 0; i <= curves; ++i) s << (i ? "," : "") << (i % 16 ? "" : "\n  ") << d.offsets[i];
+  s << "\n};\n";
+  if (n == 0) return s.str();
+  s << "#declare FS_" << id << "_P = array[" << n << "] {";
+  for (std::size_t i = 0; i < n; ++i)
+    s << (i ? "," : "") << "\n  " << pov_vec(d.positions[3 * i], d.positions[3 * i + 1], d.positions[3 * i + 2]);
+  s << "\n};\n#declare FS_" << id << "_R = array[" << n << "] {";
+  char buf[32];
+  for (std::size_t i = 0; i < n; ++i) {
+    std::snprintf(buf, sizeof buf, "%.7g", d.radius[i]);
+    s << (i ? "," : "") << (i % 8 ? " " : "\n  ") << buf;
+  }
+  s << "\n};\n#declare FS_" << id << "_C = array[" << n << "] {";
+  for (std::size_t i = 0; i < n; ++i)
+    s << (i ? "," : "") << "\n  " << pov_rgb(d.color[3 * i], d.color[3 * i + 1], d.color[3 * i + 2]);
+  s << "\n};\n";
+  return s.str();
+}
+
+struct Df3Volume {
+  std::string bytes;
+  Point3 box_min, box_max;  // world
+  double max_value = 0;
+};
+
+// Dense df3 of a float grid's active region padded by one zero voxel on every side,
+// axes permuted to POV-Ray's (x, z, y) order. POV-Ray puts sample m of n at unit
+// coordinate m/n (measured), so the df3 unit cube spans index [start, start + n).
+Df3Volume make_df3(const openvdb::FloatGrid& grid, const std::string& file) {
+  Df3Volume out;
+  openvdb::CoordBBox bbox = grid.evalActiveVoxelBoundingBox();
+  if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
+  bbox.expand(1);
+  const openvdb::Coord lo = bbox.min(), dim = bbox.dim();
+  if (std::max({dim.x(), dim.y(), dim.z()}) > 65535 || double(dim.x()) * dim.y() * dim.z() > 512.0 * 1024 * 1024)
+    throw RunError(file + ": volume too large for a df3 file");
+  auto acc = grid.getConstAccessor();
+  for (auto it = grid.cbeginValueOn(); it; ++it) out.max_value = std::max(out.max_value, double(*it));
+  const double scale = out.max_value > 0 ? 65535.0 / out.max_value : 0.0;
+
+  // POV axes: px = world x, py = world z, pz = world y.
+  const int nx = dim.x(), ny = dim.z(), nz = dim.y();
+  out.bytes.reserve(6 + 2 * std::size_t(nx) * ny * nz);
+  auto put16 = [&](unsigned v) {
+    out.bytes.push_back(char((v >> 8) & 0xff));
+    out.bytes.push_back(char(v & 0xff));
+  };
+  put16(unsigned(nx));
+  put16(unsigned(ny));
+  put16(unsigned(nz));
+  for (int pz = 0; pz < nz; ++pz)
+    for (int py = 0; py < ny; ++py)
+      for (int px = 0; px < nx; ++px) {
+        float v = acc.getValue(lo + openvdb::Coord(px, pz, py));
+        put16(unsigned(std::lround(std::clamp(double(v) * scale, 0.0, 65535.0))));
+      }
+  openvdb::Vec3d a = grid.indexToWorld(lo.asVec3d()), b = grid.indexToWorld((lo + dim).asVec3d());
+  out.box_min = {a.x(), a.y(), a.z()};
+  out.box_max = {b.x(), b.y(), b.z()};
+  return out;
+}
+
+}  // namespace
+
+std::filesystem::path write_povray_scene(const Manifest& m, const std::filesystem::path& scene_dir) {
+  const std::filesystem::path dir = scene_dir / "povray";
+  const bool emissive = m.render.validation;
+  std::ostringstream pov;
+  pov << "// POV-Ray 3.7 scene written by flowscene from manifest.json ('" << m.scene_name << "').\n"
+      << "// Render from this folder: povray +Iscene.pov +Oout.png +W" << m.render.width << " +H" << m.render.height
+      << " -D +A0.0 +AM1 +R" << std::max(1, int(std::lround(std::sqrt(double(m.render.samples))))) << "\n"
+      << "#version 3.7;\n"
+      << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
+      << "#include \"flowscene.inc\"\n\n";
+  const CameraDesc& c = m.camera;
+  pov << "FS_Camera(" << pov_vec(c.position) << ", " << pov_vec(c.look_at) << ", " << pov_vec(c.up) << ", "
+      << c.fov_deg << ", " << double(m.render.width) / m.render.height << ")\n";
+  pov << "background { " << pov_rgb(m.render.background) << " }\n";
+  if (!emissive)
+    for (const auto& l : m.lights) {
+      // A sun: a parallel light far away against its travel direction.
+      Vec3 d = normalize(l.direction);
+      Point3 at = m.bounds.center() - d * (1000.0 * (length(m.bounds.extent()) + 1.0));
+      pov << "light_source { " << pov_vec(at) << " color "
+          << pov_rgb(l.color[0] * l.intensity, l.color[1] * l.intensity, l.color[2] * l.intensity)
+          << " parallel point_at " << pov_vec(m.bounds.center()) << " }\n";
+    }
+  pov << "\n";
+
+  for (const auto& cd : m.curves) {
+    std::string id = safe_name(cd.name);
+    CurvesData data = read_curves_file(scene_dir / cd.file, cd.curves, cd.points);
+    std::string inc = "curves_" + id + ".inc";
+    write_file_atomic(dir / inc, curves_include(id, data));
+    pov << "#include \"" << inc << "\"\n";
+    if (cd.points > 0)
+      pov << "FS_Tubes(FS_" << id << "_P, FS_" << id << "_R, FS_" << id << "_C, FS_" << id << "_Offsets, FS_" << id
+          << "_NCurves, " << (cd.shading == Shading::emission ? "true" : "false") << ")\n";
+  }
+
+  for (const auto& v : m.volumes) {
+    openvdb::initialize();
+    const std::string path = (scene_dir / v.file).string();
+    openvdb::io::File file(path);
+    openvdb::FloatGrid::Ptr grid;
+    try {
+      file.open();
+      grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(v.grid));
+      file.close();
+    } catch (const openvdb::Exception& e) {
+      throw InputError(path, "grid '" + v.grid + "'", e.what());
+    }
+    if (!grid) throw InputError(path, "grid '" + v.grid + "'", "not a float grid");
+    std::string df3_name = safe_name(v.name) + ".df3";
+    Df3Volume df3 = make_df3(*grid, path);
+    write_file_atomic(dir / df3_name, df3.bytes);
+    const double voxel = grid->voxelSize()[0];
+    const double diagonal = length(df3.box_max - df3.box_min);
+    const int samples = std::clamp(int(std::ceil(diagonal / (voxel * v.step_voxels))), 8, 4096);
+    const double k = df3.max_value;  // df3 stores d / max, so scale the coefficients back
+    Rgb e{v.emission_color[0] * v.emission * k, v.emission_color[1] * v.emission * k,
+          v.emission_color[2] * v.emission * k};
+    pov << "FS_EmissionAbsorptionVolume(\"" << df3_name << "\", " << pov_vec(df3.box_min) << ", "
+        << pov_vec(df3.box_max) << ", " << pov_rgb(e) << ", " << v.absorption * k << ", " << samples << ")\n";
+  }
+
+  write_file_atomic(dir / "flowscene.inc", povray_template_text);
+  write_file_atomic(dir / "scene.pov", pov.str());
+  return dir / "scene.pov";
+}
+
+}  // namespace flowscene

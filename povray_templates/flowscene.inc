@@ -1,0 +1,107 @@
+// flowscene.inc — POV-Ray 3.7 macros for scenes exported by flowscene.
+//
+// The exporter writes scene.pov, which includes this file and calls these macros
+// with data already converted to POV-Ray's frame: flowscene's world is right-handed
+// with z up; POV-Ray is left-handed with y up, so a world point (x, y, z) is
+// written as <x, z, y>. Swapping two axes flips handedness, so no mirror is needed
+// elsewhere. All colours are linear RGB (the scene sets assumed_gamma 1.0).
+//
+// Macros and their inputs:
+//   FS_Camera(Location, LookAt, Sky, FovDeg, Aspect)
+//       Location, LookAt: points; Sky: up vector; FovDeg: full horizontal field of
+//       view in degrees; Aspect: image width / height.
+//   FS_Tubes(P, R, C, Offsets, NCurves, Emissive)
+//       P: array of points; R: array of radii (world units); C: array of rgb
+//       colours; Offsets: array of NCurves+1 indices, curve i owns points
+//       [Offsets[i], Offsets[i+1]); Emissive: true for validation (emission only),
+//       false for diffuse shading. Each segment is a linear sphere_sweep whose
+//       pigment interpolates the two end colours along the segment.
+//   FS_EmissionAbsorptionVolume(File, BoxMin, BoxMax, Emission, Absorption, Samples)
+//       File: df3 file name; BoxMin, BoxMax: the box the df3 unit cube maps to
+//       (sample m of n lies at BoxMin + (BoxMax-BoxMin) * m/n); Emission: rgb
+//       radiance per unit length at density 1; Absorption: coefficient per unit
+//       length at density 1; Samples: media samples per ray.
+
+#include "transforms.inc"
+
+#macro FS_Camera(Location, LookAt, Sky, FovDeg, Aspect)
+  camera {
+    perspective
+    location Location
+    right x * Aspect
+    up y
+    sky Sky
+    angle FovDeg
+    look_at LookAt
+  }
+#end
+
+#macro FS_TubeFinish(Emissive)
+  #if (Emissive)
+    finish { emission 1 ambient 0 diffuse 0 specular 0 }
+  #else
+    finish { emission 0 ambient 0.12 diffuse 0.85 specular 0.15 roughness 0.02 }
+  #end
+#end
+
+// One tube segment; the colour runs linearly from C0 at P0 to C1 at P1 and is held
+// constant over the end caps.
+#macro FS_TubeSegment(P0, R0, C0, P1, R1, C1, Emissive)
+  #local Axis = P1 - P0;
+  #local L = vlength(Axis);
+  #if (L > 1e-12)
+    sphere_sweep {
+      linear_spline 2, P0, R0, P1, R1
+      texture {
+        pigment {
+          function { min(max(z, 0), 0.999999) }
+          color_map { [0 color C0] [1 color C1] }
+          scale <1, 1, L>
+          Reorient_Trans(z, Axis)
+          translate P0
+        }
+        FS_TubeFinish(Emissive)
+      }
+    }
+  #end
+#end
+
+#macro FS_Tubes(P, R, C, Offsets, NCurves, Emissive)
+  union {
+    #local I = 0;
+    #while (I < NCurves)
+      #local K = Offsets[I];
+      #if (Offsets[I + 1] - K = 1)
+        sphere { P[K], R[K] texture { pigment { color C[K] } FS_TubeFinish(Emissive) } }
+      #end
+      #while (K < Offsets[I + 1] - 1)
+        FS_TubeSegment(P[K], R[K], C[K], P[K + 1], R[K + 1], C[K + 1], Emissive)
+        #local K = K + 1;
+      #end
+      #local I = I + 1;
+    #end
+  }
+#end
+
+#macro FS_EmissionAbsorptionVolume(File, BoxMin, BoxMax, Emission, Absorption, Samples)
+  box {
+    <0, 0, 0>, <1, 1, 1>
+    texture { pigment { rgbt 1 } }
+    hollow
+    interior {
+      media {
+        method 3
+        intervals 1
+        samples Samples
+        emission Emission
+        absorption Absorption
+        density {
+          density_file df3 File interpolate 1
+          color_map { [0 rgb 0] [1 rgb 1] }
+        }
+      }
+    }
+    scale BoxMax - BoxMin
+    translate BoxMin
+  }
+#end
