@@ -190,9 +190,14 @@ int run(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    // One line, like every other error; `--help` has the details.
+    std::cerr << "flowscene: " << e.what() << " (see flowscene --help)\n";
+    return 2;
   }
   std::optional<tbb::global_control> thread_limit;
   if (threads < 0) throw UsageError("--threads must be >= 0");
@@ -220,7 +225,9 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (*compare) {
-    ImageMetrics m = compare_images(read_image(cmp_a), read_image(cmp_b));
+    Image a = read_image(cmp_a);
+    Image b = read_image(cmp_b);
+    ImageMetrics m = compare_images(a, b);
     if (cmp_json) {
       nlohmann::ordered_json j;
       j["rmse"] = m.rmse;

@@ -99,9 +99,9 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
           r["seconds"] = render_with_blender(manifest_file, png).seconds;
         } else {
           std::cerr << "povray: rendering " << png.string() << "\n";
-          int aa = std::max(1, int(std::lround(std::sqrt(double(manifest.render.samples)))));
-          r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, std::min(aa, 9))
-                             .seconds;
+          // The same n x n supersampling as the reference.
+          int aa = pixel_grid_side(manifest.render.samples, ReferenceOptions{}.aa_max);
+          r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, aa).seconds;
         }
         // Every image is compared with the reference, when the reference was rendered.
         if (backend == "reference") {

@@ -8,6 +8,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 add_library(flowscene_exporters
   export_scene.cpp
   povray_writer.cpp
+  vdb_writer.cpp
 )
 add_library(flowscene::exporters ALIAS flowscene_exporters)
 target_include_directories(flowscene_exporters

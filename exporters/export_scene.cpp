@@ -1,6 +1,7 @@
 #include "exporters/export_scene.h"
 
 #include "exporters/povray_writer.h"
+#include "exporters/vdb_writer.h"
 #include "util/write_file.h"
 #include "util/errors.h"
 
@@ -66,11 +67,7 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     v.emission = spec.density->emission;
     v.absorption = spec.density->absorption;
     v.step_voxels = spec.density->step_voxels;
-    write_via_temp(out_dir / v.file, [&](const std::filesystem::path& tmp) {
-      openvdb::io::File file(tmp.string());
-      file.write({built.density});
-      file.close();
-    });
+    write_vdb(out_dir / v.file, {built.density});
     m.volumes.push_back(v);
   }
 

@@ -1,5 +1,6 @@
 #include "exporters/povray_writer.h"
 
+#include "render/raycaster.h"  // pixel_grid_side
 #include "exporters/povray_template.h"  // generated: the text of povray_templates/flowscene.inc
 #include "util/write_file.h"
 #include "util/errors.h"
@@ -115,7 +116,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   std::ostringstream pov;
   pov << "// POV-Ray 3.7 scene written by flowscene from manifest.json ('" << m.scene_name << "').\n"
       << "// Render from this folder: povray +Iscene.pov +Oout.png +W" << m.render.width << " +H" << m.render.height
-      << " -D +A0.0 +AM1 +R" << std::max(1, int(std::lround(std::sqrt(double(m.render.samples))))) << "\n"
+      << " -D +A0.0 +AM1 +R" << pixel_grid_side(m.render.samples) << " -J File_Gamma=sRGB\n"
       << "#version 3.7;\n"
       << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
       << "#include \"flowscene.inc\"\n\n";

@@ -1,1 +1,50 @@
+# Tests: gtest unit tests beside the concepts they test (label unit), command-line
+# tests (label cli), the add-on's plain-Python tests (label addon) and render
+# comparisons with the real Blender and POV-Ray (label render).
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_executable(flowscene_unit_tests
+  unit/test_uniform_grid.cpp
+  unit/test_builtin_fields.cpp
+  unit/test_rk4.cpp
+  unit/test_scene_and_manifest.cpp
+  unit/test_render.cpp
+  unit/test_raycaster.cpp
+)
+target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
+gtest_discover_tests(flowscene_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# Any Python 3 runs the add-on's pure parsing tests and the report checks (stdlib only).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(FLOWSCENE_BIN $<TARGET_FILE:flowscene>)
+set(TEST_WORK ${CMAKE_CURRENT_BINARY_DIR}/work)
+
+add_test(NAME cli.bad_input
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh ${FLOWSCENE_BIN} ${TEST_WORK}/bad_input)
+add_test(NAME cli.sample_and_trace
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sample_and_trace.sh ${FLOWSCENE_BIN} ${TEST_WORK}/trace ${Python3_EXECUTABLE})
+set_tests_properties(cli.bad_input cli.sample_and_trace PROPERTIES LABELS cli)
+
+# The exported demo scene, shared by the add-on tests and the determinism check.
+add_test(NAME fixture.export_demo
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_demo.sh ${FLOWSCENE_BIN} ${TEST_WORK}/exported)
+set_tests_properties(fixture.export_demo PROPERTIES FIXTURES_SETUP exported_demo LABELS cli)
+
+add_test(NAME cli.reference_deterministic
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/reference_deterministic.sh ${FLOWSCENE_BIN} ${TEST_WORK}/exported)
+set_tests_properties(cli.reference_deterministic PROPERTIES FIXTURES_REQUIRED exported_demo LABELS cli)
+
+add_test(NAME addon.manifest_io
+  COMMAND ${Python3_EXECUTABLE} -m unittest -v test_manifest_io
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/addon)
+set_tests_properties(addon.manifest_io PROPERTIES
+  FIXTURES_REQUIRED exported_demo LABELS addon
+  ENVIRONMENT "FLOWSCENE_EXPORTED_SCENE=${TEST_WORK}/exported;PYTHONPATH=${PROJECT_SOURCE_DIR}/blender_addon;PYTHONDONTWRITEBYTECODE=1")
+
+# The demo in validation mode through the reference, Blender and POV-Ray; images,
+# diffs and report.json stay in tests/work/demo_validation for inspection.
+add_test(NAME render.demo_validation
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/demo_validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/demo_validation
+          ${Python3_EXECUTABLE} 30)
+set_tests_properties(render.demo_validation PROPERTIES LABELS render TIMEOUT 900)

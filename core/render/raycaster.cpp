@@ -156,7 +156,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   auto t_render = Clock::now();
   PinholeCamera camera(m.camera, width, height);
   const Rgb bg = m.render.background;
-  const int aa = std::clamp(int(std::lround(std::sqrt(double(m.render.samples)))), 1, std::max(1, options.aa_max));
+  const int aa = pixel_grid_side(m.render.samples, options.aa_max);
   std::vector<Vec3> light_dirs;
   for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
 

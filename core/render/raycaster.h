@@ -12,9 +12,18 @@
 #include "render/image.h"
 #include "util/progress.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace flowscene {
+
+// Rays per pixel side for a sample budget: n = round(sqrt(samples)) within [1, cap].
+// The reference and POV-Ray's antialiasing (+AM1 +Rn) both use this n x n grid.
+inline int pixel_grid_side(int samples, int cap = 4) {
+  int n = int(std::lround(std::sqrt(double(samples))));
+  return std::clamp(n, 1, std::max(1, cap));
+}
 
 struct ReferenceOptions {
   int width = 0, height = 0;  // 0: use the manifest's size

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Bad input gets one clear line on stderr, exit code 2 (usage) or 1 (run time), and
+# writes nothing. Usage: bad_input.sh FLOWSCENE WORKDIR
+set -u
+flowscene=$1
+work=$2
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+failures=0
+
+# expect_fail CODE PATTERN CMD...: CMD exits with CODE, prints one stderr line
+# matching PATTERN, prints nothing on stdout, and leaves the folder empty.
+expect_fail() {
+  local code=$1 pattern=$2
+  shift 2
+  "$@" >stdout.txt 2>stderr.txt
+  local rc=$?
+  local lines
+  lines=$(wc -l <stderr.txt)
+  local problem=""
+  [ "$rc" -eq "$code" ] || problem="exit code $rc, expected $code"
+  [ "$lines" -eq 1 ] || problem="$problem; $lines stderr lines, expected 1"
+  grep -Eq -- "$pattern" stderr.txt || problem="$problem; stderr does not match '$pattern'"
+  [ -s stdout.txt ] && problem="$problem; wrote to stdout"
+  rm -f stdout.txt stderr.txt
+  local left
+  left=$(ls -A)
+  [ -z "$left" ] || problem="$problem; left files: $left"
+  if [ -n "$problem" ]; then
+    echo "FAIL: $*: $problem"
+    failures=$((failures + 1))
+    rm -rf ./* ./.[!.]* 2>/dev/null
+  else
+    echo "ok: $* -> $code"
+  fi
+}
+
+cat >"$work/../typo.toml" <<'TOML'
+name = "typo"
+[camera]
+fvo = 30
+TOML
+cat >"$work/../badfield.toml" <<'TOML'
+field = "builtin:tornadoo"
+TOML
+
+expect_fail 2 "unknown built-in field 'builtin:nope'" "$flowscene" sample builtin:nope 0 0 0
+expect_fail 2 "option 'res' is not key=value" "$flowscene" sample 'builtin:tornado?res' 0 0 0
+expect_fail 2 "'abc' is not a finite number" "$flowscene" sample 'builtin:tornado?res=abc' 0 0 0
+expect_fail 2 "res must be an integer" "$flowscene" sample 'builtin:tornado?res=100000' 0 0 0
+expect_fail 1 "missing.vti: no such file" "$flowscene" sample missing.vti 0 0 0
+expect_fail 1 "outside the domain" "$flowscene" sample builtin:tornado 2 0 0
+expect_fail 2 "X: 'zero' is not a finite number" "$flowscene" sample builtin:tornado zero 0 0
+expect_fail 2 "unknown backend 'nope'" "$flowscene" demo --out out --backends nope
+expect_fail 2 "--size" "$flowscene" demo --out out --size 160by120
+expect_fail 2 "" "$flowscene" demo --bogus
+expect_fail 1 "missing.toml: cannot open scene file" "$flowscene" render missing.toml --out out
+expect_fail 1 "typo.toml:line 3, key 'camera.fvo': unknown key \(did you mean 'fov'\?\)" \
+  "$flowscene" render ../typo.toml --out out
+expect_fail 2 "unknown built-in field 'builtin:tornadoo'" "$flowscene" render ../badfield.toml --out out
+expect_fail 2 "unknown built-in" "$flowscene" trace builtin:nope --out curves.csv
+expect_fail 2 "--step must be positive" "$flowscene" trace builtin:tornado --step -1 --out curves.csv
+expect_fail 1 "missing.png: cannot read image" "$flowscene" compare missing.png missing2.png
+expect_fail 1 "manifest.json: cannot open manifest" "$flowscene" reference manifest.json --out x.png
+
+echo "$((17 - failures)) passed, $failures failed"
+[ "$failures" -eq 0 ]

@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Same inputs, same bytes: the reference image and traced curves are identical with
+# one and with two threads. Usage: reference_deterministic.sh FLOWSCENE EXPORTED_DIR
+set -eu
+flowscene=$1
+dir=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+"$flowscene" --threads 1 reference "$dir/manifest.json" --out "$tmp/one.png"
+"$flowscene" --threads 2 reference "$dir/manifest.json" --out "$tmp/two.png"
+cmp "$tmp/one.png" "$tmp/two.png"
+"$flowscene" --threads 1 trace 'builtin:tornado?res=48' --random 200:3 --step 0.004 --out "$tmp/one.csv"
+"$flowscene" --threads 2 trace 'builtin:tornado?res=48' --random 200:3 --step 0.004 --out "$tmp/two.csv"
+cmp "$tmp/one.csv" "$tmp/two.csv"
+echo "reference image and traced curves identical for 1 and 2 threads"
+
+# Every exported file (manifest, curves, .vdb, POV-Ray scene, df3) and the reference
+# image: byte-identical for 1 and 2 threads (report.json holds timings, so it differs).
+"$flowscene" --threads 1 demo --validation --size 64x48 --backends reference --out "$tmp/e1" >/dev/null
+"$flowscene" --threads 2 demo --validation --size 64x48 --backends reference --out "$tmp/e2" >/dev/null
+diff -r --exclude=report.json "$tmp/e1" "$tmp/e2"
+echo "exported scenes identical for 1 and 2 threads"

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# The demo scene at 160x120 in validation mode through the reference ray caster,
+# Blender (Cycles) and POV-Ray; each production renderer must reach MIN_PSNR dB
+# against the reference. Images, diff images and report.json stay in OUTDIR.
+# Usage: demo_validation.sh FLOWSCENE OUTDIR PYTHON MIN_PSNR
+set -eu
+flowscene=$1
+out=$2
+python=$3
+min_psnr=$4
+rm -rf "$out"
+"$flowscene" demo --validation --size 160x120 --out "$out" >/dev/null
+"$python" - "$out/report.json" "$min_psnr" <<'PY'
+import json, sys
+report = json.load(open(sys.argv[1]))
+threshold = float(sys.argv[2])
+failed = False
+for backend in ("blender", "povray"):
+    r = report["renderers"][backend]
+    if "error" in r:
+        print(f"FAIL {backend}: {r['error']}")
+        failed = True
+        continue
+    psnr = r["psnr_vs_reference"]
+    verdict = "ok" if psnr >= threshold else "FAIL"
+    failed |= psnr < threshold
+    print(f"{verdict} {backend}: PSNR {psnr:.2f} dB against the reference (threshold {threshold} dB), "
+          f"rmse {r['rmse_vs_reference']:.4f}, differing pixels {100 * r['differing_fraction_vs_reference']:.1f}%, "
+          f"{r['seconds']:.1f} s")
+print(f"reference: {report['renderers']['reference']['seconds']:.2f} s; images in {sys.argv[1].rsplit('/', 1)[0]}")
+sys.exit(1 if failed else 0)
+PY

@@ -1,0 +1,116 @@
+// The reference ray caster against analytic answers: an emissive tube's colour and
+// projected width, and the emission-absorption integral through a uniform slab.
+#include "render/camera.h"
+#include "render/raycaster.h"
+#include "scene/manifest.h"
+
+#include <gtest/gtest.h>
+#include <openvdb/io/File.h>
+#include <openvdb/openvdb.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace flowscene {
+namespace {
+
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& name)
+      : path_(std::filesystem::temp_directory_path() / (name + "_" + std::to_string(::getpid()))) {
+    std::filesystem::create_directories(path_ / "curves");
+    std::filesystem::create_directories(path_ / "volumes");
+  }
+  ~ScratchDir() { std::filesystem::remove_all(path_); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+Manifest base_manifest(int size) {
+  Manifest m;
+  m.camera.position = {0.5, -3, 0.5};
+  m.camera.look_at = {0.5, 0.5, 0.5};
+  m.camera.up = {0, 0, 1};
+  m.camera.fov_deg = 30;
+  m.render = {size, size, {0.1, 0.2, 0.3}, 1, true};
+  return m;
+}
+
+void write_straight_tube(const std::filesystem::path& file, float radius, const float color[3]) {
+  // One curve of 3 points along x through the look-at point.
+  CurvesLayout l = curves_layout(1, 3);
+  std::string bytes(l.total, '\0');
+  std::uint32_t offsets[2] = {0, 3};
+  float pos[9] = {-1, 0.5, 0.5, 0.5, 0.5, 0.5, 2, 0.5, 0.5};
+  float rad[3] = {radius, radius, radius};
+  float col[9];
+  for (int i = 0; i < 3; ++i) std::memcpy(col + 3 * i, color, 12);
+  std::memcpy(&bytes[l.offsets], offsets, sizeof offsets);
+  std::memcpy(&bytes[l.positions], pos, sizeof pos);
+  std::memcpy(&bytes[l.radius], rad, sizeof rad);
+  std::memcpy(&bytes[l.color], col, sizeof col);
+  std::ofstream(file, std::ios::binary) << bytes;
+}
+
+TEST(Reference, EmissiveTubeColourAndWidth) {
+  ScratchDir dir("flowscene_tube");
+  const int size = 101;
+  Manifest m = base_manifest(size);
+  const float color[3] = {0.8f, 0.4f, 0.1f};
+  const float radius = 0.1f;
+  m.curves.push_back({"tube", "curves/tube.bin", 1, 3, Shading::emission});
+  write_straight_tube(dir.path() / "curves/tube.bin", radius, color);
+  std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+
+  Image img = render_reference(dir.path() / "manifest.json", {});
+  const int c = size / 2;
+  for (int k = 0; k < 3; ++k) EXPECT_FLOAT_EQ(img.pixel(c, c)[k], color[k]);
+  EXPECT_FLOAT_EQ(img.pixel(c, 2)[2], 0.3f);  // background above the tube
+
+  // Projected half-width of a cylinder of radius R at distance D: the silhouette
+  // ray is tangent, at angle asin(R/D) from the axis.
+  PinholeCamera cam(m.camera, size, size);
+  double px, py;
+  cam.project(m.camera.look_at, px, py);
+  const double D = 3.5, angle = std::asin(radius / D);
+  const double half_width_px = std::tan(angle) / std::tan(15.0 * std::numbers::pi / 180.0) * size / 2;
+  int covered = 0;
+  for (int y = 0; y < size; ++y) covered += img.pixel(c, y)[0] > 0.45f ? 1 : 0;
+  EXPECT_NEAR(covered, 2 * half_width_px, 1.0);
+}
+
+TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
+  ScratchDir dir("flowscene_slab");
+  openvdb::initialize();
+  const double h = 1.0 / 32;
+  const int n = 16;  // active voxels per axis
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName("density");
+  auto xform = openvdb::math::Transform::createLinearTransform(h);
+  xform->postTranslate(openvdb::Vec3d(0.25 + 0.5 * h));
+  grid->setTransform(xform);
+  grid->fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(n - 1)), 1.0f, true);
+  openvdb::io::File(dir.path().string() + "/volumes/slab.vdb").write({grid});
+
+  for (double sigma : {0.5, 4.0}) {
+    Manifest m = base_manifest(33);
+    const double emission = 2.0;
+    m.volumes.push_back({"slab", "volumes/slab.vdb", "density", {1.0, 0.5, 0.25}, emission, sigma, 0.25});
+    std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+    Image img = render_reference(dir.path() / "manifest.json", {});
+    // Trilinear density is 1 inside and ramps to 0 over one voxel at each face, so
+    // the optical depth along the axis is exactly sigma * n * h; with emission
+    // proportional to absorption, L = (e / sigma) c (1 - T) + T * background.
+    const double T = std::exp(-sigma * n * h);
+    const double bg[3] = {0.1, 0.2, 0.3}, c[3] = {1.0, 0.5, 0.25};
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(img.pixel(16, 16)[k], emission / sigma * c[k] * (1 - T) + T * bg[k], 2e-3) << sigma;
+  }
+}
+
+}  // namespace
+}  // namespace flowscene

@@ -1,0 +1,48 @@
+// The reference ray caster's camera and image comparison.
+#include "render/camera.h"
+#include "render/compare.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace flowscene {
+namespace {
+
+TEST(PinholeCamera, ProjectInvertsDirection) {
+  CameraDesc d;
+  d.position = {2, -3, 1};
+  d.look_at = {0.5, 0.5, 0.4};
+  d.fov_deg = 37;
+  PinholeCamera cam(d, 160, 120);
+  for (double px : {0.5, 40.25, 80.0, 159.5})
+    for (double py : {0.5, 60.0, 119.5}) {
+      Point3 p = cam.origin() + cam.direction(px, py) * 2.7;
+      double qx, qy;
+      ASSERT_TRUE(cam.project(p, qx, qy));
+      EXPECT_NEAR(qx, px, 1e-9);
+      EXPECT_NEAR(qy, py, 1e-9);
+    }
+  // The look-at point is the image centre; fov is the horizontal field of view.
+  double cx, cy;
+  cam.project(d.look_at, cx, cy);
+  EXPECT_NEAR(cx, 80, 1e-9);
+  EXPECT_NEAR(cy, 60, 1e-9);
+  Vec3 left = cam.direction(0, 60), right = cam.direction(160, 60);
+  EXPECT_NEAR(std::acos(dot(left, right)) * 180 / std::numbers::pi, 37, 1e-9);
+}
+
+TEST(Compare, KnownMetrics) {
+  Image a(10, 10), b(10, 10);
+  EXPECT_TRUE(std::isinf(compare_images(a, b).psnr));
+  // One channel of one pixel off by 0.3: mse = 0.09 / 300.
+  b.pixel(3, 4)[1] = 0.3f;
+  ImageMetrics m = compare_images(a, b);
+  EXPECT_NEAR(m.rmse, std::sqrt(0.09 / 300), 1e-7);
+  EXPECT_NEAR(m.psnr, 20 * std::log10(1 / std::sqrt(0.09 / 300)), 1e-5);
+  EXPECT_NEAR(m.max_abs, 0.3, 1e-7);
+  EXPECT_NEAR(m.differing_fraction, 0.01, 1e-12);
+}
+
+}  // namespace
+}  // namespace flowscene

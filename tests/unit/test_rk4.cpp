@@ -1,0 +1,115 @@
+// Fixed-step RK4 streamlines: accuracy on circles, order of convergence,
+// termination reasons and determinism.
+#include "field/builtin_fields.h"
+#include "trace/rk4.h"
+#include "trace/seeding.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace flowscene {
+namespace {
+
+// Exact rigid rotation about z through (0.5, 0.5), evaluated in double: isolates the
+// integrator's error from interpolation and float storage.
+class ExactRotation final : public Field {
+ public:
+  Sample sample(Point3 p) const override {
+    if (!bounds().contains(p)) return {{}, SampleStatus::outside};
+    return {rotation_velocity(p), SampleStatus::ok};
+  }
+  Bounds3 bounds() const override { return {{0, 0, 0}, {1, 1, 1}}; }
+  double cell_size(Point3) const override { return 0.01; }
+  GridKind kind() const override { return GridKind::analytic; }
+  std::string describe() const override { return "exact rotation"; }
+};
+
+double max_radius_error(const Field& f, double step, double radius, int turns) {
+  TraceParams p;
+  p.step = step;
+  p.max_steps = int(std::ceil(turns * 2 * std::numbers::pi * radius / step));
+  CurveSet c;
+  trace_rk4(f, {0.5 + radius, 0.5, 0.5}, p, c);
+  double worst = 0;
+  for (const Point3& q : c.positions) worst = std::max(worst, std::fabs(std::hypot(q.x - 0.5, q.y - 0.5) - radius));
+  return worst;
+}
+
+TEST(Rk4, RotationStaysOnCircle) {
+  // Bound: RK4's local error on a circle of radius R is O(h^5 / R^4); ten turns at
+  // h = 0.01 on R = 0.3 measured 1.3e-9, asserted below 1e-7.
+  ExactRotation f;
+  EXPECT_LT(max_radius_error(f, 0.01, 0.3, 10), 1e-7);
+  // On the float grid the interpolant is exact for this linear field up to float
+  // rounding of the nodes (1e-7 relative): the bound is that rounding.
+  UniformGrid g = make_builtin_field("rotation", {{"res", "33"}});
+  EXPECT_LT(max_radius_error(g, 0.01, 0.3, 10), 2e-6);
+}
+
+TEST(Rk4, FourthOrderConvergence) {
+  ExactRotation f;
+  double e1 = max_radius_error(f, 0.08, 0.3, 1), e2 = max_radius_error(f, 0.04, 0.3, 1);
+  double order = std::log2(e1 / e2);
+  // Global error of a fourth-order method falls as h^4: halving h divides it by 16.
+  EXPECT_GT(order, 3.5);
+  EXPECT_LT(order, 5.5);
+}
+
+TEST(Rk4, TerminationReasons) {
+  UniformGrid g = make_builtin_field("rotation", {{"res", "17"}});
+  TraceParams p;
+  p.step = 0.01;
+  p.max_steps = 50;
+  CurveSet c;
+  trace_rk4(g, {0.8, 0.5, 0.5}, p, c);  // circles forever: max_steps
+  trace_rk4(g, {0.5, 0.5, 0.5}, p, c);  // on the axis: zero speed
+  trace_rk4(g, {1.5, 0.5, 0.5}, p, c);  // seed outside
+  p.max_steps = 100000;
+  p.max_length = 0.25;
+  trace_rk4(g, {0.7, 0.5, 0.5}, p, c);  // max_length
+  ASSERT_EQ(c.curves(), 4u);
+  EXPECT_EQ(c.termination[0], Termination::max_steps);
+  EXPECT_EQ(c.end(0) - c.begin(0), 51u);
+  EXPECT_EQ(c.termination[1], Termination::low_speed);
+  EXPECT_EQ(c.termination[2], Termination::seed_outside);
+  EXPECT_EQ(c.end(2) - c.begin(2), 0u);
+  EXPECT_EQ(c.termination[3], Termination::max_length);
+  EXPECT_NEAR(c.arc_length[c.end(3) - 1], 0.25, 1e-9);
+}
+
+TEST(Rk4, LeavesDomainClippedAtBoundary) {
+  // A uniform flow along +x leaves through the face x = 1.
+  UniformGrid g({3, 3, 3}, {0, 0, 0}, {0.5, 0.5, 0.5});
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) g.set_node(i, j, k, {1, 0, 0});
+  TraceParams p;
+  p.step = 0.07;
+  CurveSet c;
+  trace_rk4(g, {0.1, 0.3, 0.6}, p, c);
+  EXPECT_EQ(c.termination[0], Termination::left_domain);
+  const Point3 last = c.positions[c.end(0) - 1];
+  EXPECT_NEAR(last.x, 1.0, 1e-12);
+  EXPECT_NEAR(last.y, 0.3, 1e-12);
+  EXPECT_NEAR(c.arc_length[c.end(0) - 1], 0.9, 1e-12);
+}
+
+TEST(Rk4, SameCurvesInParallel) {
+  UniformGrid g = make_builtin_field("tornado", {{"res", "32"}});
+  auto seeds = seed_random_box(g.bounds(), 64, 42);
+  TraceParams p;
+  p.step = 0.005;
+  CurveSet a = trace_rk4_all(g, seeds, p);
+  CurveSet b;
+  for (const auto& s : seeds) trace_rk4(g, s, p, b);
+  ASSERT_EQ(a.offsets, b.offsets);
+  for (std::size_t i = 0; i < a.points(); ++i) {
+    ASSERT_EQ(a.positions[i].x, b.positions[i].x);
+    ASSERT_EQ(a.positions[i].z, b.positions[i].z);
+  }
+}
+
+}  // namespace
+}  // namespace flowscene
