@@ -1,7 +1,7 @@
 // Streamline throughput: RK4 steps per second on the 256^3 tornado with 10,000
 // seeds, the streamline-engine issue's speed target (>= 15 M steps/s on 2 cores).
 #include "field/builtin_fields.h"
-#include "trace/rk4.h"
+#include "trace/streamlines.h"
 #include "trace/seeding.h"
 
 #include <benchmark/benchmark.h>
@@ -23,7 +23,7 @@ void BM_Rk4Tornado256(benchmark::State& state) {
   long long steps = 0;
   for (auto _ : state) {
     TraceStats stats;
-    CurveSet c = trace_rk4_all(g, seeds, p, &stats);
+    CurveSet c = trace_streamlines(g, seeds, p, &stats);
     benchmark::DoNotOptimize(c.positions.data());
     steps += stats.steps;
   }

@@ -8,8 +8,7 @@
 #include "render/raycaster.h"
 #include "render_pipeline.h"
 #include "scene/scene_spec.h"
-#include "trace/rk4.h"
-#include "trace/seeding.h"
+#include "trace_command.h"
 #include "util/errors.h"
 #include "util/parse_number.h"
 #include "util/write_file.h"
@@ -54,78 +53,6 @@ RenderRequest make_request(const RenderArgs& a) {
 }
 
 
-// `flowscene trace`: streamlines of a field to CSV, with a JSON report.
-int run_trace(const std::string& field_text, const std::string& random, const std::string& rake, double step,
-              int max_steps, double max_length, double min_speed, const std::string& out, const std::string& report) {
-  auto field = load_field(parse_field_spec(field_text));
-  std::vector<Point3> seeds;
-  if (!rake.empty()) {
-    // X0,Y0,Z0:X1,Y1,Z1:N
-    std::vector<std::string> parts;
-    std::stringstream ss(rake);
-    for (std::string p; std::getline(ss, p, ':');) parts.push_back(p);
-    if (parts.size() != 3) throw UsageError("--rake: expected X0,Y0,Z0:X1,Y1,Z1:N, got '" + rake + "'");
-    auto point = [&](const std::string& s) {
-      std::vector<double> v;
-      std::stringstream ps(s);
-      for (std::string c; std::getline(ps, c, ',');) v.push_back(parse_double(c, "--rake coordinate"));
-      if (v.size() != 3) throw UsageError("--rake: a point needs 3 coordinates, got '" + s + "'");
-      return Point3{v[0], v[1], v[2]};
-    };
-    double n = parse_double(parts[2], "--rake count");
-    if (n < 1 || n > 1e7 || n != std::floor(n)) throw UsageError("--rake: count must be a whole number in 1..1e7");
-    seeds = seed_rake(point(parts[0]), point(parts[1]), int(n));
-  } else {
-    std::string count_text = random.empty() ? "16" : random, seed_text = "1";
-    if (auto c = count_text.find(':'); c != std::string::npos)
-      seed_text = count_text.substr(c + 1), count_text = count_text.substr(0, c);
-    double n = parse_double(count_text, "--random count"), s = parse_double(seed_text, "--random seed");
-    if (n < 1 || n > 1e7 || n != std::floor(n)) throw UsageError("--random: count must be a whole number in 1..1e7");
-    seeds = seed_random_box(field->bounds(), int(n), std::uint64_t(s));
-  }
-  TraceParams params;
-  params.step = step;
-  params.max_steps = max_steps;
-  params.max_length = max_length;
-  params.min_speed = min_speed;
-  if (!(step > 0)) throw UsageError("--step must be positive");
-
-  auto t0 = std::chrono::steady_clock::now();
-  TraceStats stats;
-  ProgressCallback progress = terminal_progress();
-  CurveSet curves = trace_rk4_all(*field, seeds, params, &stats, progress);
-  finish_progress_line();
-  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  std::ostringstream csv;
-  csv << "curve,x,y,z,arclength,speed\n";
-  char line[256];
-  for (std::size_t c = 0; c < curves.curves(); ++c)
-    for (std::size_t i = curves.begin(c); i < curves.end(c); ++i) {
-      const Point3& p = curves.positions[i];
-      std::snprintf(line, sizeof line, "%zu,%.9g,%.9g,%.9g,%.9g,%.9g\n", c, p.x, p.y, p.z, curves.arc_length[i],
-                    curves.speed[i]);
-      csv << line;
-    }
-  write_file_atomic(out, csv.str());
-  if (!report.empty()) {
-    nlohmann::ordered_json r;
-    r["curves"] = curves.curves();
-    r["points"] = curves.points();
-    r["steps"] = stats.steps;
-    r["rejected_steps"] = 0;
-    r["evaluations"] = stats.evaluations;
-    r["seconds"] = seconds;
-    r["threads"] = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
-    nlohmann::ordered_json term;
-    for (int t = 0; t < termination_count; ++t) term[to_string(Termination(t))] = 0;
-    for (auto t : curves.termination) term[to_string(t)] = term[to_string(t)].get<int>() + 1;
-    r["termination"] = term;
-    write_file_atomic(report, r.dump(2) + "\n");
-  }
-  return 0;
-}
-
 int run(int argc, char** argv) {
   CLI::App app{"flowscene: 3D vector fields to publishable figures"};
   app.require_subcommand(1);
@@ -162,19 +89,8 @@ int run(int argc, char** argv) {
   compare->add_option("B", cmp_b, "Second image")->required();
   compare->add_flag("--json", cmp_json, "Print JSON");
 
-  std::string trace_field, trace_random, trace_rake, trace_out, trace_report;
-  double trace_step = 0.01, trace_max_length = 1e30, trace_min_speed = 1e-8;
-  int trace_max_steps = 2000;
-  auto* trace = app.add_subcommand("trace", "Trace streamlines (RK4) and write them as CSV");
-  trace->add_option("FIELD", trace_field, "Field spec")->required();
-  trace->add_option("--random", trace_random, "N[:SEED] seeds uniformly in the domain");
-  trace->add_option("--rake", trace_rake, "X0,Y0,Z0:X1,Y1,Z1:N seeds along a line");
-  trace->add_option("--step", trace_step, "RK4 step, world units of arc length")->capture_default_str();
-  trace->add_option("--max-steps", trace_max_steps, "Steps per curve")->capture_default_str();
-  trace->add_option("--max-length", trace_max_length, "Arc length per curve, world units");
-  trace->add_option("--min-speed", trace_min_speed, "Speed below which a curve stops")->capture_default_str();
-  trace->add_option("--out", trace_out, "Output .csv (columns curve,x,y,z,arclength,speed)")->required();
-  trace->add_option("--report", trace_report, "Report .json");
+  TraceArgs trace_args;
+  auto* trace = add_trace_command(app, trace_args);
 
   std::string ref_manifest, ref_out, ref_size;
   double ref_step = 0;
@@ -241,9 +157,7 @@ int run(int argc, char** argv) {
     }
     return 0;
   }
-  if (*trace)
-    return run_trace(trace_field, trace_random, trace_rake, trace_step, trace_max_steps, trace_max_length,
-                     trace_min_speed, trace_out, trace_report);
+  if (*trace) return run_trace(trace_args);
   if (*reference) {
     ReferenceOptions options;
     if (!ref_size.empty()) parse_size(ref_size, options.width, options.height);

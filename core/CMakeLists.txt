@@ -2,11 +2,14 @@
 add_library(flowscene_core
   util/write_file.cpp
   field/uniform_grid.cpp
+  field/rectilinear_grid.cpp
   field/builtin_fields.cpp
   field/field_spec.cpp
   trace/curve_set.cpp
   trace/seeding.cpp
-  trace/rk4.cpp
+  trace/dopri5.cpp
+  trace/streamlines.cpp
+  trace/evenly_spaced.cpp
   shape/colormap.cpp
   volume/speed_density.cpp
   scene/manifest.cpp

@@ -9,6 +9,7 @@ add_library(flowscene_exporters
   export_scene.cpp
   povray_writer.cpp
   vdb_writer.cpp
+  curve_writers.cpp
 )
 add_library(flowscene::exporters ALIAS flowscene_exporters)
 target_include_directories(flowscene_exporters

@@ -9,6 +9,7 @@
 
 #include "util/vec3.h"
 
+#include <cmath>
 #include <string>
 
 namespace flowscene {
@@ -40,10 +41,32 @@ class Field {
   // cell units. For a uniform grid it is the smallest spacing.
   virtual double cell_size(Point3 p) const = 0;
 
+  // The grid cell holding p, as a world box; a point on a face belongs to the cell
+  // that `dir` points into. Cell-face stepping (seed 000) walks these. Fields
+  // without cells answer with a cube of cell_size(p) on a lattice from bounds().min.
+  virtual Bounds3 cell_at(Point3 p, Vec3 dir) const;
+
   virtual GridKind kind() const = 0;
 
   // One line for `flowscene info` and reports, e.g. "uniform 96x96x96 over [0,1]^3".
   virtual std::string describe() const = 0;
 };
+
+inline Bounds3 Field::cell_at(Point3 p, Vec3 dir) const {
+  const double h = cell_size(p);
+  const Point3 o = bounds().min;
+  Point3 lo, hi;
+  double l[3], u[3];
+  for (int a = 0; a < 3; ++a) {
+    double t = (p[a] - o[a]) / h;
+    double i = std::floor(t);
+    if (t == i && dir[a] < 0) i -= 1;  // on a face, moving down: the lower cell
+    l[a] = o[a] + i * h;
+    u[a] = l[a] + h;
+  }
+  lo = {l[0], l[1], l[2]};
+  hi = {u[0], u[1], u[2]};
+  return {lo, hi};
+}
 
 }  // namespace flowscene

@@ -25,6 +25,25 @@ double UniformGrid::cell_size(Point3) const {
   return std::min({spacing_.x, spacing_.y, spacing_.z});
 }
 
+Bounds3 UniformGrid::cell_at(Point3 p, Vec3 dir) const {
+  const int n[3] = {dims_.nx, dims_.ny, dims_.nz};
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    const double h = spacing_[a], o = origin_[a];
+    if (n[a] == 1) {  // a one-node axis: the cell is the plane itself
+      lo[a] = hi[a] = o;
+      continue;
+    }
+    double t = (p[a] - o) / h;
+    double i = std::floor(t);
+    if (t == i && dir[a] < 0) i -= 1;
+    i = std::clamp(i, 0.0, double(n[a] - 2));
+    lo[a] = o + i * h;
+    hi[a] = o + (i + 1) * h;
+  }
+  return {{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}};
+}
+
 std::string UniformGrid::describe() const {
   std::ostringstream s;
   Bounds3 b = bounds();

@@ -28,6 +28,7 @@ class UniformGrid final : public Field {
   Sample sample(Point3 p) const override;
   Bounds3 bounds() const override;
   double cell_size(Point3 p) const override;
+  Bounds3 cell_at(Point3 p, Vec3 dir) const override;
   GridKind kind() const override { return GridKind::uniform; }
   std::string describe() const override;
 

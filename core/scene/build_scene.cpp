@@ -43,7 +43,7 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
                             [&](const auto& s) { return s.name == tube.streamlines; });
     BuiltTubes built;
     built.name = set->name;
-    built.curves = trace_rk4_all(*field, make_seeds(set->seeding), set->trace, &built.stats, progress);
+    built.curves = trace_streamlines(*field, make_seeds(set->seeding), set->trace, &built.stats, progress);
     const CurveSet& c = built.curves;
     built.radius.assign(c.points(), float(tube.radius));
     double max_speed = 0;

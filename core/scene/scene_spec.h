@@ -8,7 +8,7 @@
 #pragma once
 
 #include "scene/manifest.h"
-#include "trace/rk4.h"
+#include "trace/streamlines.h"
 
 #include <filesystem>
 #include <map>

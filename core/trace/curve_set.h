@@ -16,31 +16,41 @@
 
 namespace flowscene {
 
-// Why a streamline ended. Every curve ends for one recorded reason.
+// Why a streamline ended. Every curve end has one recorded reason.
 enum class Termination : std::uint8_t {
-  left_domain,  // the last segment is clipped at the domain boundary
-  low_speed,    // speed fell below min_speed (critical point or stagnation)
+  left_domain,     // the last segment is clipped exactly at the domain boundary
+  low_speed,       // speed fell below min_speed (critical point or stagnation)
   max_steps,
   max_length,
-  invalid_value,  // the field returned NaN or Inf
-  seed_outside,   // the seed itself was outside the domain
+  closed_loop,     // the curve came back onto itself; one closed loop is kept
+  too_close,       // evenly spaced placement: within d_test of another line
+  step_underflow,  // adaptive step fell below min_step
+  stiff,           // Hairer's stiffness test fired (dopri5)
+  invalid_value,   // the field returned NaN or Inf
+  seed_outside,    // the seed itself was outside the domain (empty curve)
+  seed,            // not an end of tracing: the curve starts at its seed (forward-only traces)
 };
 const char* to_string(Termination t);
-inline constexpr int termination_count = 6;
+inline constexpr int termination_count = 11;
 
 struct CurveSet {
   std::vector<std::uint32_t> offsets{0};  // size curves()+1
   std::vector<Point3> positions;           // world units
   std::vector<double> arc_length;          // world units from the seed (signed backward)
   std::vector<double> speed;               // |v| at each point, field units
+  std::vector<double> time;                // integration time from the seed (signed backward)
 
   std::vector<Point3> seeds;               // per curve
-  std::vector<Termination> termination;    // per curve
+  std::vector<Termination> termination;        // per curve: why its last point is last
+  std::vector<Termination> termination_start;  // per curve: why its first point is first (seed if not traced back)
 
   std::size_t curves() const { return offsets.size() - 1; }
   std::size_t points() const { return positions.size(); }
   std::size_t begin(std::size_t c) const { return offsets[c]; }
   std::size_t end(std::size_t c) const { return offsets[c + 1]; }
+
+  // Appends curve c of `other` (points and per-curve attributes).
+  void append_curve(const CurveSet& other, std::size_t c);
 };
 
 }  // namespace flowscene

@@ -1,5 +1,12 @@
 #include "trace/seeding.h"
 
+#include "util/errors.h"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
 namespace flowscene {
 
 namespace {
@@ -31,6 +38,45 @@ std::vector<Point3> seed_rake(Point3 a, Point3 b, int count) {
     double t = count > 1 ? double(n) / (count - 1) : 0.5;
     seeds.push_back(a + (b - a) * t);
   }
+  return seeds;
+}
+
+std::vector<Point3> seed_grid(const Bounds3& box, int nx, int ny, int nz) {
+  std::vector<Point3> seeds;
+  const Vec3 e = box.extent();
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        seeds.push_back(box.min + Vec3{e.x * (i + 0.5) / nx, e.y * (j + 0.5) / ny, e.z * (k + 0.5) / nz});
+  return seeds;
+}
+
+std::vector<Point3> read_seeds_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, "", "cannot open seed file");
+  std::vector<Point3> seeds;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    bool numeric = true;
+    for (std::string cell; std::getline(ss, cell, ',');) {
+      std::size_t b = cell.find_first_not_of(" \t"), e = cell.find_last_not_of(" \t");
+      cell = b == std::string::npos ? "" : cell.substr(b, e - b + 1);
+      double x = 0;
+      auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), x);
+      if (cell.empty() || ec != std::errc() || ptr != cell.data() + cell.size() || !std::isfinite(x)) numeric = false;
+      v.push_back(x);
+    }
+    if (!numeric && seeds.empty() && number == 1) continue;  // a header line
+    if (!numeric || v.size() != 3)
+      throw InputError(path, "line " + std::to_string(number), "expected three numbers x,y,z, got '" + line + "'");
+    seeds.push_back({v[0], v[1], v[2]});
+    if (seeds.size() > 100'000'000) throw InputError(path, "line " + std::to_string(number), "more than 1e8 seeds");
+  }
+  if (seeds.empty()) throw InputError(path, "", "no seeds");
   return seeds;
 }
 

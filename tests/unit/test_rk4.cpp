@@ -1,8 +1,8 @@
 // Fixed-step RK4 streamlines: accuracy on circles, order of convergence,
 // termination reasons and determinism.
 #include "field/builtin_fields.h"
-#include "trace/rk4.h"
 #include "trace/seeding.h"
+#include "trace/streamlines.h"
 
 #include <gtest/gtest.h>
 
@@ -30,8 +30,9 @@ double max_radius_error(const Field& f, double step, double radius, int turns) {
   TraceParams p;
   p.step = step;
   p.max_steps = int(std::ceil(turns * 2 * std::numbers::pi * radius / step));
+  p.detect_loops = false;  // measure the integrator over many turns
   CurveSet c;
-  trace_rk4(f, {0.5 + radius, 0.5, 0.5}, p, c);
+  trace_streamline(f, {0.5 + radius, 0.5, 0.5}, p, c);
   double worst = 0;
   for (const Point3& q : c.positions) worst = std::max(worst, std::fabs(std::hypot(q.x - 0.5, q.y - 0.5) - radius));
   return worst;
@@ -63,12 +64,12 @@ TEST(Rk4, TerminationReasons) {
   p.step = 0.01;
   p.max_steps = 50;
   CurveSet c;
-  trace_rk4(g, {0.8, 0.5, 0.5}, p, c);  // circles forever: max_steps
-  trace_rk4(g, {0.5, 0.5, 0.5}, p, c);  // on the axis: zero speed
-  trace_rk4(g, {1.5, 0.5, 0.5}, p, c);  // seed outside
+  trace_streamline(g, {0.8, 0.5, 0.5}, p, c);  // circles forever: max_steps
+  trace_streamline(g, {0.5, 0.5, 0.5}, p, c);  // on the axis: zero speed
+  trace_streamline(g, {1.5, 0.5, 0.5}, p, c);  // seed outside
   p.max_steps = 100000;
   p.max_length = 0.25;
-  trace_rk4(g, {0.7, 0.5, 0.5}, p, c);  // max_length
+  trace_streamline(g, {0.7, 0.5, 0.5}, p, c);  // max_length
   ASSERT_EQ(c.curves(), 4u);
   EXPECT_EQ(c.termination[0], Termination::max_steps);
   EXPECT_EQ(c.end(0) - c.begin(0), 51u);
@@ -88,7 +89,7 @@ TEST(Rk4, LeavesDomainClippedAtBoundary) {
   TraceParams p;
   p.step = 0.07;
   CurveSet c;
-  trace_rk4(g, {0.1, 0.3, 0.6}, p, c);
+  trace_streamline(g, {0.1, 0.3, 0.6}, p, c);
   EXPECT_EQ(c.termination[0], Termination::left_domain);
   const Point3 last = c.positions[c.end(0) - 1];
   EXPECT_NEAR(last.x, 1.0, 1e-12);
@@ -101,9 +102,9 @@ TEST(Rk4, SameCurvesInParallel) {
   auto seeds = seed_random_box(g.bounds(), 64, 42);
   TraceParams p;
   p.step = 0.005;
-  CurveSet a = trace_rk4_all(g, seeds, p);
+  CurveSet a = trace_streamlines(g, seeds, p);
   CurveSet b;
-  for (const auto& s : seeds) trace_rk4(g, s, p, b);
+  for (const auto& s : seeds) trace_streamline(g, s, p, b);
   ASSERT_EQ(a.offsets, b.offsets);
   for (std::size_t i = 0; i < a.points(); ++i) {
     ASSERT_EQ(a.positions[i].x, b.positions[i].x);

@@ -1,0 +1,35 @@
+// Streamline tracing: integrates a Field from seeds with the chosen integrator,
+// forward, backward or both, and records why each curve ends.
+//
+// Every curve ends for a recorded Termination: leaving the domain (the last
+// segment clipped exactly at the boundary), low speed, step or length limits, a
+// closed loop (one loop kept), a placement test, step-size underflow, stiffness,
+// or a NaN/Inf field value. max_steps bounds the work, so no input makes tracing
+// loop forever. Backward parts carry negative arc length and time; a curve traced
+// both ways runs from its backward end through the seed to its forward end.
+#pragma once
+
+#include "field/field.h"
+#include "trace/curve_set.h"
+#include "trace/trace_params.h"
+#include "util/progress.h"
+
+#include <functional>
+#include <vector>
+
+namespace flowscene {
+
+// Evenly spaced placement asks, for each new point, whether it is too close to
+// other lines; returning true ends the curve with Termination::too_close.
+using StopPredicate = std::function<bool(Point3)>;
+
+// Traces one streamline from seed and appends it to `out` as a new curve.
+TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& params, CurveSet& out,
+                            const StopPredicate& too_close = {});
+
+// Traces all seeds in parallel (TBB). Curve c comes from seeds[c]; the result is
+// byte-identical for any thread count.
+CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds, const TraceParams& params,
+                           TraceStats* stats = nullptr, const ProgressCallback& progress = {});
+
+}  // namespace flowscene
