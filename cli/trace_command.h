@@ -17,7 +17,7 @@ struct TraceArgs {
   std::string integrator = "rk4", direction = "forward", parametrization = "arclength";
   double step = 0.01, rtol = 1e-6, atol = 1e-9;
   int max_steps = 2000;
-  double max_length = 1e30, min_speed = 1e-12;
+  double max_length = 1e30, min_speed = 0;
   std::string out, report;
   bool error_estimate = false;
 };

@@ -39,61 +39,59 @@ struct Path {
   Termination end = Termination::max_steps;
 };
 
-// Finds where a curve comes back onto itself: each segment is hashed into the
-// cells its box touches; a new point within `tol` of an old, similarly directed
-// segment closes a loop. Seed 001 stops on re-entering a visited cell; this keeps
-// the orbit instead and closes it exactly.
+// Finds where a curve comes back onto itself. Segments are hashed by midpoint on a
+// lattice at least twice as coarse as the longest expected segment, so a segment
+// within `tol` of a point is always in one of the point's 27 neighbouring cells. A
+// new point within `tol` of an old, similarly directed segment closes a loop. Seed
+// 001 stops on re-entering a visited cell; this keeps the orbit and closes it
+// exactly.
 class LoopDetector {
  public:
   explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) {}
 
-  void insert(const std::vector<Point3>& p, std::uint32_t j, double tol) {
-    for_cells(p[j], p[j + 1], tol, [&](std::uint64_t key) { buckets_[key].push_back(j); });
+  void insert(const std::vector<Point3>& p, std::uint32_t j) {
+    buckets_[key(p[j] + (p[j + 1] - p[j]) * 0.5)].push_back(j);
   }
 
   // Is the newest point p.back() within tol of a segment at least `gap` segments
-  // older, heading the same way? On success `closure` is the nearest point on it.
-  bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, double tol, Point3& closure) const {
+  // older, heading the same way? On success `closure` is the nearest point on it
+  // and `segment` its index.
+  bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, double tol, Point3& closure,
+              std::size_t& segment) const {
     const std::size_t n = p.size() - 1;
     if (n < gap + 1) return false;
     const Point3 q = p[n];
     const Vec3 heading = normalize(p[n] - p[n - 1]);
-    bool found = false;
-    for_cells(q, q, tol, [&](std::uint64_t key) {
-      auto it = buckets_.find(key);
-      if (found || it == buckets_.end()) return;
-      for (std::uint32_t j : it->second) {
-        if (j + 1 + gap > n || arc[n] - arc[j + 1] < 20 * tol) continue;
-        Vec3 seg = p[j + 1] - p[j];
-        double len2 = dot(seg, seg);
-        double t = len2 > 0 ? std::clamp(dot(q - p[j], seg) / len2, 0.0, 1.0) : 0.0;
-        Point3 c = p[j] + seg * t;
-        if (distance(c, q) < tol && len2 > 0 && dot(seg, heading) > 0.9 * std::sqrt(len2)) {
-          closure = c;
-          found = true;
-          return;
+    const long cx = cell_index(q.x), cy = cell_index(q.y), cz = cell_index(q.z);
+    for (long dz = -1; dz <= 1; ++dz)
+      for (long dy = -1; dy <= 1; ++dy)
+        for (long dx = -1; dx <= 1; ++dx) {
+          auto it = buckets_.find(pack(cx + dx, cy + dy, cz + dz));
+          if (it == buckets_.end()) continue;
+          for (std::uint32_t j : it->second) {
+            if (j + 1 + gap > n || arc[n] - arc[j + 1] < 20 * tol) continue;
+            Vec3 seg = p[j + 1] - p[j];
+            double len2 = dot(seg, seg);
+            if (!(len2 > 0)) continue;
+            double t = std::clamp(dot(q - p[j], seg) / len2, 0.0, 1.0);
+            Point3 c = p[j] + seg * t;
+            if (distance(c, q) < tol && dot(seg, heading) > 0.9 * std::sqrt(len2)) {
+              closure = c;
+              segment = j;
+              return true;
+            }
+          }
         }
-      }
-    });
-    return found;
+    return false;
   }
 
  private:
   static constexpr std::size_t gap = 8;
-
-  template <typename F>
-  void for_cells(Point3 a, Point3 b, double pad, F&& f) const {
-    long lo[3], hi[3];
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = long(std::floor((std::min(a[k], b[k]) - pad) / cell_));
-      hi[k] = long(std::floor((std::max(a[k], b[k]) + pad) / cell_));
-      if (hi[k] - lo[k] > 64) hi[k] = lo[k] + 64;  // a pathological segment: bound the work
-    }
-    for (long z = lo[2]; z <= hi[2]; ++z)
-      for (long y = lo[1]; y <= hi[1]; ++y)
-        for (long x = lo[0]; x <= hi[0]; ++x)
-          f((std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff));
+  long cell_index(double x) const { return long(std::floor(x / cell_)); }
+  static std::uint64_t pack(long x, long y, long z) {
+    return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
+  std::uint64_t key(Point3 m) const { return pack(cell_index(m.x), cell_index(m.y), cell_index(m.z)); }
 
   double cell_;
   std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> buckets_;
@@ -114,13 +112,14 @@ class DirectionTracer {
     if (k1.status == SampleStatus::outside) return finish(path, Termination::seed_outside);
     if (k1.status == SampleStatus::invalid) return finish(path, Termination::invalid_value);
     cell_ = field_.cell_size(seed);
-    loops_.emplace(cell_);
+    expected_segment_length_ = expected_segment(k1);
+    loops_.emplace(2.0 * std::max(cell_, expected_segment_length_));
     push(path, seed, k1.speed, 0.0);
 
     h_ = params_.step;
     if (params_.integrator == Integrator::dopri5 && !(h_ > 0)) h_ = 0.5 * cell_ * time_scale(k1);
     for (long long n = 0;; ++n) {
-      if (k1.speed < params_.min_speed) return finish(path, Termination::low_speed);
+      if (k1.speed <= params_.min_speed) return finish(path, Termination::low_speed);
       if (n >= params_.max_steps) return finish(path, Termination::max_steps);
       if (path.arc.back() >= params_.max_length) return finish(path, Termination::max_length);
       std::optional<Termination> end;
@@ -131,6 +130,7 @@ class DirectionTracer {
         case Integrator::cellface: end = cellface_step(path, k1); break;
       }
       if (end) return finish(path, *end);
+      if (stalled(path)) return finish(path, classify_stuck(path.points.back()));
     }
   }
 
@@ -182,6 +182,102 @@ class DirectionTracer {
     return params_.parametrization == Parametrization::arc_length ? dparam : distance(a, b);
   }
 
+  // How far one travels along d to cross the cell at p: on stretched grids this is
+  // the spacing that matters for the step, not the smallest spacing of the cell.
+  double cell_length_along(Point3 p, Vec3 d) const {
+    const Vec3 u = normalize(d);
+    const Bounds3 c = field_.cell_at(p, u);
+    double len = 1e300;
+    for (int a = 0; a < 3; ++a) {
+      double extent = c.max[a] - c.min[a];
+      if (extent > 0 && std::fabs(u[a]) > 1e-12) len = std::min(len, extent / std::fabs(u[a]));
+    }
+    return len < 1e300 ? len : cell_;
+  }
+
+  // The longest segment a step is expected to make, world units.
+  double expected_segment(const Derivative& k1) const {
+    const double speed_factor = params_.parametrization == Parametrization::time ? k1.speed : 1.0;
+    switch (params_.integrator) {
+      case Integrator::dopri5: return params_.output_spacing > 0 ? params_.output_spacing : cell_;
+      case Integrator::cellface: return 1.8 * cell_;
+      default: return params_.step * speed_factor;
+    }
+  }
+
+  // A curve that has gone nowhere over its last 16 steps is stuck (classify_stuck
+  // says why). In arc length the speed never reaches zero at a critical point, so
+  // speed alone would not stop it.
+  static bool stalled(const Path& path) {
+    const std::size_t n = path.points.size();
+    if (n < 17) return false;
+    const double travelled = path.arc[n - 1] - path.arc[n - 17];
+    return travelled > 0 && distance(path.points[n - 1], path.points[n - 17]) < 0.25 * travelled;
+  }
+
+  // Stuck at p: near a critical point, or on a field too stiff for the step? One
+  // Newton step on v = 0 with the Jacobian from central differences, (J^T J + eps)
+  // x = J^T v (least squares, so planar fields with a zero row work), estimates the
+  // distance to the nearest zero: within a few steps it is a critical point (a
+  // sink, a saddle's stable manifold); farther, the field is stiff for this step.
+  Termination classify_stuck(Point3 p) {
+    const double delta = 0.01 * cell_;
+    Vec3 cols[3];
+    const Vec3 unit[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    Sample s0 = field_.sample(p);
+    ++stats_.evaluations;
+    if (s0.status != SampleStatus::ok) return Termination::low_speed;
+    for (int a = 0; a < 3; ++a) {
+      Sample plus = field_.sample(p + unit[a] * delta), minus = field_.sample(p - unit[a] * delta);
+      stats_.evaluations += 2;
+      Point3 lo = minus.status == SampleStatus::ok ? p - unit[a] * delta : p;
+      Point3 hi = plus.status == SampleStatus::ok ? p + unit[a] * delta : p;
+      Vec3 vlo = minus.status == SampleStatus::ok ? minus.v : s0.v, vhi = plus.status == SampleStatus::ok ? plus.v : s0.v;
+      double span = distance(lo, hi);
+      cols[a] = span > 0 ? (vhi - vlo) / span : Vec3{};
+    }
+    // Normal equations of J x = v, J's columns cols[0..2].
+    double m[3][3], r[3];
+    double trace = 0;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) m[i][j] = dot(cols[i], cols[j]);
+      r[i] = dot(cols[i], s0.v);
+      trace += m[i][i];
+    }
+    if (!(trace > 0)) return Termination::low_speed;  // a locally constant field that does not move us
+    for (int i = 0; i < 3; ++i) m[i][i] += 1e-12 * trace;
+    // Cholesky solve of the symmetric positive definite 3x3 system.
+    double l[3][3] = {};
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j <= i; ++j) {
+        double sum = m[i][j];
+        for (int k = 0; k < j; ++k) sum -= l[i][k] * l[j][k];
+        l[i][j] = i == j ? std::sqrt(std::max(sum, 1e-300)) : sum / l[j][j];
+      }
+    double y[3], x[3];
+    for (int i = 0; i < 3; ++i) {
+      double sum = r[i];
+      for (int k = 0; k < i; ++k) sum -= l[i][k] * y[k];
+      y[i] = sum / l[i][i];
+    }
+    for (int i = 2; i >= 0; --i) {
+      double sum = y[i];
+      for (int k = i + 1; k < 3; ++k) sum -= l[k][i] * x[k];
+      x[i] = sum / l[i][i];
+    }
+    const double to_zero = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+    const double step = std::max(expected_segment_length_, cell_);
+    return to_zero < 4.0 * step ? Termination::low_speed : Termination::stiff;
+  }
+
+  // In arc-length parametrization a step never overshoots max_length: the last
+  // step is shortened to end on it exactly (time parametrization clips linearly).
+  double capped_step(const Path& path, double h) const {
+    if (params_.parametrization != Parametrization::arc_length) return h;
+    const double remaining = params_.max_length - path.arc.back();
+    return remaining > 0 ? std::min(h, remaining) : h;
+  }
+
   // Adds a point after a step, applying max_length, placement and loop tests.
   std::optional<Termination> add_point(Path& path, Point3 q, double speed, double dparam) {
     const Point3 last = path.points.back();
@@ -197,12 +293,18 @@ class DirectionTracer {
       const double step = distance(last, q);
       const double tol = 0.01 * cell_ + 0.1 * step;
       Point3 closure;
-      if (loops_->closes(path.points, path.arc, tol, closure)) {
+      std::size_t segment = 0;
+      // A "loop" of fewer than 16 steps is a curve stuck at a critical point or on
+      // a stiff field, not an orbit: the stall test names those.
+      if (loops_->closes(path.points, path.arc, tol, closure, segment) &&
+          path.arc.back() - path.arc[segment] >= 16 * ds) {
+        // Back on the seed's own segment: close exactly at the seed, one full turn.
+        if (segment == 0) closure = path.points.front();
         path.points.pop_back(), path.arc.pop_back(), path.speed.pop_back(), path.time.pop_back();
         push(path, closure, speed, step > 0 ? dparam * distance(last, closure) / step : 0.0);
         return Termination::closed_loop;
       }
-      loops_->insert(path.points, std::uint32_t(path.points.size() - 2), tol);
+      loops_->insert(path.points, std::uint32_t(path.points.size() - 2));
     }
     return std::nullopt;
   }
@@ -236,7 +338,7 @@ class DirectionTracer {
   // Euler (seed 001: x += h v/|v|) or classic RK4 (seed 003), fixed step h.
   std::optional<Termination> fixed_step(Path& path, Derivative& k1, bool rk4) {
     const Point3 p = path.points.back();
-    const double h = h_;
+    const double h = capped_step(path, h_);
     Vec3 dir = k1.d;
     if (rk4) {
       Derivative k2 = rhs(p + k1.d * (0.5 * h));
@@ -246,6 +348,15 @@ class DirectionTracer {
       if (worst == SampleStatus::invalid) return Termination::invalid_value;
       if (worst == SampleStatus::outside) return leave(path, k1, h * length(k1.d));
       dir = (k1.d + 2.0 * k2.d + 2.0 * k3.d + k4.d) / 6.0;
+      // In arc length the stages are unit vectors; when their average is short they
+      // disagree: the step is too long for how fast the field turns here. 15 such
+      // steps in a row end the curve (it would otherwise crawl at a fraction of h a
+      // step): at a critical point, or stiff.
+      if (params_.parametrization == Parametrization::arc_length && length(dir) < 0.5) {
+        if (++disagreeing_steps_ >= 15) return classify_stuck(p);
+      } else {
+        disagreeing_steps_ = 0;
+      }
     }
     const Point3 next = p + dir * h;
     Derivative kn = rhs(next);
@@ -298,7 +409,7 @@ class DirectionTracer {
   std::optional<Termination> dopri5_step(Path& path, Derivative& k1) {
     const Point3 p = path.points.back();
     const double scale = time_scale(k1);
-    const double h_max = params_.max_step > 0 ? params_.max_step : 4.0 * cell_ * scale;
+    const double h_max = params_.max_step > 0 ? params_.max_step : 4.0 * cell_length_along(p, k1.d) * scale;
     const double h_min = params_.min_step > 0 ? params_.min_step : 1e-12 * diagonal_ * scale;
     const double clip_below = 0.05 * cell_ * scale;  // near the boundary, shrink to this then clip
     const double spacing = params_.output_spacing > 0 ? params_.output_spacing : cell_;
@@ -307,6 +418,7 @@ class DirectionTracer {
     h_ = std::min(h_, h_max);
     for (int attempt = 0; attempt < 200; ++attempt) {
       if (h_ < h_min) return Termination::step_underflow;
+      h_ = capped_step(path, h_);
       Dopri5Attempt a = dopri5_attempt(f, p, k1, h_, params_.rtol, params_.atol);
       if (a.status == SampleStatus::invalid) return Termination::invalid_value;
       if (a.status == SampleStatus::outside) {
@@ -352,6 +464,8 @@ class DirectionTracer {
   const StopPredicate& too_close_;
   double diagonal_ = 1, cell_ = 1, h_ = 0;
   std::optional<LoopDetector> loops_;
+  int disagreeing_steps_ = 0;
+  double expected_segment_length_ = 0;
   StiffnessDetector stiffness_;
 };
 

@@ -40,7 +40,10 @@ struct TraceParams {
 
   int max_steps = 2000;      // accepted steps per direction
   double max_length = 1e30;  // world units of arc length per direction
-  double min_speed = 1e-12;  // field units; below it the curve ends with low_speed
+  // Field units; at or below it the curve ends with low_speed. 0 stops only at exact
+  // zeros: geometric streamlines do not depend on magnitude (fields of 1e-30 trace
+  // like fields of 1), and critical points are caught by the stall test.
+  double min_speed = 0;
 
   bool detect_loops = true;  // end a curve that closes on itself, keeping one loop
 };
