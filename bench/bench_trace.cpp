@@ -20,6 +20,7 @@ void BM_Rk4Tornado256(benchmark::State& state) {
   TraceParams p;
   p.step = 0.5 / 255;  // half a cell
   p.max_steps = 200;
+  p.detect_loops = state.range(1) != 0;
   long long steps = 0;
   for (auto _ : state) {
     TraceStats stats;
@@ -29,7 +30,8 @@ void BM_Rk4Tornado256(benchmark::State& state) {
   }
   state.counters["steps_per_second"] = benchmark::Counter(double(steps), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Rk4Tornado256)->Arg(10000)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: seeds, loop detection (1 = on, the default).
+BENCHMARK(BM_Rk4Tornado256)->Args({10000, 1})->Args({10000, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace flowscene

@@ -2,12 +2,14 @@
 // its options here and calls the library; only this file maps exceptions to exit
 // codes: 0 success, 1 failure at run time, 2 bad usage.
 #include "field/field_spec.h"
+#include "io/field_io.h"
 #include "progress_bar.h"
 #include "render/compare.h"
 #include "render/image.h"
 #include "render/raycaster.h"
 #include "render_pipeline.h"
 #include "scene/scene_spec.h"
+#include "accuracy_command.h"
 #include "trace_command.h"
 #include "util/errors.h"
 #include "util/parse_number.h"
@@ -100,9 +102,20 @@ int run(int argc, char** argv) {
   reference->add_option("--size", ref_size, "Image size WxH (default: the manifest's)");
   reference->add_option("--step", ref_step, "Volume ray-march step in voxels (default: the manifest's)");
 
+  std::string accuracy_out = "flowscene-accuracy";
+  int accuracy_seeds = 256;
+  auto* accuracy = app.add_subcommand("accuracy", "Error against run time: every integrator on fields with known answers");
+  accuracy->add_option("--out", accuracy_out, "Folder for accuracy.json and accuracy.svg")->capture_default_str();
+  accuracy->add_option("--seeds", accuracy_seeds, "Curves per field")->capture_default_str();
+
   std::string info_field;
   auto* info = app.add_subcommand("info", "Describe a field");
   info->add_option("FIELD", info_field, "Field spec")->required();
+
+  std::string convert_field, convert_out;
+  auto* convert = app.add_subcommand("convert", "Write FIELD to a file: .vti, .vtr, .vtk, .vdb or .raw (+ .raw.json)");
+  convert->add_option("FIELD", convert_field, "Field spec: a built-in or a file")->required();
+  convert->add_option("OUT", convert_out, "Output file; the extension picks the format")->required();
 
   try {
     app.parse(argc, argv);
@@ -158,6 +171,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (*trace) return run_trace(trace_args);
+  if (*accuracy) return run_accuracy(accuracy_out, accuracy_seeds);
   if (*reference) {
     ReferenceOptions options;
     if (!ref_size.empty()) parse_size(ref_size, options.width, options.height);
@@ -170,8 +184,18 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (*info) {
-    auto field = load_field(parse_field_spec(info_field));
+    FieldSpec spec = parse_field_spec(info_field);
+    if (!spec.builtin) {
+      std::cout << describe_field_file(spec.name, spec.options);
+      return 0;
+    }
+    auto field = load_field(spec);
     std::cout << field->describe() << "\n";
+    return 0;
+  }
+  if (*convert) {
+    auto field = load_field(parse_field_spec(convert_field));
+    write_field_file(*field, convert_out);
     return 0;
   }
   return 2;

@@ -1,15 +1,26 @@
 # flowscene::core — fields, tracing, shapes, volumes, scenes and the reference renderer.
-add_library(flowscene_core
+find_package(ZLIB REQUIRED)  # VTK XML's vtkZLibDataCompressor blocks (io/vtk_xml_reader.cpp)
+add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS on for everyone
   util/write_file.cpp
   field/uniform_grid.cpp
   field/rectilinear_grid.cpp
   field/builtin_fields.cpp
   field/field_spec.cpp
+  io/field_io.cpp
+  io/field_writers.cpp
+  io/reader_support.cpp
+  io/base64.cpp
+  io/text_grid_reader.cpp
+  io/vtk_legacy_reader.cpp
+  io/vtk_xml_reader.cpp
+  io/raw_sidecar_reader.cpp
+  io/vdb_field_reader.cpp
   trace/curve_set.cpp
   trace/seeding.cpp
   trace/dopri5.cpp
   trace/streamlines.cpp
   trace/evenly_spaced.cpp
+  trace/accuracy.cpp
   shape/colormap.cpp
   volume/speed_density.cpp
   scene/manifest.cpp
@@ -23,4 +34,4 @@ add_library(flowscene::core ALIAS flowscene_core)
 target_include_directories(flowscene_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flowscene_core
   PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE flowscene_warnings embree OpenImageIO::OpenImageIO tomlplusplus::tomlplusplus)
+  PRIVATE flowscene_warnings embree OpenImageIO::OpenImageIO tomlplusplus::tomlplusplus ZLIB::ZLIB)

@@ -5,11 +5,12 @@ file(READ ${PROJECT_SOURCE_DIR}/povray_templates/flowscene.inc FLOWSCENE_POVRAY_
 configure_file(povray_template.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/exporters/povray_template.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/povray_templates/flowscene.inc)
 
-add_library(flowscene_exporters
+add_library(flowscene_exporters STATIC
   export_scene.cpp
   povray_writer.cpp
   vdb_writer.cpp
   curve_writers.cpp
+  svg_plot.cpp
 )
 add_library(flowscene::exporters ALIAS flowscene_exporters)
 target_include_directories(flowscene_exporters

@@ -8,12 +8,23 @@ add_executable(flowscene_unit_tests
   unit/test_uniform_grid.cpp
   unit/test_builtin_fields.cpp
   unit/test_rk4.cpp
+  unit/test_integrators.cpp
   unit/test_scene_and_manifest.cpp
   unit/test_render.cpp
   unit/test_raycaster.cpp
+  unit/test_field_io.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
+# test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.
+find_package(ZLIB REQUIRED)
+target_link_libraries(flowscene_unit_tests PRIVATE ZLIB::ZLIB)
+target_compile_definitions(flowscene_unit_tests PRIVATE FLOWSCENE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(flowscene_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# Stiff and extreme cases for tracing (label stability).
+add_executable(flowscene_stability_tests unit/test_stability.cpp)
+target_link_libraries(flowscene_stability_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
+gtest_discover_tests(flowscene_stability_tests PROPERTIES LABELS stability DISCOVERY_TIMEOUT 60)
 
 # Any Python 3 runs the add-on's pure parsing tests and the report checks (stdlib only).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
@@ -24,7 +35,9 @@ add_test(NAME cli.bad_input
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh ${FLOWSCENE_BIN} ${TEST_WORK}/bad_input)
 add_test(NAME cli.sample_and_trace
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sample_and_trace.sh ${FLOWSCENE_BIN} ${TEST_WORK}/trace ${Python3_EXECUTABLE})
-set_tests_properties(cli.bad_input cli.sample_and_trace PROPERTIES LABELS cli)
+add_test(NAME cli.field_io
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/field_io_cli.sh ${FLOWSCENE_BIN} ${TEST_WORK}/field_io)
+set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo

@@ -1,6 +1,7 @@
 #include "field/field_spec.h"
 
 #include "field/builtin_fields.h"
+#include "io/field_io.h"
 #include "util/errors.h"
 
 #include <filesystem>
@@ -43,7 +44,7 @@ FieldSpec parse_field_spec(const std::string& text) {
 std::unique_ptr<Field> load_field(const FieldSpec& spec) {
   if (spec.builtin) return std::make_unique<UniformGrid>(make_builtin_field(spec.name, spec.options));
   if (!std::filesystem::exists(spec.name)) throw InputError(spec.name, "", "no such file");
-  throw InputError(spec.name, "", "no reader for this file yet (supported now: builtin: fields)");
+  return read_field_file(spec.name, spec.options);
 }
 
 }  // namespace flowscene

@@ -1,7 +1,7 @@
 // Field specs: how users name a field on the command line and in scene files.
 //
 //   builtin:NAME[?key=value&key=value]   e.g. builtin:tornado?res=96&time=0
-//   PATH[?key=value...]                  a file; readers arrive with the readers issue
+//   PATH[?key=value...]                  a file, read by read_field_file (io/field_io.h)
 //
 // parse_field_spec only splits the text; load_field builds the Field.
 #pragma once

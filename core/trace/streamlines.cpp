@@ -1,5 +1,6 @@
 #include "trace/streamlines.h"
 
+#include "field/uniform_grid.h"
 #include "trace/dopri5.h"
 #include "util/errors.h"
 
@@ -10,7 +11,6 @@
 #include <cmath>
 #include <mutex>
 #include <optional>
-#include <unordered_map>
 
 namespace flowscene {
 
@@ -47,10 +47,14 @@ struct Path {
 // exactly.
 class LoopDetector {
  public:
-  explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) {}
+  explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) { slots_.resize(64); }
 
   void insert(const std::vector<Point3>& p, std::uint32_t j) {
-    buckets_[key(p[j] + (p[j + 1] - p[j]) * 0.5)].push_back(j);
+    if (2 * (used_ + 1) > slots_.size()) grow();
+    Slot& slot = find(key(p[j] + (p[j + 1] - p[j]) * 0.5));
+    if (slot.head == 0) ++used_;
+    nodes_.push_back({j, slot.head});
+    slot.head = std::uint32_t(nodes_.size());
   }
 
   // Is the newest point p.back() within tol of a segment at least `gap` segments
@@ -62,13 +66,21 @@ class LoopDetector {
     if (n < gap + 1) return false;
     const Point3 q = p[n];
     const Vec3 heading = normalize(p[n] - p[n - 1]);
-    const long cx = cell_index(q.x), cy = cell_index(q.y), cz = cell_index(q.z);
-    for (long dz = -1; dz <= 1; ++dz)
-      for (long dy = -1; dy <= 1; ++dy)
-        for (long dx = -1; dx <= 1; ++dx) {
-          auto it = buckets_.find(pack(cx + dx, cy + dy, cz + dz));
-          if (it == buckets_.end()) continue;
-          for (std::uint32_t j : it->second) {
+    // The cell is at least twice the longest segment and tol is below half a cell,
+    // so a segment within tol of q has its midpoint within one cell of q on every
+    // axis: in the 2x2x2 block of cells nearest q.
+    long base[3];
+    for (int a = 0; a < 3; ++a) {
+      double u = q[a] / cell_;
+      base[a] = long(std::floor(u)) - (u - std::floor(u) < 0.5 ? 1 : 0);
+    }
+    for (long dz = 0; dz <= 1; ++dz)
+      for (long dy = 0; dy <= 1; ++dy)
+        for (long dx = 0; dx <= 1; ++dx) {
+          const Slot* slot = lookup(pack(base[0] + dx, base[1] + dy, base[2] + dz));
+          if (!slot) continue;
+          for (std::uint32_t node = slot->head; node != 0; node = nodes_[node - 1].next) {
+            const std::uint32_t j = nodes_[node - 1].segment;
             if (j + 1 + gap > n || arc[n] - arc[j + 1] < 20 * tol) continue;
             Vec3 seg = p[j + 1] - p[j];
             double len2 = dot(seg, seg);
@@ -86,28 +98,72 @@ class LoopDetector {
   }
 
  private:
+  // Open addressing (linear probing) from cell key to a chain of segments held in
+  // one vector: no allocation per segment, which a map of vectors would cost.
+  struct Slot {
+    std::uint64_t key = 0;
+    std::uint32_t head = 0;  // 1-based index into nodes_, 0 = empty slot
+  };
+  struct Node {
+    std::uint32_t segment;
+    std::uint32_t next;  // 1-based, 0 = end of chain
+  };
   static constexpr std::size_t gap = 8;
+
   long cell_index(double x) const { return long(std::floor(x / cell_)); }
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
   std::uint64_t key(Point3 m) const { return pack(cell_index(m.x), cell_index(m.y), cell_index(m.z)); }
+  static std::size_t hash(std::uint64_t k) { return std::size_t((k * 0x9E3779B97F4A7C15ull) >> 20); }
+
+  Slot& find(std::uint64_t k) {
+    const std::size_t mask = slots_.size() - 1;
+    for (std::size_t i = hash(k) & mask;; i = (i + 1) & mask)
+      if (slots_[i].head == 0 || slots_[i].key == k) {
+        slots_[i].key = k;
+        return slots_[i];
+      }
+  }
+  const Slot* lookup(std::uint64_t k) const {
+    const std::size_t mask = slots_.size() - 1;
+    for (std::size_t i = hash(k) & mask;; i = (i + 1) & mask) {
+      if (slots_[i].head == 0) return nullptr;
+      if (slots_[i].key == k) return &slots_[i];
+    }
+  }
+  void grow() {
+    std::vector<Slot> old(slots_.size() * 2);
+    old.swap(slots_);
+    for (const Slot& s : old)
+      if (s.head != 0) find(s.key).head = s.head;
+  }
 
   double cell_;
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> buckets_;
+  std::vector<Slot> slots_;
+  std::vector<Node> nodes_;
+  std::size_t used_ = 0;
 };
 
+// One direction of one streamline. FieldT is the concrete field type when it is
+// known (UniformGrid: sampling inlines, no virtual call per stage) or Field.
+template <typename FieldT>
 class DirectionTracer {
  public:
-  DirectionTracer(const Field& field, const TraceParams& params, double sign, TraceStats& stats,
+  DirectionTracer(const FieldT& field, const TraceParams& params, double sign, TraceStats& stats,
                   const StopPredicate& too_close)
       : field_(field), params_(params), sign_(sign), stats_(stats), too_close_(too_close) {
     const Bounds3 b = field.bounds();
     diagonal_ = std::max(length(b.extent()), 1e-300);
+    // Uniform and rectilinear grids: the domain is the bounding box and cells are
+    // boxes, which cell-face stops and exact boundary clipping rely on.
+    box_cells_ = field.kind() == GridKind::uniform || field.kind() == GridKind::rectilinear;
   }
 
   Path run(Point3 seed) {
     Path path;
+    const std::size_t expected = std::size_t(std::min(params_.max_steps, 256)) + 2;
+    path.points.reserve(expected), path.arc.reserve(expected), path.speed.reserve(expected), path.time.reserve(expected);
     Derivative k1 = rhs(seed);
     if (k1.status == SampleStatus::outside) return finish(path, Termination::seed_outside);
     if (k1.status == SampleStatus::invalid) return finish(path, Termination::invalid_value);
@@ -117,7 +173,7 @@ class DirectionTracer {
     push(path, seed, k1.speed, 0.0);
 
     h_ = params_.step;
-    if (params_.integrator == Integrator::dopri5 && !(h_ > 0)) h_ = 0.5 * cell_ * time_scale(k1);
+    if (params_.integrator == Integrator::dopri5 && !(h_ > 0)) h_ = 0.5 * cell_length_along(seed, k1.d) * time_scale(k1);
     for (long long n = 0;; ++n) {
       if (k1.speed <= params_.min_speed) return finish(path, Termination::low_speed);
       if (n >= params_.max_steps) return finish(path, Termination::max_steps);
@@ -193,6 +249,18 @@ class DirectionTracer {
       if (extent > 0 && std::fabs(u[a]) > 1e-12) len = std::min(len, extent / std::fabs(u[a]));
     }
     return len < 1e300 ? len : cell_;
+  }
+
+  // Distance along d from p to the face through which it leaves the current cell.
+  double distance_to_exit(Point3 p, Vec3 d) const {
+    const Vec3 u = normalize(d);
+    const Bounds3 cell = field_.cell_at(p, u);
+    double exit = 1e300;
+    for (int a = 0; a < 3; ++a) {
+      if (u[a] == 0 || cell.max[a] == cell.min[a]) continue;
+      exit = std::min(exit, std::max(0.0, ((u[a] > 0 ? cell.max[a] : cell.min[a]) - p[a]) / u[a]));
+    }
+    return exit;
   }
 
   // The longest segment a step is expected to make, world units.
@@ -309,9 +377,24 @@ class DirectionTracer {
     return std::nullopt;
   }
 
-  // Largest distance s <= max_len along unit u from p that stays inside the domain
-  // (bisection on the field's own inside test; 60 halvings).
+  // Largest distance s <= max_len along unit u from p that stays inside the domain.
+  // Grids' domains are their bounding boxes: the exit is a slab intersection.
+  // Other fields answer only "inside or not": bisection on that (60 halvings).
   Point3 clip_to_domain(Point3 p, Vec3 u, double max_len) {
+    if (box_cells_) {
+      const Bounds3 b = field_.bounds();
+      double exit = max_len;
+      for (int a = 0; a < 3; ++a) {
+        if (u[a] > 0) exit = std::min(exit, (b.max[a] - p[a]) / u[a]);
+        else if (u[a] < 0) exit = std::min(exit, (b.min[a] - p[a]) / u[a]);
+      }
+      exit = std::max(exit, 0.0);
+      Point3 q = p + u * exit;
+      // Land on the face exactly, never a rounding error outside it.
+      double c[3] = {std::clamp(q.x, b.min.x, b.max.x), std::clamp(q.y, b.min.y, b.max.y),
+                     std::clamp(q.z, b.min.z, b.max.z)};
+      return {c[0], c[1], c[2]};
+    }
     double lo = 0, hi = max_len;
     for (int it = 0; it < 60; ++it) {
       double mid = 0.5 * (lo + hi);
@@ -409,29 +492,39 @@ class DirectionTracer {
   std::optional<Termination> dopri5_step(Path& path, Derivative& k1) {
     const Point3 p = path.points.back();
     const double scale = time_scale(k1);
-    const double h_max = params_.max_step > 0 ? params_.max_step : 4.0 * cell_length_along(p, k1.d) * scale;
+    // Lengths scale with the cell along the direction of travel (stretched grids).
+    const double local_cell = cell_length_along(p, k1.d);
+    const double h_max = params_.max_step > 0 ? params_.max_step : 4.0 * local_cell * scale;
     const double h_min = params_.min_step > 0 ? params_.min_step : 1e-12 * diagonal_ * scale;
-    const double clip_below = 0.05 * cell_ * scale;  // near the boundary, shrink to this then clip
-    const double spacing = params_.output_spacing > 0 ? params_.output_spacing : cell_;
+    const double clip_below = 0.05 * local_cell * scale;  // near the boundary or a hole, shrink to this then stop
+    const double spacing = params_.output_spacing > 0 ? params_.output_spacing : local_cell;
     RightHandSide f = [this](Point3 y) { return rhs(y); };
     bool rejected = false;
     h_ = std::min(h_, h_max);
+    // Trilinear fields are smooth inside a cell but only continuous across its
+    // faces, where a fifth-order error estimate is meaningless. Ending steps just
+    // past the next face keeps every step inside one smooth piece; the controller's
+    // own step h_ is kept, so a short step to a nearby face does not shrink it.
+    const double to_face = box_cells_ ? distance_to_exit(p, k1.d) * scale * (1 + 1e-9) + 1e-12 * cell_ * scale : 1e300;
     for (int attempt = 0; attempt < 200; ++attempt) {
       if (h_ < h_min) return Termination::step_underflow;
       h_ = capped_step(path, h_);
-      Dopri5Attempt a = dopri5_attempt(f, p, k1, h_, params_.rtol, params_.atol);
-      if (a.status == SampleStatus::invalid) return Termination::invalid_value;
-      if (a.status == SampleStatus::outside) {
-        if (h_ > clip_below) {
-          h_ *= 0.25;
+      const double h_try = std::min(h_, to_face);
+      const bool capped = h_try < h_;
+      Dopri5Attempt a = dopri5_attempt(f, p, k1, h_try, params_.rtol, params_.atol);
+      if (a.status != SampleStatus::ok) {
+        // Approach the boundary (or a NaN hole) by shrinking the step, then stop.
+        if (h_try > clip_below) {
+          h_ = h_try * 0.25;
           ++stats_.rejected_steps;
           rejected = true;
           continue;
         }
-        return leave(path, k1, h_ * length(k1.d));
+        if (a.status == SampleStatus::invalid) return Termination::invalid_value;
+        return leave(path, k1, h_try * length(k1.d));
       }
       if (a.error > 1.0) {
-        h_ = dopri5_next_step(h_, a.error, true);
+        h_ = dopri5_next_step(h_try, a.error, true);
         ++stats_.rejected_steps;
         rejected = true;
         continue;
@@ -441,15 +534,15 @@ class DirectionTracer {
       // Dense output so no output segment is longer than `spacing`.
       const double chord = distance(p, a.y1);
       const int pieces = std::clamp(int(std::ceil(chord / spacing)), 1, 64);
-      const double h_used = h_;
       for (int m = 1; m <= pieces; ++m) {
         const double theta = double(m) / pieces;
         const Point3 q = m == pieces ? a.y1 : dopri5_dense(a, theta);
         const double speed = k1.speed + (a.k7.speed - k1.speed) * theta;
-        auto end = add_point(path, q, speed, h_used / pieces);
+        auto end = add_point(path, q, speed, h_try / pieces);
         if (end) return end;
       }
-      h_ = std::min(dopri5_next_step(h_, a.error, rejected), h_max);
+      const double next = dopri5_next_step(h_try, a.error, rejected);
+      h_ = std::min(capped ? std::max(h_, next) : next, h_max);
       k1 = a.k7;
       if (stiff) return Termination::stiff;
       return std::nullopt;
@@ -457,7 +550,7 @@ class DirectionTracer {
     return Termination::step_underflow;  // 200 rejections in a row: the step cannot be controlled
   }
 
-  const Field& field_;
+  const FieldT& field_;
   const TraceParams& params_;
   const double sign_;
   TraceStats& stats_;
@@ -465,6 +558,7 @@ class DirectionTracer {
   double diagonal_ = 1, cell_ = 1, h_ = 0;
   std::optional<LoopDetector> loops_;
   int disagreeing_steps_ = 0;
+  bool box_cells_ = false;
   double expected_segment_length_ = 0;
   StiffnessDetector stiffness_;
 };
@@ -481,10 +575,15 @@ TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& 
   Path forward, backward;
   const bool go_forward = params.direction != TraceDirection::backward;
   const bool go_backward = params.direction != TraceDirection::forward;
-  if (go_forward) forward = DirectionTracer(field, params, +1.0, stats, too_close).run(seed);
+  auto run = [&](double sign) {
+    if (const auto* grid = dynamic_cast<const UniformGrid*>(&field))
+      return DirectionTracer<UniformGrid>(*grid, params, sign, stats, too_close).run(seed);
+    return DirectionTracer<Field>(field, params, sign, stats, too_close).run(seed);
+  };
+  if (go_forward) forward = run(+1.0);
   // A closed orbit traced forward is complete: tracing it backward would repeat it.
   if (go_backward && !(go_forward && forward.end == Termination::closed_loop))
-    backward = DirectionTracer(field, params, -1.0, stats, too_close).run(seed);
+    backward = run(-1.0);
 
   // Backward part reversed (negative arc length and time), then the forward part;
   // the seed appears once.
@@ -537,6 +636,11 @@ CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds,
   });
   CurveSet all;
   TraceStats total;
+  std::size_t points = 0;
+  for (const CurveSet& part : parts) points += part.points();
+  all.positions.reserve(points), all.arc_length.reserve(points), all.speed.reserve(points), all.time.reserve(points);
+  all.offsets.reserve(parts.size() + 1), all.seeds.reserve(parts.size());
+  all.termination.reserve(parts.size()), all.termination_start.reserve(parts.size());
   for (std::size_t i = 0; i < parts.size(); ++i) {
     all.append_curve(parts[i], 0);
     total += part_stats[i];

@@ -59,8 +59,18 @@ expect_fail 1 "typo.toml:line 3, key 'camera.fvo': unknown key \(did you mean 'f
 expect_fail 2 "unknown built-in field 'builtin:tornadoo'" "$flowscene" render ../badfield.toml --out out
 expect_fail 2 "unknown built-in" "$flowscene" trace builtin:nope --out curves.csv
 expect_fail 2 "--step must be positive" "$flowscene" trace builtin:tornado --step -1 --out curves.csv
+expect_fail 2 "unknown integrator 'rk5'" "$flowscene" trace builtin:tornado --integrator rk5 --out curves.csv
+expect_fail 2 "--direction: expected forward, backward or both" "$flowscene" trace builtin:tornado --direction up --out c.csv
+expect_fail 2 "--rtol must be in" "$flowscene" trace builtin:tornado --integrator dopri5 --rtol 2 --out c.csv
+expect_fail 2 "--random count: expected a whole number" "$flowscene" trace builtin:tornado --random 0 --out c.csv
+expect_fail 2 "--grid: expected NX,NY,NZ" "$flowscene" trace builtin:tornado --grid 3,3 --out c.csv
+expect_fail 2 "excludes" "$flowscene" trace builtin:tornado --grid 3,3,3 --random 5 --out c.csv
+printf 'x,y,z\n0.1,0.2,0.3\n0.5,oops,0.5\n' >"$work/../seeds.csv"
+expect_fail 1 "seeds.csv:line 3: expected three numbers" "$flowscene" trace builtin:tornado --seeds ../seeds.csv --out c.csv
+expect_fail 1 "missing.csv: cannot open seed file" "$flowscene" trace builtin:tornado --seeds missing.csv --out c.csv
 expect_fail 1 "missing.png: cannot read image" "$flowscene" compare missing.png missing2.png
 expect_fail 1 "manifest.json: cannot open manifest" "$flowscene" reference manifest.json --out x.png
 
-echo "$((17 - failures)) passed, $failures failed"
+total=$(grep -c '^expect_fail ' "$0")
+echo "$((total - failures)) passed, $failures failed"
 [ "$failures" -eq 0 ]

@@ -12,7 +12,15 @@ cmp "$tmp/one.png" "$tmp/two.png"
 "$flowscene" --threads 1 trace 'builtin:tornado?res=48' --random 200:3 --step 0.004 --out "$tmp/one.csv"
 "$flowscene" --threads 2 trace 'builtin:tornado?res=48' --random 200:3 --step 0.004 --out "$tmp/two.csv"
 cmp "$tmp/one.csv" "$tmp/two.csv"
-echo "reference image and traced curves identical for 1 and 2 threads"
+for method in dopri5 cellface euler; do
+  "$flowscene" --threads 1 trace 'builtin:abc?res=24' --grid 4,4,4 --integrator $method --direction both --out "$tmp/m1.vtp"
+  "$flowscene" --threads 2 trace 'builtin:abc?res=24' --grid 4,4,4 --integrator $method --direction both --out "$tmp/m2.vtp"
+  cmp "$tmp/m1.vtp" "$tmp/m2.vtp"
+done
+"$flowscene" --threads 1 trace 'builtin:abc?res=24' --evenly 0.9 --step 0.05 --out "$tmp/e1.csv"
+"$flowscene" --threads 2 trace 'builtin:abc?res=24' --evenly 0.9 --step 0.05 --out "$tmp/e2.csv"
+cmp "$tmp/e1.csv" "$tmp/e2.csv"
+echo "reference image and traced curves (rk4, dopri5, cellface, euler, evenly spaced) identical for 1 and 2 threads"
 
 # Every exported file (manifest, curves, .vdb, POV-Ray scene, df3) and the reference
 # image: byte-identical for 1 and 2 threads (report.json holds timings, so it differs).

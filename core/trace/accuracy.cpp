@@ -1,0 +1,225 @@
+#include "trace/accuracy.h"
+
+#include "field/builtin_fields.h"
+#include "field/rectilinear_grid.h"
+#include "trace/seeding.h"
+#include "trace/streamlines.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <numbers>
+
+namespace flowscene {
+
+namespace {
+
+// A linear field on a double-precision grid: trilinear interpolation reproduces it
+// exactly, so the only error left is the integrator's.
+std::unique_ptr<RectilinearGridD> linear_grid(const std::function<Vec3(Point3)>& f, int n) {
+  std::vector<double> c(n);
+  for (int i = 0; i < n; ++i) c[i] = double(i) / (n - 1);
+  auto g = std::make_unique<RectilinearGridD>(c, c, c);
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) g->set_node(i, j, k, f({c[i], c[j], c[k]}));
+  return g;
+}
+
+struct Case {
+  std::string name;
+  std::unique_ptr<Field> field;
+  std::vector<Point3> seeds;
+  double length = 1;  // arc length traced per curve, world units
+  // The exact point at arc length s from seed c, when known.
+  std::function<Point3(std::size_t c, double s)> exact;
+};
+
+constexpr double helix_pitch = 0.1;  // v_z of the helix
+
+Case rotation_case(int seeds) {
+  Case c;
+  c.name = "rotation";
+  c.field = linear_grid([](Point3 p) { return Vec3{-(p.y - 0.5), p.x - 0.5, 0.0}; }, 17);
+  auto u = seed_random_box({{0.1, 0, 0.2}, {0.4, 2 * std::numbers::pi, 0.8}}, seeds, 11);  // (R, angle, z)
+  for (const Point3& q : u) c.seeds.push_back({0.5 + q.x * std::cos(q.y), 0.5 + q.x * std::sin(q.y), q.z});
+  c.exact = [u](std::size_t k, double s) {
+    double a = u[k].y + s / u[k].x;
+    return Point3{0.5 + u[k].x * std::cos(a), 0.5 + u[k].x * std::sin(a), u[k].z};
+  };
+  c.length = 1.0;
+  return c;
+}
+
+Case helix_case(int seeds) {
+  Case c;
+  c.name = "helix";
+  c.field = linear_grid([](Point3 p) { return Vec3{-(p.y - 0.5), p.x - 0.5, helix_pitch}; }, 17);
+  auto u = seed_random_box({{0.1, 0, 0.05}, {0.4, 2 * std::numbers::pi, 0.3}}, seeds, 12);
+  for (const Point3& q : u) c.seeds.push_back({0.5 + q.x * std::cos(q.y), 0.5 + q.x * std::sin(q.y), q.z});
+  c.exact = [u](std::size_t k, double s) {
+    const double w = std::hypot(u[k].x, helix_pitch);  // speed along the helix
+    double a = u[k].y + s / w;
+    return Point3{0.5 + u[k].x * std::cos(a), 0.5 + u[k].x * std::sin(a), u[k].z + helix_pitch * s / w};
+  };
+  c.length = 1.0;
+  return c;
+}
+
+Case builtin_case(const std::string& name, int res, Bounds3 seed_box, double length, int seeds) {
+  Case c;
+  c.name = name;
+  c.field = std::make_unique<UniformGrid>(make_builtin_field(name, {{"res", std::to_string(res)}}));
+  c.seeds = seed_random_box(seed_box, seeds, 13);
+  c.length = length;
+  return c;
+}
+
+// Distance from each traced point to the answer at the same arc length.
+struct ErrorStats {
+  double max = 0, mean = 0;
+};
+
+ErrorStats errors_against_exact(const CurveSet& traced, const Case& c) {
+  ErrorStats e;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < traced.curves(); ++k)
+    for (std::size_t i = traced.begin(k); i < traced.end(k); ++i) {
+      double d = distance(traced.positions[i], c.exact(k, traced.arc_length[i]));
+      e.max = std::max(e.max, d);
+      e.mean += d;
+      ++n;
+    }
+  if (n) e.mean /= double(n);
+  return e;
+}
+
+ErrorStats errors_against_reference(const CurveSet& traced, const CurveSet& ref) {
+  ErrorStats e;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < traced.curves(); ++k) {
+    std::size_t j = ref.begin(k);
+    for (std::size_t i = traced.begin(k); i < traced.end(k); ++i) {
+      const double s = traced.arc_length[i];
+      while (j + 1 < ref.end(k) && ref.arc_length[j + 1] < s) ++j;
+      if (j + 1 >= ref.end(k) || ref.arc_length[j] > s) continue;  // beyond the reference's reach
+      const double span = ref.arc_length[j + 1] - ref.arc_length[j];
+      const double f = span > 0 ? (s - ref.arc_length[j]) / span : 0.0;
+      const double d = distance(traced.positions[i], ref.positions[j] + (ref.positions[j + 1] - ref.positions[j]) * f);
+      e.max = std::max(e.max, d);
+      e.mean += d;
+      ++n;
+    }
+  }
+  if (n) e.mean /= double(n);
+  return e;
+}
+
+struct Setting {
+  Integrator integrator;
+  std::string label;
+  double value;  // h in cells, or rtol
+};
+
+std::vector<Setting> settings() {
+  std::vector<Setting> s;
+  char label[64];
+  for (double h : {1.0, 0.5, 0.25, 0.125, 0.0625}) {
+    std::snprintf(label, sizeof label, "h=%g cells", h);
+    s.push_back({Integrator::euler, label, h});
+  }
+  for (double h : {2.0, 1.0, 0.5, 0.25, 0.125, 0.0625}) {
+    std::snprintf(label, sizeof label, "h=%g cells", h);
+    s.push_back({Integrator::rk4, label, h});
+  }
+  for (double r : {1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
+    std::snprintf(label, sizeof label, "rtol=%g", r);
+    s.push_back({Integrator::dopri5, label, r});
+  }
+  s.push_back({Integrator::cellface, "faces", 0});
+  return s;
+}
+
+}  // namespace
+
+std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, const ProgressCallback& progress) {
+  std::vector<Case> cases;
+  cases.push_back(rotation_case(options.seeds));
+  cases.push_back(helix_case(options.seeds));
+  cases.push_back(builtin_case("abc", 48, {{1, 1, 1}, {5, 5, 5}}, 3.0, options.seeds));
+  cases.push_back(builtin_case("tornado", 64, {{0.3, 0.3, 0.1}, {0.7, 0.7, 0.6}}, 1.0, options.seeds));
+
+  const auto all = settings();
+  std::vector<AccuracyRow> rows;
+  std::size_t done = 0;
+  for (const Case& c : cases) {
+    const double cell = c.field->cell_size(c.field->bounds().center());
+    TraceParams base;
+    base.max_length = c.length;
+    base.max_steps = 10'000'000;
+    base.detect_loops = false;  // measure the integrator over the full length
+
+    CurveSet reference;
+    if (!c.exact) {
+      TraceParams ref = base;
+      ref.integrator = Integrator::dopri5;
+      ref.step = 0;
+      ref.rtol = 1e-12;
+      ref.atol = 1e-14;
+      ref.output_spacing = 0.01 * cell;  // dense enough that interpolating it adds < 1e-9
+      reference = trace_streamlines(*c.field, c.seeds, ref);
+    }
+
+    for (const Setting& s : all) {
+      TraceParams p = base;
+      p.integrator = s.integrator;
+      if (s.integrator == Integrator::dopri5) {
+        p.step = 0;
+        p.rtol = s.value;
+        p.atol = s.value * 1e-3;
+      } else {
+        p.step = s.value * cell;
+      }
+      AccuracyRow row;
+      row.field = c.name;
+      row.integrator = to_string(s.integrator);
+      row.setting = s.label;
+      row.setting_value = s.value;
+      row.seconds = 1e300;
+      CurveSet traced;
+      for (int r = 0; r < std::max(1, options.repeats); ++r) {
+        TraceStats stats;
+        auto t0 = std::chrono::steady_clock::now();
+        traced = trace_streamlines(*c.field, c.seeds, p, &stats);
+        row.seconds = std::min(row.seconds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        row.evaluations = stats.evaluations;
+        row.steps = stats.steps;
+      }
+      ErrorStats e = c.exact ? errors_against_exact(traced, c) : errors_against_reference(traced, reference);
+      row.max_error = e.max;
+      row.mean_error = e.mean;
+      rows.push_back(row);
+      if (progress) progress("accuracy", double(++done) / double(all.size() * cases.size()));
+    }
+  }
+  return rows;
+}
+
+double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error) {
+  std::vector<const AccuracyRow*> rk4;
+  for (const auto& r : rows)
+    if (r.field == field && r.integrator == "rk4" && r.max_error > 0) rk4.push_back(&r);
+  std::sort(rk4.begin(), rk4.end(), [](auto* a, auto* b) { return a->evaluations < b->evaluations; });
+  for (std::size_t i = 0; i + 1 < rk4.size(); ++i) {
+    const AccuracyRow &a = *rk4[i], &b = *rk4[i + 1];
+    if ((a.max_error - error) * (b.max_error - error) > 0) continue;  // not bracketed
+    double t = (std::log(error) - std::log(a.max_error)) / (std::log(b.max_error) - std::log(a.max_error));
+    return std::exp(std::log(double(a.evaluations)) + t * (std::log(double(b.evaluations)) - std::log(double(a.evaluations))));
+  }
+  return 0;
+}
+
+}  // namespace flowscene

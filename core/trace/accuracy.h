@@ -1,0 +1,41 @@
+// Error against run time for tracing: `flowscene accuracy`.
+//
+// Every integrator is swept over its step (Euler, RK4) or tolerance (dopri5) on
+// fields with known answers: rigid rotation (exact circles) and a helix, compared
+// with the exact curve at equal arc length; ABC flow and the tornado, compared
+// with a dopri5 trace at rtol 1e-12 on the same interpolant. Each setting gives
+// one row: its largest and mean distance to the answer, field evaluations and
+// seconds, so users can pick the cheapest setting that meets their tolerance.
+#pragma once
+
+#include "util/progress.h"
+
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+struct AccuracyRow {
+  std::string field;       // rotation, helix, abc, tornado
+  std::string integrator;  // euler, rk4, dopri5, cellface
+  std::string setting;     // e.g. "h=0.25 cells", "rtol=1e-06", "faces"
+  double setting_value = 0;  // h in cells, rtol, or 0
+  double max_error = 0;      // world units
+  double mean_error = 0;     // world units, over all points of all curves
+  long long evaluations = 0;
+  long long steps = 0;
+  double seconds = 0;  // best of `repeats` wall-clock runs
+};
+
+struct AccuracyOptions {
+  int seeds = 64;   // curves per field
+  int repeats = 3;  // timing runs per setting; the fastest counts
+};
+
+std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, const ProgressCallback& progress = {});
+
+// Field evaluations RK4 needs to reach `error` on `field`, by log-log interpolation
+// between the two RK4 rows that bracket it; 0 if none do.
+double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error);
+
+}  // namespace flowscene
