@@ -38,16 +38,23 @@ int run_accuracy(const std::string& out_dir, int seeds) {
                          {"evaluations", r.evaluations},
                          {"steps", r.steps},
                          {"seconds", r.seconds}});
-  // The streamline-engine target: dopri5 at rtol 1e-6 against RK4 at equal error on ABC flow.
-  for (const auto& r : rows)
-    if (r.field == "abc" && r.integrator == "dopri5" && r.setting == "rtol=1e-06") {
-      double rk4 = rk4_evaluations_for_error(rows, "abc", r.max_error);
-      j["comparisons"].push_back({{"what", "field evaluations for equal max error on abc: dopri5 rtol=1e-6 vs rk4"},
-                                  {"max_error", r.max_error},
+  // dopri5 against RK4 at equal error (max and mean), for each field and tolerance.
+  j["comparisons"] = nlohmann::ordered_json::array();
+  for (const auto& r : rows) {
+    if (r.integrator.rfind("dopri5", 0) != 0) continue;
+    for (bool mean : {false, true}) {
+      const double e = mean ? r.mean_error : r.max_error;
+      const double rk4 = rk4_evaluations_for_error(rows, r.field, e, mean);
+      if (rk4 <= 0) continue;
+      j["comparisons"].push_back({{"field", r.field},
+                                  {"dopri5", r.integrator + " " + r.setting},
+                                  {"metric", mean ? "mean_error" : "max_error"},
+                                  {"error", e},
                                   {"dopri5_evaluations", r.evaluations},
-                                  {"rk4_evaluations_interpolated", rk4},
-                                  {"ratio_dopri5_over_rk4", rk4 > 0 ? double(r.evaluations) / rk4 : 0.0}});
+                                  {"rk4_evaluations_for_same_error", rk4},
+                                  {"ratio_dopri5_over_rk4", double(r.evaluations) / rk4}});
     }
+  }
 
   std::vector<PlotPanel> panels;
   std::map<std::string, std::size_t> panel_of;

@@ -122,6 +122,7 @@ struct Setting {
   Integrator integrator;
   std::string label;
   double value;  // h in cells, or rtol
+  bool face_stops = true;
 };
 
 std::vector<Setting> settings() {
@@ -135,10 +136,11 @@ std::vector<Setting> settings() {
     std::snprintf(label, sizeof label, "h=%g cells", h);
     s.push_back({Integrator::rk4, label, h});
   }
-  for (double r : {1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
-    std::snprintf(label, sizeof label, "rtol=%g", r);
-    s.push_back({Integrator::dopri5, label, r});
-  }
+  for (bool stops : {true, false})
+    for (double r : {1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10}) {
+      std::snprintf(label, sizeof label, "rtol=%g", r);
+      s.push_back({Integrator::dopri5, label, r, stops});
+    }
   s.push_back({Integrator::cellface, "faces", 0});
   return s;
 }
@@ -176,6 +178,7 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
     for (const Setting& s : all) {
       TraceParams p = base;
       p.integrator = s.integrator;
+      p.stop_at_cell_faces = s.face_stops;
       if (s.integrator == Integrator::dopri5) {
         p.step = 0;
         p.rtol = s.value;
@@ -185,7 +188,7 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
       }
       AccuracyRow row;
       row.field = c.name;
-      row.integrator = to_string(s.integrator);
+      row.integrator = std::string(to_string(s.integrator)) + (s.face_stops ? "" : " (no face stops)");
       row.setting = s.label;
       row.setting_value = s.value;
       row.seconds = 1e300;
@@ -208,15 +211,17 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
   return rows;
 }
 
-double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error) {
+double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error,
+                                 bool mean) {
+  auto err = [mean](const AccuracyRow& r) { return mean ? r.mean_error : r.max_error; };
   std::vector<const AccuracyRow*> rk4;
   for (const auto& r : rows)
-    if (r.field == field && r.integrator == "rk4" && r.max_error > 0) rk4.push_back(&r);
+    if (r.field == field && r.integrator == "rk4" && err(r) > 0) rk4.push_back(&r);
   std::sort(rk4.begin(), rk4.end(), [](auto* a, auto* b) { return a->evaluations < b->evaluations; });
   for (std::size_t i = 0; i + 1 < rk4.size(); ++i) {
     const AccuracyRow &a = *rk4[i], &b = *rk4[i + 1];
-    if ((a.max_error - error) * (b.max_error - error) > 0) continue;  // not bracketed
-    double t = (std::log(error) - std::log(a.max_error)) / (std::log(b.max_error) - std::log(a.max_error));
+    if ((err(a) - error) * (err(b) - error) > 0) continue;  // not bracketed
+    double t = (std::log(error) - std::log(err(a))) / (std::log(err(b)) - std::log(err(a)));
     return std::exp(std::log(double(a.evaluations)) + t * (std::log(double(b.evaluations)) - std::log(double(a.evaluations))));
   }
   return 0;

@@ -17,7 +17,7 @@ namespace flowscene {
 
 struct AccuracyRow {
   std::string field;       // rotation, helix, abc, tornado
-  std::string integrator;  // euler, rk4, dopri5, cellface
+  std::string integrator;  // euler, rk4, dopri5, "dopri5 (no face stops)", cellface
   std::string setting;     // e.g. "h=0.25 cells", "rtol=1e-06", "faces"
   double setting_value = 0;  // h in cells, rtol, or 0
   double max_error = 0;      // world units
@@ -34,8 +34,10 @@ struct AccuracyOptions {
 
 std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, const ProgressCallback& progress = {});
 
-// Field evaluations RK4 needs to reach `error` on `field`, by log-log interpolation
-// between the two RK4 rows that bracket it; 0 if none do.
-double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error);
+// Field evaluations RK4 needs to reach `error` (max_error, or mean_error when
+// `mean`) on `field`, by log-log interpolation between the two RK4 rows that
+// bracket it; 0 if none do.
+double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error,
+                                 bool mean = false);
 
 }  // namespace flowscene

@@ -251,6 +251,34 @@ class DirectionTracer {
     return len < 1e300 ? len : cell_;
   }
 
+  // The first theta in (0, 1] at which the step's dense output leaves `cell`
+  // (1 when it stays inside until the end), to 1e-6 by bisection.
+  static double first_exit(const Dopri5Attempt& a, const Bounds3& cell) {
+    auto inside = [&](Point3 q) {
+      for (int k = 0; k < 3; ++k) {
+        const double pad = 1e-9 * (cell.max[k] - cell.min[k]);
+        if (q[k] < cell.min[k] - pad || q[k] > cell.max[k] + pad) return false;
+      }
+      return true;
+    };
+    double lo = 0, hi = 1;
+    bool out = false;
+    for (double theta : {0.25, 0.5, 0.75, 0.95}) {
+      if (!inside(dopri5_dense(a, theta))) {
+        hi = theta;
+        out = true;
+        break;
+      }
+      lo = theta;
+    }
+    if (!out) return 1.0;
+    while (hi - lo > 1e-6) {
+      double mid = 0.5 * (lo + hi);
+      (inside(dopri5_dense(a, mid)) ? lo : hi) = mid;
+    }
+    return hi;
+  }
+
   // Distance along d from p to the face through which it leaves the current cell.
   double distance_to_exit(Point3 p, Vec3 d) const {
     const Vec3 u = normalize(d);
@@ -505,13 +533,30 @@ class DirectionTracer {
     // faces, where a fifth-order error estimate is meaningless. Ending steps just
     // past the next face keeps every step inside one smooth piece; the controller's
     // own step h_ is kept, so a short step to a nearby face does not shrink it.
-    const double to_face = box_cells_ ? distance_to_exit(p, k1.d) * scale * (1 + 1e-9) + 1e-12 * cell_ * scale : 1e300;
+    double to_face = 1e300;
+    Bounds3 cell;
+    const bool face_stops = box_cells_ && params_.stop_at_cell_faces;
+    if (face_stops) {
+      cell = field_.cell_at(p, normalize(k1.d));
+      to_face = distance_to_exit(p, k1.d) * scale * (1 + 1e-9) + 1e-12 * cell_ * scale;
+    }
     for (int attempt = 0; attempt < 200; ++attempt) {
       if (h_ < h_min) return Termination::step_underflow;
       h_ = capped_step(path, h_);
       const double h_try = std::min(h_, to_face);
       const bool capped = h_try < h_;
       Dopri5Attempt a = dopri5_attempt(f, p, k1, h_try, params_.rtol, params_.atol);
+      // The straight-line face distance is a guess: a curve bending towards another
+      // face leaves the cell earlier. Then find where (on the dense output) and
+      // take the step to there instead.
+      if (face_stops && a.status == SampleStatus::ok) {
+        const double leave_at = first_exit(a, cell);
+        if (leave_at < 0.999) {
+          to_face = std::max(leave_at * h_try * (1 + 1e-9), 1e-12 * cell_ * scale);
+          ++stats_.rejected_steps;
+          continue;
+        }
+      }
       if (a.status != SampleStatus::ok) {
         // Approach the boundary (or a NaN hole) by shrinking the step, then stop.
         if (h_try > clip_below) {

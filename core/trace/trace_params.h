@@ -37,6 +37,10 @@ struct TraceParams {
   double min_step = 0;    // dopri5: below it the curve ends with step_underflow (0 = 1e-12 x domain size)
   double max_step = 0;    // dopri5: largest step (0 = 4 cells)
   double output_spacing = 0;  // dopri5: dense-output points so no segment is longer (world units; 0 = 1 cell)
+  // dopri5 on grids: end steps at cell faces, where trilinear interpolation has a
+  // kink. Needed for the error estimate to mean anything on real data; costs
+  // evaluations on fields that are smooth across faces.
+  bool stop_at_cell_faces = true;
 
   int max_steps = 2000;      // accepted steps per direction
   double max_length = 1e30;  // world units of arc length per direction

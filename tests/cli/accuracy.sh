@@ -15,7 +15,7 @@ rows = json.load(open(sys.argv[1]))["rows"]
 keys = {"field", "integrator", "setting", "max_error", "mean_error", "evaluations", "seconds"}
 assert all(keys <= set(r) for r in rows), "missing keys"
 assert {r["field"] for r in rows} == {"rotation", "helix", "abc", "tornado"}
-assert {r["integrator"] for r in rows} == {"euler", "rk4", "dopri5", "cellface"}
+assert {r["integrator"] for r in rows} == {"euler", "rk4", "dopri5", "dopri5 (no face stops)", "cellface"}
 assert all(math.isfinite(r["max_error"]) and r["max_error"] >= r["mean_error"] >= 0 for r in rows)
 def errors(field, method):
     return [r["max_error"] for r in rows if r["field"] == field and r["integrator"] == method]
