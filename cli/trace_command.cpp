@@ -3,6 +3,7 @@
 #include "exporters/curve_writers.h"
 #include "field/field_spec.h"
 #include "progress_bar.h"
+#include "trace/accuracy.h"
 #include "trace/evenly_spaced.h"
 #include "trace/seeding.h"
 #include "trace/streamlines.h"
@@ -114,25 +115,6 @@ TraceParams make_params(const TraceArgs& a) {
   return p;
 }
 
-// Largest distance between each curve and its reference at equal arc length, over
-// the arc length both share.
-std::vector<double> curve_errors(const CurveSet& c, const CurveSet& ref) {
-  std::vector<double> err(c.curves(), 0.0);
-  for (std::size_t k = 0; k < c.curves() && k < ref.curves(); ++k) {
-    std::size_t j = ref.begin(k);
-    for (std::size_t i = c.begin(k); i < c.end(k); ++i) {
-      const double s = c.arc_length[i];
-      while (j + 1 < ref.end(k) && ref.arc_length[j + 1] < s) ++j;
-      if (j + 1 >= ref.end(k) || ref.arc_length[j] > s) continue;  // outside the shared range
-      double span = ref.arc_length[j + 1] - ref.arc_length[j];
-      double f = span > 0 ? (s - ref.arc_length[j]) / span : 0.0;
-      Point3 r = ref.positions[j] + (ref.positions[j + 1] - ref.positions[j]) * f;
-      err[k] = std::max(err[k], distance(r, c.positions[i]));
-    }
-  }
-  return err;
-}
-
 }  // namespace
 
 int run_trace(const TraceArgs& a) {
@@ -173,7 +155,7 @@ int run_trace(const TraceArgs& a) {
     // The reference follows each curve as it was traced (same seeds, same lengths).
     std::vector<Point3> ref_seeds = curves.seeds;
     CurveSet reference = trace_streamlines(*field, ref_seeds, ref);
-    errors = curve_errors(curves, reference);
+    errors = compare_at_equal_arc_length(curves, reference).per_curve_max;
     error_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   }
 

@@ -97,27 +97,6 @@ ErrorStats errors_against_exact(const CurveSet& traced, const Case& c) {
   return e;
 }
 
-ErrorStats errors_against_reference(const CurveSet& traced, const CurveSet& ref) {
-  ErrorStats e;
-  std::size_t n = 0;
-  for (std::size_t k = 0; k < traced.curves(); ++k) {
-    std::size_t j = ref.begin(k);
-    for (std::size_t i = traced.begin(k); i < traced.end(k); ++i) {
-      const double s = traced.arc_length[i];
-      while (j + 1 < ref.end(k) && ref.arc_length[j + 1] < s) ++j;
-      if (j + 1 >= ref.end(k) || ref.arc_length[j] > s) continue;  // beyond the reference's reach
-      const double span = ref.arc_length[j + 1] - ref.arc_length[j];
-      const double f = span > 0 ? (s - ref.arc_length[j]) / span : 0.0;
-      const double d = distance(traced.positions[i], ref.positions[j] + (ref.positions[j + 1] - ref.positions[j]) * f);
-      e.max = std::max(e.max, d);
-      e.mean += d;
-      ++n;
-    }
-  }
-  if (n) e.mean /= double(n);
-  return e;
-}
-
 struct Setting {
   Integrator integrator;
   std::string label;
@@ -201,14 +180,43 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
         row.evaluations = stats.evaluations;
         row.steps = stats.steps;
       }
-      ErrorStats e = c.exact ? errors_against_exact(traced, c) : errors_against_reference(traced, reference);
-      row.max_error = e.max;
-      row.mean_error = e.mean;
+      if (c.exact) {
+        ErrorStats e = errors_against_exact(traced, c);
+        row.max_error = e.max;
+        row.mean_error = e.mean;
+      } else {
+        CurveErrors e = compare_at_equal_arc_length(traced, reference);
+        row.max_error = e.max;
+        row.mean_error = e.mean;
+      }
       rows.push_back(row);
       if (progress) progress("accuracy", double(++done) / double(all.size() * cases.size()));
     }
   }
   return rows;
+}
+
+CurveErrors compare_at_equal_arc_length(const CurveSet& traced, const CurveSet& ref) {
+  CurveErrors e;
+  e.per_curve_max.assign(traced.curves(), 0.0);
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < traced.curves() && k < ref.curves(); ++k) {
+    std::size_t j = ref.begin(k);
+    for (std::size_t i = traced.begin(k); i < traced.end(k); ++i) {
+      const double s = traced.arc_length[i];
+      while (j + 1 < ref.end(k) && ref.arc_length[j + 1] < s) ++j;
+      if (j + 1 >= ref.end(k) || ref.arc_length[j] > s) continue;  // beyond the reference's reach
+      const double span = ref.arc_length[j + 1] - ref.arc_length[j];
+      const double f = span > 0 ? (s - ref.arc_length[j]) / span : 0.0;
+      const double d = distance(traced.positions[i], ref.positions[j] + (ref.positions[j + 1] - ref.positions[j]) * f);
+      e.per_curve_max[k] = std::max(e.per_curve_max[k], d);
+      e.max = std::max(e.max, d);
+      e.mean += d;
+      ++n;
+    }
+  }
+  if (n) e.mean /= double(n);
+  return e;
 }
 
 double rk4_evaluations_for_error(const std::vector<AccuracyRow>& rows, const std::string& field, double error,

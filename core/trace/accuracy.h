@@ -8,6 +8,7 @@
 // seconds, so users can pick the cheapest setting that meets their tolerance.
 #pragma once
 
+#include "trace/curve_set.h"
 #include "util/progress.h"
 
 #include <string>
@@ -26,6 +27,16 @@ struct AccuracyRow {
   long long steps = 0;
   double seconds = 0;  // best of `repeats` wall-clock runs
 };
+
+// Distances between traced curves and a reference traced from the same seeds,
+// taken at equal arc length (the reference interpolated linearly, so trace it
+// densely) over the arc length both curves share. World units.
+struct CurveErrors {
+  std::vector<double> per_curve_max;  // largest distance along each curve
+  double max = 0;                     // over all points
+  double mean = 0;                    // over all compared points
+};
+CurveErrors compare_at_equal_arc_length(const CurveSet& traced, const CurveSet& reference);
 
 struct AccuracyOptions {
   int seeds = 64;   // curves per field
