@@ -15,6 +15,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   io/vtk_xml_reader.cpp
   io/raw_sidecar_reader.cpp
   io/vdb_field_reader.cpp
+  io/vdb_writer.cpp
   trace/curve_set.cpp
   trace/seeding.cpp
   trace/dopri5.cpp

@@ -8,7 +8,6 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 add_library(flowscene_exporters STATIC
   export_scene.cpp
   povray_writer.cpp
-  vdb_writer.cpp
   curve_writers.cpp
   svg_plot.cpp
 )

@@ -1,7 +1,7 @@
 #include "exporters/export_scene.h"
 
 #include "exporters/povray_writer.h"
-#include "exporters/vdb_writer.h"
+#include "io/vdb_writer.h"
 #include "util/write_file.h"
 #include "util/errors.h"
 

@@ -3,6 +3,7 @@
 // the whole file in memory (or lets OpenVDB write a temporary) and renames it into
 // place, so a failed write leaves nothing behind.
 #include "io/field_io.h"
+#include "io/vdb_writer.h"
 
 #include "field/rectilinear_grid.h"
 #include "field/uniform_grid.h"
@@ -212,7 +213,7 @@ void write_raw(const GridToWrite& g, const std::string& path) {
   }
 }
 
-void write_vdb(const Field& field, const std::string& path) {
+void write_vdb_field(const Field& field, const std::string& path) {
   const auto* u = dynamic_cast<const UniformGrid*>(&field);
   if (!u)
     throw UsageError(path + ": OpenVDB grids are uniform; write this " + field.describe() +
@@ -235,16 +236,9 @@ void write_vdb(const Field& field, const std::string& path) {
         const auto v = u->node(i, j, k);
         access.setValueOn(openvdb::Coord(i, j, k), openvdb::Vec3f(v[0], v[1], v[2]));
       }
-  write_via_temp(path, [&](const std::filesystem::path& tmp) {
-    try {
-      openvdb::io::File file(tmp.string());
-      openvdb::GridPtrVec grids{grid};
-      file.write(grids);
-      file.close();
-    } catch (const openvdb::Exception& e) {
-      throw RunError(path + ": " + e.what());
-    }
-  });
+  // Through write_vdb, which replaces OpenVDB's random file UUID with a content
+  // hash, so converting the same field twice gives the same bytes.
+  write_vdb(path, {grid});
 }
 
 }  // namespace
@@ -252,7 +246,7 @@ void write_vdb(const Field& field, const std::string& path) {
 void write_field_file(const Field& field, const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  if (ext == ".vdb") return write_vdb(field, path);
+  if (ext == ".vdb") return write_vdb_field(field, path);
   if (ext != ".vti" && ext != ".vtr" && ext != ".vtk" && ext != ".raw")
     throw UsageError(path + ": cannot tell the format from the extension '" + ext +
                      "' (known: .vti, .vtr, .vtk, .vdb, .raw)");

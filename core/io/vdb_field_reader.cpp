@@ -1,7 +1,7 @@
 // OpenVDB files (.vdb): the first Vec3SGrid (or the one option grid=NAME names)
 // becomes a UniformGrid over the grid's active voxel bounding box, node (i, j, k) at
 // indexToWorld(bbox.min + (i, j, k)). Inactive voxels inside the box take the grid's
-// background value, as OpenVDB itself reads them.
+// background value, whatever an inactive voxel happens to store.
 //
 // The transform must map index axes onto world axes with a positive scale per axis
 // (UniformScale/Scale maps with or without translation); rotated, sheared or
@@ -16,7 +16,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <new>
+#include <sstream>
 
 namespace flowscene::io {
 
@@ -46,7 +48,9 @@ class VdbLayoutCheck {
     char offsets = 0;
     bytes(20, &offsets, 1, "the grid offsets flag");
     if (!offsets) return;  // a stream without offsets: nothing to check ahead of OpenVDB
-    std::uint64_t at = 21 + 36;  // after the UUID text
+    char uuid[36];
+    bytes(21, uuid, sizeof uuid, "the file's UUID");
+    std::uint64_t at = 21 + sizeof uuid;
     const std::uint32_t entries = u32(at, "the metadata count");
     at += 4;
     for (std::uint32_t e = 0; e < entries; ++e) {
@@ -66,6 +70,7 @@ class VdbLayoutCheck {
       if (std::uint64_t(pos[2]) > size_)
         fail(descriptor, "grid " + std::to_string(g) + " ends at byte " + std::to_string(pos[2]) + ", the file has " +
                              std::to_string(size_) + " (truncated?)");
+      check_grid_header(g, version, std::uint64_t(pos[0]), std::uint64_t(pos[2]));
       at = std::uint64_t(pos[2]);  // the next descriptor follows this grid
     }
   }
@@ -85,11 +90,54 @@ class VdbLayoutCheck {
     bytes(at, reinterpret_cast<char*>(b), 4, what);
     return std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 | std::uint32_t(b[2]) << 16 | std::uint32_t(b[3]) << 24;
   }
-  // OpenVDB strings: a 32-bit length, then the bytes.
-  std::uint64_t skip_string(std::uint64_t at, const std::string& what) {
+  // OpenVDB strings (and metadata values): a 32-bit length, then the bytes, which
+  // must end by `limit` (the file's end, or the grid's).
+  std::uint64_t skip_string(std::uint64_t at, const std::string& what, std::uint64_t limit = 0) {
+    if (limit == 0) limit = size_;
     const std::uint64_t n = u32(at, what);
-    if (at + 4 + n > size_) fail(at, what + " of " + std::to_string(n) + " bytes runs past the end of the file");
+    if (at + 4 + n > limit)
+      fail(at, what + " of " + std::to_string(n) + " bytes runs past the end of " +
+                   (limit == size_ ? "the file" : "its grid"));
     return at + 4 + n;
+  }
+
+  // A grid starts with its compression flags, its metadata (name, type name, value
+  // per entry) and its transform's type name; OpenVDB allocates each length it reads.
+  void check_grid_header(std::uint32_t g, std::uint32_t version, std::uint64_t at, std::uint64_t end) {
+    const std::string grid = "grid " + std::to_string(g) + ": ";
+    if (version >= openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION) at += 4;
+    const std::uint32_t entries = u32(at, grid + "the metadata count");
+    at += 4;
+    if (double(entries) * 12 > double(end - std::min(end, at)))
+      fail(at - 4, grid + std::to_string(entries) + " metadata entries cannot fit in the grid");
+    for (std::uint32_t e = 0; e < entries; ++e) {
+      at = skip_string(at, grid + "a metadata name", end);
+      const std::uint64_t type_at = at;
+      at = skip_string(at, grid + "a metadata type", end);
+      const std::uint64_t value_at = at;
+      at = skip_string(at, grid + "a metadata value", end);
+      if (value_at - type_at == 4 + 13 && read_text(type_at + 4, 13) == "__delayedload")
+        check_delayed_load(grid, value_at, end - value_at);
+    }
+    if (version >= openvdb::OPENVDB_FILE_VERSION_NEW_TRANSFORM) skip_string(at, grid + "the transform type", end);
+  }
+
+  std::string read_text(std::uint64_t at, std::size_t n) {
+    std::string text(n, '\0');
+    bytes(at, text.data(), n, "a metadata type");
+    return text;
+  }
+
+  // OpenVDB's delayed-load metadata sizes its arrays by a leaf count of its own
+  // (one mask byte and one 64-bit size per leaf); every leaf costs at least its
+  // 64-byte value mask in the grid, which bounds a sane count.
+  void check_delayed_load(const std::string& grid, std::uint64_t value_at, std::uint64_t grid_bytes) {
+    const std::uint32_t size = u32(value_at, grid + "delayed-load metadata");
+    if (size == 0) return;
+    const std::uint32_t leaves = u32(value_at + 4, grid + "delayed-load metadata");
+    if (double(leaves) * 64 > double(grid_bytes))
+      fail(value_at + 4, grid + "delayed-load metadata counts " + std::to_string(leaves) +
+                             " leaves, more than the grid's bytes can hold (corrupt file)");
   }
 
   const std::string& path_;
@@ -97,10 +145,30 @@ class VdbLayoutCheck {
   std::uint64_t size_ = 0;
 };
 
+// OpenVDB prints some warnings about damaged files to std::cerr; errors here are one
+// line, so its output is held back while it reads and added to our message.
+class HoldBackCerr {
+ public:
+  HoldBackCerr() : saved_(std::cerr.rdbuf(held_.rdbuf())) {}
+  ~HoldBackCerr() { std::cerr.rdbuf(saved_); }
+  HoldBackCerr(const HoldBackCerr&) = delete;
+  HoldBackCerr& operator=(const HoldBackCerr&) = delete;
+  // The first line OpenVDB printed, as " (OpenVDB: ...)", or "".
+  std::string note() const {
+    std::string text = held_.str();
+    text = text.substr(0, text.find('\n'));
+    return text.empty() ? "" : " (OpenVDB: " + text + ")";
+  }
+
+ private:
+  std::ostringstream held_;
+  std::streambuf* saved_;
+};
+
 openvdb::Vec3SGrid::Ptr read_vector_grid(const std::string& path, const std::string& wanted,
                                          std::vector<std::string>& rows) {
   openvdb::io::File file(path);
-  file.open();
+  file.open(/*delayLoad=*/false);  // read everything now: no memory map, no delayed-load masks
   openvdb::GridPtrVecPtr metas = file.readAllGridMetadata();
   std::string chosen, names;
   bool found = false;  // grid names may be empty
@@ -139,18 +207,21 @@ FieldFileContents read_vdb_field(const std::string& path, const FieldOptions& op
   std::vector<std::string> rows;
   openvdb::Vec3SGrid::Ptr grid;
   VdbLayoutCheck(path).run();
-  try {
-    grid = read_vector_grid(path, wanted, rows);
-  } catch (const std::bad_alloc&) {
-    throw InputError(path, "", "OpenVDB ran out of memory reading the file (corrupt sizes?)");
-  } catch (const openvdb::Exception& e) {
-    throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what());
-  } catch (const InputError&) {
-    throw;
-  } catch (const UsageError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what());
+  {
+    HoldBackCerr held;
+    try {
+      grid = read_vector_grid(path, wanted, rows);
+    } catch (const std::bad_alloc&) {
+      throw InputError(path, "", "OpenVDB ran out of memory reading the file (corrupt sizes?)" + held.note());
+    } catch (const openvdb::Exception& e) {
+      throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what() + held.note());
+    } catch (const InputError&) {
+      throw;
+    } catch (const UsageError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what() + held.note());
+    }
   }
   const std::string place = "grid '" + grid->getName() + "'";
 

@@ -19,6 +19,14 @@ ok() {
 }
 
 field='builtin:tornado?res=16'
+# Nodes, cell interiors and corners: each file must interpolate exactly like the built-in.
+points=("0.5 0.5 0.5" "0.123 0.456 0.789" "0 0 0" "1 1 1" "0.2 0.9 0.35")
+expected=()
+for p in "${points[@]}"; do
+  # shellcheck disable=SC2086
+  expected+=("$("$flowscene" sample "$field" $p 2>&1)")
+  [[ ${expected[-1]} =~ ^-?[0-9.e+-]+\ -?[0-9.e+-]+\ -?[0-9.e+-]+$ ]] || fail "sample $field $p: ${expected[-1]}"
+done
 for ext in vti vtk vdb raw vtr; do
   if ! "$flowscene" convert "$field" "out.$ext" >stdout.txt 2>stderr.txt; then
     fail "convert $field out.$ext: $(cat stderr.txt)"
@@ -27,13 +35,11 @@ for ext in vti vtk vdb raw vtr; do
   [ -s stdout.txt ] && fail "convert out.$ext wrote to stdout"
   [ -e "out.$ext.tmp" ] && fail "convert out.$ext left its temporary"
   ok "convert $field out.$ext"
-  # Nodes, cell interiors and a corner: the file must interpolate exactly like the built-in.
-  for p in "0.5 0.5 0.5" "0.123 0.456 0.789" "0 0 0" "1 1 1" "0.2 0.9 0.35"; do
+  for n in "${!points[@]}"; do
     # shellcheck disable=SC2086
-    a=$("$flowscene" sample "$field" $p 2>&1)
-    # shellcheck disable=SC2086
-    b=$("$flowscene" sample "out.$ext" $p 2>&1)
-    if [ "$a" != "$b" ]; then fail "sample out.$ext $p: '$b', built-in gives '$a'"; else checks=$((checks + 1)); fi
+    b=$("$flowscene" sample "out.$ext" ${points[$n]} 2>&1)
+    a=${expected[$n]}
+    if [ "$a" != "$b" ]; then fail "sample out.$ext ${points[$n]}: '$b', built-in gives '$a'"; else checks=$((checks + 1)); fi
   done
 done
 [ -s out.raw.json ] || fail "convert out.raw wrote no sidecar out.raw.json"

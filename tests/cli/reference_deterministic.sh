@@ -28,3 +28,9 @@ echo "reference image and traced curves (rk4, dopri5, cellface, euler, evenly sp
 "$flowscene" --threads 2 demo --validation --size 64x48 --backends reference --out "$tmp/e2" >/dev/null
 diff -r --exclude=report.json "$tmp/e1" "$tmp/e2"
 echo "exported scenes identical for 1 and 2 threads"
+
+# Converted fields too: OpenVDB's random file UUID is replaced by a content hash.
+"$flowscene" convert 'builtin:tornado?res=12' "$tmp/a.vdb"
+"$flowscene" convert 'builtin:tornado?res=12' "$tmp/b.vdb"
+cmp "$tmp/a.vdb" "$tmp/b.vdb"
+echo "converted .vdb files identical"

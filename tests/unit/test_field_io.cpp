@@ -894,6 +894,32 @@ TEST_F(FieldIo, BadRawSidecars) {
   expect_input_error([&] { read(file("f.raw")); }, {"f.raw", "no sidecar"});
 }
 
+TEST_F(FieldIo, BadVdbFiles) {
+  write_field_file(make_builtin_field("tornado", {{"res", "4"}}), file("t.vdb"));
+  std::ifstream in(file("t.vdb"), std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  // Truncated: the grid descriptor points past the end (OpenVDB would read garbage).
+  write("cut.vdb", bytes.substr(0, bytes.size() - 10));
+  expect_input_error([&] { read(file("cut.vdb")); }, {"cut.vdb", "byte 65", "truncated"});
+  write("cut2.vdb", bytes.substr(0, 30));
+  expect_input_error([&] { read(file("cut2.vdb")); }, {"cut2.vdb", "byte 21", "UUID", "truncated"});
+  // A corrupt leaf count in the delayed-load metadata (OpenVDB would allocate by it).
+  std::string bad = bytes;
+  const std::size_t type = bad.find("__delayedload");
+  ASSERT_NE(type, std::string::npos);
+  const std::size_t count = type + 13 + 4;  // after the type name and the value's size
+  bad.replace(count, 4, std::string("\x01\x00\x00\x20", 4));
+  write("leaves.vdb", bad);
+  expect_input_error([&] { read(file("leaves.vdb")); },
+                     {"leaves.vdb", "byte " + std::to_string(count), "536870913 leaves"});
+  // A metadata string longer than its grid.
+  bad = bytes;
+  const std::size_t name = bad.find("file_compression") - 4;
+  bad.replace(name, 4, std::string("\xff\xff\xff\x0f", 4));
+  write("string.vdb", bad);
+  expect_input_error([&] { read(file("string.vdb")); }, {"string.vdb", "byte " + std::to_string(name), "runs past"});
+}
+
 TEST_F(FieldIo, MissingAndUnknownFiles) {
   expect_input_error([&] { read(file("none.vti")); }, {"none.vti", "no such file"});
   expect_input_error([&] { read(write("junk.vdb", "definitely not openvdb")); }, {"junk.vdb", "OpenVDB"});

@@ -1,4 +1,4 @@
-#include "exporters/vdb_writer.h"
+#include "io/vdb_writer.h"
 
 #include "util/errors.h"
 #include "util/write_file.h"
