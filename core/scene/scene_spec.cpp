@@ -146,8 +146,8 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     for (const auto& [k, node] : r.table(*n, "streamlines")) {
       std::string path = "streamlines." + std::string(k.str()) + ".";
       const auto& t = r.table(node, path);
-      r.check_keys(t, path, {"seeding", "count", "rng_seed", "box_min", "box_max", "rake_a", "rake_b", "step",
-                             "max_steps", "max_length", "min_speed"});
+      r.check_keys(t, path, {"seeding", "count", "rng_seed", "box_min", "box_max", "rake_a", "rake_b", "integrator",
+                             "direction", "step", "rtol", "atol", "max_steps", "max_length", "min_speed"});
       StreamlineSetSpec set;
       set.name = std::string(k.str());
       set.seeding.type = r.string(t, "seeding", "random", path, {"random", "rake"});
@@ -157,7 +157,15 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       set.seeding.box.max = r.point(t, "box_max", set.seeding.box.max, path);
       set.seeding.a = r.point(t, "rake_a", set.seeding.a, path);
       set.seeding.b = r.point(t, "rake_b", set.seeding.b, path);
+      set.trace.integrator =
+          parse_integrator(r.string(t, "integrator", "rk4", path, {"euler", "rk4", "dopri5", "cellface"}));
+      const std::string direction = r.string(t, "direction", "forward", path, {"forward", "backward", "both"});
+      set.trace.direction = direction == "both"       ? TraceDirection::both
+                            : direction == "backward" ? TraceDirection::backward
+                                                      : TraceDirection::forward;
       set.trace.step = r.number(t, "step", set.trace.step, path, 1e-12, 1e12);
+      set.trace.rtol = r.number(t, "rtol", set.trace.rtol, path, 1e-14, 0.5);
+      set.trace.atol = r.number(t, "atol", set.trace.atol, path, 0, 1e6);
       set.trace.max_steps = int(r.number(t, "max_steps", set.trace.max_steps, path, 1, 1e8));
       set.trace.max_length = r.number(t, "max_length", set.trace.max_length, path, 0, 1e30);
       set.trace.min_speed = r.number(t, "min_speed", set.trace.min_speed, path, 0, 1e30);

@@ -37,6 +37,22 @@ TEST(SceneSpec, TypoNamesLineKeyAndSuggestion) {
   EXPECT_NE(e.find("did you mean 'fov'"), std::string::npos) << e;
 }
 
+TEST(SceneSpec, StreamlineSetsChooseTheirIntegrator) {
+  SceneSpec s = parse_scene(
+      "[streamlines.a]\nintegrator = \"dopri5\"\ndirection = \"both\"\nrtol = 1e-8\n"
+      "[streamlines.b]\n",
+      "s.toml");
+  ASSERT_EQ(s.streamlines.size(), 2u);
+  const auto& a = s.streamlines[0].name == "a" ? s.streamlines[0] : s.streamlines[1];
+  const auto& b = s.streamlines[0].name == "a" ? s.streamlines[1] : s.streamlines[0];
+  EXPECT_EQ(a.trace.integrator, Integrator::dopri5);
+  EXPECT_EQ(a.trace.direction, TraceDirection::both);
+  EXPECT_DOUBLE_EQ(a.trace.rtol, 1e-8);
+  EXPECT_EQ(b.trace.integrator, Integrator::rk4);
+  EXPECT_NE(error_of("[streamlines.a]\nintegrator = \"rk5\"\n").find("is not one of euler, rk4, dopri5, cellface"),
+            std::string::npos);
+}
+
 TEST(SceneSpec, RejectsBadValues) {
   EXPECT_NE(error_of("[render]\nwidth = -5\n").find("render.width"), std::string::npos);
   EXPECT_NE(error_of("[[looks]]\ntype = \"tube\"\nstreamlines = \"none\"\n").find("no streamline set"),
