@@ -169,6 +169,8 @@ const UniformGrid& as_uniform(const std::unique_ptr<Field>& f) {
 }
 
 // ---- real files --------------------------------------------------------------------
+// They live in ../shared/data beside the project, as they do for CI; a build
+// without that folder skips these three tests with the reason rather than failing.
 
 TEST_F(FieldIo, CarotidLegacyBinaryStructuredPoints) {
   const std::string path = shared_data("vtkdata/carotid.vtk");

@@ -117,10 +117,7 @@ TEST(Dopri5, StiffLinearFieldIsDetected) {
 }
 
 TEST(CellFace, StepsLandOnFaces) {
-  UniformGrid g({5, 5, 5}, {0, 0, 0}, {0.25, 0.25, 0.25});
-  for (int k = 0; k < 5; ++k)
-    for (int j = 0; j < 5; ++j)
-      for (int i = 0; i < 5; ++i) g.set_node(i, j, k, {1.0f, 0.5f, 0.25f});
+  UniformGrid g = testing::constant_grid(5, 0.25, {1.0f, 0.5f, 0.25f});
   TraceParams p;
   p.integrator = Integrator::cellface;
   CurveSet c = trace_one(g, {0.1, 0.1, 0.1}, p);

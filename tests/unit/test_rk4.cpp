@@ -1,5 +1,6 @@
 // Fixed-step RK4 streamlines: accuracy on circles, order of convergence,
 // termination reasons and determinism.
+#include "analytic_fields.h"
 #include "field/builtin_fields.h"
 #include "trace/seeding.h"
 #include "trace/streamlines.h"
@@ -12,19 +13,9 @@
 namespace flowscene {
 namespace {
 
-// Exact rigid rotation about z through (0.5, 0.5), evaluated in double: isolates the
-// integrator's error from interpolation and float storage.
-class ExactRotation final : public Field {
- public:
-  Sample sample(Point3 p) const override {
-    if (!bounds().contains(p)) return {{}, SampleStatus::outside};
-    return {rotation_velocity(p), SampleStatus::ok};
-  }
-  Bounds3 bounds() const override { return {{0, 0, 0}, {1, 1, 1}}; }
-  double cell_size(Point3) const override { return 0.01; }
-  GridKind kind() const override { return GridKind::analytic; }
-  std::string describe() const override { return "exact rotation"; }
-};
+// The exact rigid rotation (double, no grid) isolates the integrator's error from
+// interpolation and float storage.
+using testing::exact_rotation;
 
 double max_radius_error(const Field& f, double step, double radius, int turns) {
   TraceParams p;
@@ -41,7 +32,7 @@ double max_radius_error(const Field& f, double step, double radius, int turns) {
 TEST(Rk4, RotationStaysOnCircle) {
   // Bound: RK4's local error on a circle of radius R is O(h^5 / R^4); ten turns at
   // h = 0.01 on R = 0.3 measured 1.3e-9, asserted below 1e-7.
-  ExactRotation f;
+  auto f = exact_rotation();
   EXPECT_LT(max_radius_error(f, 0.01, 0.3, 10), 1e-7);
   // On the float grid the interpolant is exact for this linear field up to float
   // rounding of the nodes (1e-7 relative): the bound is that rounding.
@@ -50,7 +41,7 @@ TEST(Rk4, RotationStaysOnCircle) {
 }
 
 TEST(Rk4, FourthOrderConvergence) {
-  ExactRotation f;
+  auto f = exact_rotation();
   double e1 = max_radius_error(f, 0.08, 0.3, 1), e2 = max_radius_error(f, 0.04, 0.3, 1);
   double order = std::log2(e1 / e2);
   // Global error of a fourth-order method falls as h^4: halving h divides it by 16.
@@ -82,10 +73,7 @@ TEST(Rk4, TerminationReasons) {
 
 TEST(Rk4, LeavesDomainClippedAtBoundary) {
   // A uniform flow along +x leaves through the face x = 1.
-  UniformGrid g({3, 3, 3}, {0, 0, 0}, {0.5, 0.5, 0.5});
-  for (int k = 0; k < 3; ++k)
-    for (int j = 0; j < 3; ++j)
-      for (int i = 0; i < 3; ++i) g.set_node(i, j, k, {1, 0, 0});
+  UniformGrid g = testing::constant_grid(3, 0.5, {1, 0, 0});
   TraceParams p;
   p.step = 0.07;
   CurveSet c;
