@@ -6,6 +6,9 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <vector>
+
 namespace flowscene {
 namespace {
 
@@ -33,5 +36,57 @@ void BM_Rk4Tornado256(benchmark::State& state) {
 // Args: seeds, loop detection (1 = on, the default).
 BENCHMARK(BM_Rk4Tornado256)->Args({10000, 1})->Args({10000, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
+}  // namespace
+}  // namespace flowscene
+
+namespace flowscene {
+namespace {
+// Trilinear sampling alone, along a straight path a tenth of a cell per sample
+// (as tracing does): the cost floor under every integrator.
+void BM_SampleUniformGrid(benchmark::State& state) {
+  const UniformGrid& g = tornado256();
+  const Bounds3 b = g.bounds();
+  const Vec3 step = b.extent() * (0.1 / 255 / std::sqrt(3.0));
+  double sum = 0;
+  long long n = 0;
+  for (auto _ : state) {
+    Point3 p = b.min + b.extent() * 0.01;
+    for (int i = 0; i < 2000; ++i, p = p + step) {
+      Sample s = g.sample(p);
+      sum += s.v.x;
+    }
+    n += 2000;
+  }
+  benchmark::DoNotOptimize(sum);
+  state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SampleUniformGrid);
+}  // namespace
+}  // namespace flowscene
+namespace flowscene {
+namespace {
+// Sampling as a tracer does it: each position depends on the previous sample,
+// for 1..8 independent walkers interleaved (does overlapping chains pay?).
+void BM_SampleChain(benchmark::State& state) {
+  const UniformGrid& g = tornado256();
+  const Bounds3 b = g.bounds();
+  const int lanes = int(state.range(0));
+  double h = 0.1 / 255;
+  long long n = 0;
+  std::vector<Point3> p(lanes);
+  for (auto _ : state) {
+    for (int l = 0; l < lanes; ++l) p[l] = b.min + b.extent() * (0.3 + 0.05 * l);
+    for (int i = 0; i < 2000; ++i)
+      for (int l = 0; l < lanes; ++l) {
+        Sample s = g.sample(p[l]);
+        double sp = length(s.v);
+        p[l] = p[l] + s.v * (h / sp);
+      }
+    n += 2000 * lanes;
+  }
+  benchmark::DoNotOptimize(p.data());
+  state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_SampleChain)->Arg(1)->Arg(2)->Arg(4)->Arg(8);
 }  // namespace
 }  // namespace flowscene

@@ -14,6 +14,14 @@ UniformGrid::UniformGrid(GridDims dims, Point3 origin, Vec3 spacing)
     throw UsageError("grid dimensions must be at least 1 per axis");
   if (!(spacing.x > 0 && spacing.y > 0 && spacing.z > 0))
     throw UsageError("grid spacing must be positive on every axis");
+  const int n[3] = {dims.nx, dims.ny, dims.nz};
+  std::size_t stride = 3;
+  for (int a = 0; a < 3; ++a) {
+    max_coord_[a] = double(n[a] - 1);
+    last_cell_[a] = std::max(n[a] - 2, 0);
+    stride_[a] = n[a] > 1 ? stride : 0;
+    stride *= std::size_t(n[a]);
+  }
   data_.assign(3 * dims.count(), 0.0f);
 }
 

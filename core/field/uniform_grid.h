@@ -7,6 +7,7 @@
 #pragma once
 
 #include "field/field.h"
+#include "util/large_page_allocator.h"
 
 #include <algorithm>
 #include <array>
@@ -55,61 +56,80 @@ class UniformGrid final : public Field {
     data_[n + 2] = v[2];
   }
   // Interleaved vx, vy, vz per node in storage order.
-  const std::vector<float>& data() const { return data_; }
+  using Storage = std::vector<float, LargePageAllocator<float>>;
+  const Storage& data() const { return data_; }
 
  private:
   GridDims dims_;
   Point3 origin_;
   Vec3 spacing_;
   Vec3 inv_spacing_;
-  std::vector<float> data_;
+  // Per axis, for sample(): the largest grid coordinate (n - 1), the last cell's
+  // index (n - 2, or 0 on a one-node axis) and the float stride to the next node
+  // (0 on a one-node axis, which interpolates nothing).
+  double max_coord_[3];
+  int last_cell_[3];
+  std::size_t stride_[3];
+  Storage data_;
 };
 
 namespace uniform_grid_detail {
-// Cell index and fraction along one axis; a one-node axis has zero extent and
-// interpolates nothing. Rejects NaN and points outside [0, n-1].
-inline bool locate(double u, int n, int& i, double& f) {
-  if (!(u >= 0.0) || u > double(n - 1)) return false;
-  i = std::min(int(u), std::max(n - 2, 0));
-  f = u - i;
-  return true;
+// A node's x and y components as one SSE2 pair: the lerps below work on x and y at
+// once and on z beside them, 2 operations per lerp instead of 3 per component.
+using Pair = double __attribute__((vector_size(16)));
+
+struct Node3 {
+  Pair xy;
+  double z;
+};
+
+[[gnu::always_inline]] inline Node3 load(const float* c) { return {Pair{c[0], c[1]}, double(c[2])}; }
+
+template <bool exact_ends>
+[[gnu::always_inline]] inline Node3 lerp(const Node3& u, const Node3& v, double t) {
+  if constexpr (exact_ends) {
+    if (t == 0.0) return u;
+    if (t == 1.0) return v;
+  }
+  return {u.xy + t * (v.xy - u.xy), u.z + t * (v.z - u.z)};
 }
 
-// Trilinear interpolation of component a from the cell's corner c, nested linear
-// interpolation (seed 001, sec. 3). With `exact_ends`, a weight of exactly 0 or 1
-// takes one node only, so a NaN node with zero weight cannot poison a sample.
+// Trilinear interpolation from the cell's corner c, nested linear interpolation
+// (seed 001, sec. 3). With `exact_ends`, a weight of exactly 0 or 1 takes one node
+// only, so a NaN node with zero weight cannot poison a sample.
 template <bool exact_ends>
-[[gnu::always_inline]] inline double trilinear(const float* c, std::size_t sx, std::size_t sy, std::size_t sz, int a, double fx, double fy,
-                        double fz) {
-  auto lerp = [](double u, double v, double t) {
-    if constexpr (exact_ends) return t == 0.0 ? u : (t == 1.0 ? v : u + t * (v - u));
-    return u + t * (v - u);
-  };
-  double c00 = lerp(c[a], c[sx + a], fx), c10 = lerp(c[sy + a], c[sy + sx + a], fx);
-  double c01 = lerp(c[sz + a], c[sz + sx + a], fx), c11 = lerp(c[sz + sy + a], c[sz + sy + sx + a], fx);
-  return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+[[gnu::always_inline]] inline Vec3 trilinear(const float* c, std::size_t sx, std::size_t sy, std::size_t sz, double fx,
+                                             double fy, double fz) {
+  const Node3 c00 = lerp<exact_ends>(load(c), load(c + sx), fx);
+  const Node3 c10 = lerp<exact_ends>(load(c + sy), load(c + sy + sx), fx);
+  const Node3 c01 = lerp<exact_ends>(load(c + sz), load(c + sz + sx), fx);
+  const Node3 c11 = lerp<exact_ends>(load(c + sz + sy), load(c + sz + sy + sx), fx);
+  const Node3 r = lerp<exact_ends>(lerp<exact_ends>(c00, c10, fy), lerp<exact_ends>(c01, c11, fy), fz);
+  return {r.xy[0], r.xy[1], r.z};
 }
 }  // namespace uniform_grid_detail
 
 // Defined here so that tracers that know the concrete type inline it.
 [[gnu::always_inline]] inline Sample UniformGrid::sample(Point3 p) const {
   using namespace uniform_grid_detail;
-  int i, j, k;
-  double fx, fy, fz;
-  if (!locate((p.x - origin_.x) * inv_spacing_.x, dims_.nx, i, fx) ||
-      !locate((p.y - origin_.y) * inv_spacing_.y, dims_.ny, j, fy) ||
-      !locate((p.z - origin_.z) * inv_spacing_.z, dims_.nz, k, fz))
+  const double u[3] = {(p.x - origin_.x) * inv_spacing_.x, (p.y - origin_.y) * inv_spacing_.y,
+                       (p.z - origin_.z) * inv_spacing_.z};
+  // One test for all three axes; NaN fails it too.
+  if (!(u[0] >= 0.0 && u[1] >= 0.0 && u[2] >= 0.0 && u[0] <= max_coord_[0] && u[1] <= max_coord_[1] &&
+        u[2] <= max_coord_[2]))
     return {{}, SampleStatus::outside};
-  const std::size_t sx = dims_.nx > 1 ? 3 : 0;
-  const std::size_t sy = dims_.ny > 1 ? 3 * std::size_t(dims_.nx) : 0;
-  const std::size_t sz = dims_.nz > 1 ? 3 * std::size_t(dims_.nx) * std::size_t(dims_.ny) : 0;
-  const float* c = &data_[3 * index(i, j, k)];
-  Vec3 v{trilinear<false>(c, sx, sy, sz, 0, fx, fy, fz), trilinear<false>(c, sx, sy, sz, 1, fx, fy, fz),
-         trilinear<false>(c, sx, sy, sz, 2, fx, fy, fz)};
+  int cell[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    cell[a] = std::min(int(u[a]), last_cell_[a]);
+    f[a] = u[a] - cell[a];
+  }
+  const std::size_t sx = stride_[0], sy = stride_[1], sz = stride_[2];
+  const float* c = &data_[3 * std::size_t(cell[0]) + sy * std::size_t(cell[1]) + sz * std::size_t(cell[2])];
+  Vec3 v = trilinear<false>(c, sx, sy, sz, f[0], f[1], f[2]);
   if (is_finite(v)) return {v, SampleStatus::ok};
   // Rare: some corner is NaN or Inf. Only nodes with nonzero weight may count.
-  v = {trilinear<true>(c, sx, sy, sz, 0, fx, fy, fz), trilinear<true>(c, sx, sy, sz, 1, fx, fy, fz),
-       trilinear<true>(c, sx, sy, sz, 2, fx, fy, fz)};
+  v = trilinear<true>(c, sx, sy, sz, f[0], f[1], f[2]);
   return {v, is_finite(v) ? SampleStatus::ok : SampleStatus::invalid};
 }
 

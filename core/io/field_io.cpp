@@ -66,8 +66,8 @@ std::string spacing_range(const std::vector<double>& c) {
   return g6(lo) == g6(hi) ? g6(lo) : g6(lo) + ".." + g6(hi);
 }
 
-template <typename Real>
-void magnitude_range(const std::vector<Real>& data, double& lo, double& hi, std::size_t& holes) {
+template <typename Container>
+void magnitude_range(const Container& data, double& lo, double& hi, std::size_t& holes) {
   for (std::size_t i = 0; i + 2 < data.size(); i += 3) {
     const double m = std::sqrt(double(data[i]) * data[i] + double(data[i + 1]) * data[i + 1] +
                                double(data[i + 2]) * data[i + 2]);
