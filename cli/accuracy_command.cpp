@@ -26,7 +26,9 @@ int run_accuracy(const std::string& out_dir, int seeds) {
   nlohmann::ordered_json j;
   j["description"] =
       "Tracing error against run time. rotation and helix: distance to the exact curve at equal arc length; "
-      "abc and tornado: distance to a dopri5 trace at rtol 1e-12 on the same interpolant. Errors in world units.";
+      "abc (48^3 grid), abc (analytic, the formula) and tornado (64^3 grid): distance to a dopri5 trace at rtol "
+      "1e-12 on the same field, interpolated by cubic Hermite pieces; clipped segments at the domain boundary are "
+      "left out. Errors in world units.";
   j["seeds_per_field"] = seeds;
   j["rows"] = nlohmann::ordered_json::array();
   for (const auto& r : rows)
@@ -74,10 +76,10 @@ int run_accuracy(const std::string& out_dir, int seeds) {
                     loglog_svg("flowscene tracing: max error against run time (" + std::to_string(seeds) + " curves)",
                                panels, "seconds (wall clock, best of 3)", "max error (world units)"));
 
-  std::printf("%-9s %-9s %-14s %12s %12s %12s %10s\n", "field", "method", "setting", "max_error", "mean_error",
+  std::printf("%-15s %-9s %-14s %12s %12s %12s %10s\n", "field", "method", "setting", "max_error", "mean_error",
               "evaluations", "seconds");
   for (const auto& r : rows)
-    std::printf("%-9s %-9s %-14s %12.3e %12.3e %12lld %10.4f\n", r.field.c_str(), r.integrator.c_str(),
+    std::printf("%-15s %-9s %-14s %12.3e %12.3e %12lld %10.4f\n", r.field.c_str(), r.integrator.c_str(),
                 r.setting.c_str(), r.max_error, r.mean_error, r.evaluations, r.seconds);
   std::cout << "wrote " << (dir / "accuracy.json").string() << " and " << (dir / "accuracy.svg").string() << "\n";
   return 0;

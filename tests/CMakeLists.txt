@@ -37,7 +37,9 @@ add_test(NAME cli.sample_and_trace
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/sample_and_trace.sh ${FLOWSCENE_BIN} ${TEST_WORK}/trace ${Python3_EXECUTABLE})
 add_test(NAME cli.field_io
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/field_io_cli.sh ${FLOWSCENE_BIN} ${TEST_WORK}/field_io)
-set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io PROPERTIES LABELS cli)
+add_test(NAME cli.accuracy
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/accuracy.sh ${FLOWSCENE_BIN} ${TEST_WORK}/accuracy ${Python3_EXECUTABLE})
+set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo

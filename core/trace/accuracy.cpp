@@ -1,5 +1,6 @@
 #include "trace/accuracy.h"
 
+#include "field/analytic_field.h"
 #include "field/builtin_fields.h"
 #include "field/rectilinear_grid.h"
 #include "trace/seeding.h"
@@ -78,6 +79,20 @@ Case builtin_case(const std::string& name, int res, Bounds3 seed_box, double len
   return c;
 }
 
+// ABC flow evaluated from its formula (no grid): smooth everywhere, so the
+// integrators' orders show undisturbed. The streamline-engine issue's
+// work-precision target (dopri5 against RK4 at equal error) is stated on it.
+Case abc_analytic_case(Bounds3 seed_box, double length, int seeds) {
+  Case c;
+  c.name = "abc (analytic)";
+  const double two_pi = 2.0 * std::numbers::pi;
+  c.field = std::make_unique<AnalyticField>(abc_velocity, Bounds3{{0, 0, 0}, {two_pi, two_pi, two_pi}}, two_pi / 47,
+                                            "abc");
+  c.seeds = seed_random_box(seed_box, seeds, 13);
+  c.length = length;
+  return c;
+}
+
 // Distance from each traced point to the answer at the same arc length.
 struct ErrorStats {
   double max = 0, mean = 0;
@@ -131,6 +146,7 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
   cases.push_back(rotation_case(options.seeds));
   cases.push_back(helix_case(options.seeds));
   cases.push_back(builtin_case("abc", 48, {{1, 1, 1}, {5, 5, 5}}, 3.0, options.seeds));
+  cases.push_back(abc_analytic_case({{1, 1, 1}, {5, 5, 5}}, 3.0, options.seeds));
   cases.push_back(builtin_case("tornado", 64, {{0.3, 0.3, 0.1}, {0.7, 0.7, 0.6}}, 1.0, options.seeds));
 
   const auto all = settings();
@@ -155,6 +171,11 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
     }
 
     for (const Setting& s : all) {
+      // A formula has no cells: with or without face stops is the same run.
+      if (!s.face_stops && c.field->kind() == GridKind::analytic) {
+        ++done;
+        continue;
+      }
       TraceParams p = base;
       p.integrator = s.integrator;
       p.stop_at_cell_faces = s.face_stops;
@@ -196,19 +217,64 @@ std::vector<AccuracyRow> run_trace_accuracy(const AccuracyOptions& options, cons
   return rows;
 }
 
+namespace {
+
+// dx/ds at reference point j of curve [begin, end): the derivative of the parabola
+// through j and its two neighbours (one-sided at the ends), in arc length.
+Vec3 reference_tangent(const CurveSet& ref, std::size_t begin, std::size_t end, std::size_t j) {
+  if (end - begin < 3) return end - begin == 2 ? ref.positions[begin + 1] - ref.positions[begin] : Vec3{};
+  const std::size_t m = std::clamp(j, begin + 1, end - 2);  // middle of the three points
+  const double s0 = ref.arc_length[m - 1], s1 = ref.arc_length[m], s2 = ref.arc_length[m + 1], t = ref.arc_length[j];
+  const double d01 = s0 - s1, d02 = s0 - s2, d12 = s1 - s2;
+  // Points (nearly) on top of each other make the parabola ill-conditioned: take
+  // the chord over the pair instead.
+  if (std::fabs(d01) < 1e-6 * std::fabs(d12) || std::fabs(d12) < 1e-6 * std::fabs(d01)) {
+    const double span = s2 - s0;
+    return span != 0 ? (ref.positions[m + 1] - ref.positions[m - 1]) / span : Vec3{};
+  }
+  // Derivatives of the Lagrange basis polynomials at t.
+  const double l0 = ((t - s1) + (t - s2)) / (d01 * d02);
+  const double l2 = ((t - s0) + (t - s1)) / (d02 * d12);
+  // The three derivatives sum to zero, so the middle point drops out of differences.
+  return (ref.positions[m - 1] - ref.positions[m]) * l0 + (ref.positions[m + 1] - ref.positions[m]) * l2;
+}
+
+// The reference at arc length s on its segment [j, j+1]: cubic Hermite.
+Point3 reference_at(const CurveSet& ref, std::size_t begin, std::size_t end, std::size_t j, double s) {
+  const double span = ref.arc_length[j + 1] - ref.arc_length[j];
+  const Point3 &a = ref.positions[j], &b = ref.positions[j + 1];
+  if (!(span > 0)) return a;
+  const double u = (s - ref.arc_length[j]) / span, u2 = u * u, u3 = u2 * u;
+  const Vec3 ta = reference_tangent(ref, begin, end, j) * span, tb = reference_tangent(ref, begin, end, j + 1) * span;
+  return a + (b - a) * (3 * u2 - 2 * u3) + ta * (u3 - 2 * u2 + u) + tb * (u3 - u2);
+}
+
+}  // namespace
+
 CurveErrors compare_at_equal_arc_length(const CurveSet& traced, const CurveSet& ref) {
   CurveErrors e;
   e.per_curve_max.assign(traced.curves(), 0.0);
   std::size_t n = 0;
+  // A curve that leaves the domain ends on a straight segment clipped at the
+  // boundary: first order by design and at most one step long, so it measures the
+  // boundary rule, not the integrator. Those end segments are left out on both sides.
+  auto left = [](const CurveSet& c, std::size_t k, bool at_end) {
+    const auto& t = at_end ? c.termination : c.termination_start;
+    return k < t.size() && t[k] == Termination::left_domain;
+  };
   for (std::size_t k = 0; k < traced.curves() && k < ref.curves(); ++k) {
-    std::size_t j = ref.begin(k);
-    for (std::size_t i = traced.begin(k); i < traced.end(k); ++i) {
+    std::size_t begin = ref.begin(k), end = ref.end(k);
+    if (left(ref, k, false) && end - begin > 2) ++begin;
+    if (left(ref, k, true) && end - begin > 2) --end;
+    std::size_t first = traced.begin(k), last = traced.end(k);
+    if (left(traced, k, false) && last > first) ++first;
+    if (left(traced, k, true) && last > first) --last;
+    std::size_t j = begin;
+    for (std::size_t i = first; i < last; ++i) {
       const double s = traced.arc_length[i];
-      while (j + 1 < ref.end(k) && ref.arc_length[j + 1] < s) ++j;
-      if (j + 1 >= ref.end(k) || ref.arc_length[j] > s) continue;  // beyond the reference's reach
-      const double span = ref.arc_length[j + 1] - ref.arc_length[j];
-      const double f = span > 0 ? (s - ref.arc_length[j]) / span : 0.0;
-      const double d = distance(traced.positions[i], ref.positions[j] + (ref.positions[j + 1] - ref.positions[j]) * f);
+      while (j + 1 < end && ref.arc_length[j + 1] < s) ++j;
+      if (j + 1 >= end || ref.arc_length[j] > s) continue;  // beyond the reference's reach
+      const double d = distance(traced.positions[i], reference_at(ref, begin, end, j, s));
       e.per_curve_max[k] = std::max(e.per_curve_max[k], d);
       e.max = std::max(e.max, d);
       e.mean += d;

@@ -29,8 +29,10 @@ struct AccuracyRow {
 };
 
 // Distances between traced curves and a reference traced from the same seeds,
-// taken at equal arc length (the reference interpolated linearly, so trace it
-// densely) over the arc length both curves share. World units.
+// taken at equal arc length over the arc length both curves share. The reference
+// is interpolated by cubic Hermite pieces with tangents from its own points, so
+// its interpolation adds O(h^3) (h: its point spacing), not the O(h^2 kappa) of
+// straight chords. World units.
 struct CurveErrors {
   std::vector<double> per_curve_max;  // largest distance along each curve
   double max = 0;                     // over all points

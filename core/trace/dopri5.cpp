@@ -53,12 +53,14 @@ Dopri5Attempt dopri5_attempt(const RightHandSide& f, Point3 y0, const Derivative
   if (!stage(6, a.y1)) return a;
 
   const Vec3 err = h * (e1 * k[0] + e3 * k[2] + e4 * k[3] + e5 * k[4] + e6 * k[5] + e7 * k[6]);
-  double sum = 0;
-  for (int i = 0; i < 3; ++i) {
-    double scale = atol + rtol * std::max(std::fabs(y0[i]), std::fabs(a.y1[i]));
-    sum += (err[i] / scale) * (err[i] / scale);
-  }
-  a.error = std::sqrt(sum / 3.0);
+  // Error per unit step (Shampine): the local error is measured against the
+  // distance the step moves, not against the coordinates. Hairer's scale
+  // rtol*|y_i| would make accuracy depend on where the domain sits (a grid at
+  // x = 1000 would get a 1000 times looser tolerance); this one is the same under
+  // any translation or rotation, and a curve's global error grows like rtol times
+  // its length.
+  const double scale = atol + rtol * length(a.y1 - y0);
+  a.error = length(err) / (scale * std::sqrt(3.0));
   // Stages 6 and 7 are both at the end of the step, so their difference over the
   // difference of their points estimates the Jacobian's largest eigenvalue.
   const double dy = length(a.y1 - y6);

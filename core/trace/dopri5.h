@@ -31,7 +31,7 @@ struct Dopri5Attempt {
   SampleStatus status = SampleStatus::ok;  // not ok: some stage failed; nothing else is valid
   Point3 y1;                               // fifth-order solution after step h
   Derivative k7;                           // f(y1): the next step's first stage
-  double error = 0;   // Hairer's scaled RMS error norm; the step is acceptable when <= 1
+  double error = 0;   // |local error| / (sqrt(3) (atol + rtol |y1 - y0|)); acceptable when <= 1
   double h_lambda = 0;  // estimate of h * |lambda_max| for the stiffness test
   int evaluations = 0;
   // For dense output: the stages.
@@ -41,7 +41,8 @@ struct Dopri5Attempt {
 };
 
 // One trial step of size h from y0 with first stage k1 (= f(y0)).
-// rtol is relative, atol absolute (world units) per component.
+// rtol is relative to the step's displacement |y1 - y0| (error per unit step),
+// atol absolute (world units).
 Dopri5Attempt dopri5_attempt(const RightHandSide& f, Point3 y0, const Derivative& k1, double h, double rtol,
                              double atol);
 
@@ -49,7 +50,9 @@ Dopri5Attempt dopri5_attempt(const RightHandSide& f, Point3 y0, const Derivative
 Point3 dopri5_dense(const Dopri5Attempt& a, double theta);
 
 // Next step size from the error norm (safety 0.9, factor limited to [0.2, 10];
-// after a rejection the step may not grow).
+// after a rejection the step may not grow). A PI controller (Gustafsson, as in
+// Hairer's DOPRI5) was measured here too: fewer rejections but more steps, 13%
+// more evaluations on analytic ABC at rtol 1e-6.
 double dopri5_next_step(double h, double error, bool after_rejection);
 
 // Hairer's stiffness test: h*lambda > 3.25 on 15 accepted steps (a run reset by 6

@@ -158,6 +158,8 @@ class DirectionTracer {
     // Uniform and rectilinear grids: the domain is the bounding box and cells are
     // boxes, which cell-face stops and exact boundary clipping rely on.
     box_cells_ = field.kind() == GridKind::uniform || field.kind() == GridKind::rectilinear;
+    // Analytic fields are defined on their bounding box too.
+    box_domain_ = box_cells_ || field.kind() == GridKind::analytic;
   }
 
   Path run(Point3 seed) {
@@ -177,7 +179,9 @@ class DirectionTracer {
     for (long long n = 0;; ++n) {
       if (k1.speed <= params_.min_speed) return finish(path, Termination::low_speed);
       if (n >= params_.max_steps) return finish(path, Termination::max_steps);
-      if (path.arc.back() >= params_.max_length) return finish(path, Termination::max_length);
+      // Summed steps can fall short of max_length by a rounding error; a step that
+      // short would add a point on top of the last one.
+      if (path.arc.back() >= params_.max_length - 1e-9 * cell_) return finish(path, Termination::max_length);
       std::optional<Termination> end;
       switch (params_.integrator) {
         case Integrator::euler: end = fixed_step(path, k1, false); break;
@@ -197,7 +201,7 @@ class DirectionTracer {
     Sample s = field_.sample(p);
     if (s.status != SampleStatus::ok) return {{}, 0, s.status};
     double speed = length(s.v);
-    Vec3 d = params_.parametrization == Parametrization::time ? s.v : (speed > 0 ? s.v / speed : Vec3{});
+    Vec3 d = params_.parametrization == Parametrization::time ? s.v : (speed > 0 ? s.v * (1.0 / speed) : Vec3{});
     return {d * sign_, speed, SampleStatus::ok};
   }
 
@@ -406,10 +410,10 @@ class DirectionTracer {
   }
 
   // Largest distance s <= max_len along unit u from p that stays inside the domain.
-  // Grids' domains are their bounding boxes: the exit is a slab intersection.
+  // Grids' and formulas' domains are their bounding boxes: the exit is a slab intersection.
   // Other fields answer only "inside or not": bisection on that (60 halvings).
   Point3 clip_to_domain(Point3 p, Vec3 u, double max_len) {
-    if (box_cells_) {
+    if (box_domain_) {
       const Bounds3 b = field_.bounds();
       double exit = max_len;
       for (int a = 0; a < 3; ++a) {
@@ -603,7 +607,7 @@ class DirectionTracer {
   double diagonal_ = 1, cell_ = 1, h_ = 0;
   std::optional<LoopDetector> loops_;
   int disagreeing_steps_ = 0;
-  bool box_cells_ = false;
+  bool box_cells_ = false, box_domain_ = false;
   double expected_segment_length_ = 0;
   StiffnessDetector stiffness_;
 };
