@@ -10,6 +10,7 @@
 #include "render_pipeline.h"
 #include "scene/scene_spec.h"
 #include "accuracy_command.h"
+#include "histogram_command.h"
 #include "trace_command.h"
 #include "util/errors.h"
 #include "util/parse_number.h"
@@ -108,6 +109,9 @@ int run(int argc, char** argv) {
   accuracy->add_option("--out", accuracy_out, "Folder for accuracy.json and accuracy.svg")->capture_default_str();
   accuracy->add_option("--seeds", accuracy_seeds, "Curves per field")->capture_default_str();
 
+  HistogramArgs histogram_args;
+  auto* histogram = add_histogram_command(app, histogram_args);
+
   std::string info_field;
   auto* info = app.add_subcommand("info", "Describe a field");
   info->add_option("FIELD", info_field, "Field spec")->required();
@@ -172,6 +176,7 @@ int run(int argc, char** argv) {
   }
   if (*trace) return run_trace(trace_args);
   if (*accuracy) return run_accuracy(accuracy_out, accuracy_seeds);
+  if (*histogram) return run_histogram(histogram_args);
   if (*reference) {
     ReferenceOptions options;
     if (!ref_size.empty()) parse_size(ref_size, options.width, options.height);

@@ -51,10 +51,7 @@ CLI::App* add_trace_command(CLI::App& app, TraceArgs& a) {
 namespace {
 
 Point3 parse_point(const std::string& s, const std::string& what) {
-  std::vector<double> v;
-  std::stringstream ps(s);
-  for (std::string c; std::getline(ps, c, ',');) v.push_back(parse_double(c, what));
-  if (v.size() != 3) throw UsageError(what + ": a point needs 3 coordinates, got '" + s + "'");
+  const auto v = parse_triple(s, what);
   return {v[0], v[1], v[2]};
 }
 

@@ -6,6 +6,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   field/rectilinear_grid.cpp
   field/builtin_fields.cpp
   field/field_spec.cpp
+  field/derived_quantities.cpp
   io/field_io.cpp
   io/field_writers.cpp
   io/reader_support.cpp
@@ -23,7 +24,9 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   trace/evenly_spaced.cpp
   trace/accuracy.cpp
   shape/colormap.cpp
+  volume/voxel_lattice.cpp
   volume/speed_density.cpp
+  volume/quantity_volume.cpp
   scene/manifest.cpp
   scene/scene_spec.cpp
   scene/build_scene.cpp

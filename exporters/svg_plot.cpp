@@ -102,4 +102,50 @@ std::string loglog_svg(const std::string& title, const std::vector<PlotPanel>& p
   return s.str();
 }
 
+std::string histogram_svg(const std::string& title, double lo, double hi, const std::vector<long long>& counts,
+                          const std::string& x_label) {
+  const int width = 640, height = 400, ml = 70, mr = 20, mt = 40, mb = 50;
+  const double pw = width - ml - mr, ph = height - mt - mb;
+  long long peak = 1;
+  for (long long c : counts) peak = std::max(peak, c);
+  const double decades = std::max(1.0, std::ceil(std::log10(double(peak))));
+  auto y_of = [&](double count) { return mt + ph - ph * std::log10(std::max(count, 1.0)) / decades; };
+  std::ostringstream s;
+  char buf[256];
+  s << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+    << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    << "<text x=\"" << width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"16\">" << escape(title)
+    << "</text>\n";
+  for (int d = 0; d <= int(decades); ++d) {
+    const double y = y_of(std::pow(10.0, d));
+    std::snprintf(buf, sizeof buf,
+                  "<line x1=\"%d\" y1=\"%.1f\" x2=\"%d\" y2=\"%.1f\" stroke=\"#ddd\"/><text x=\"%d\" y=\"%.1f\" "
+                  "text-anchor=\"end\">1e%d</text>\n",
+                  ml, y, width - mr, y, ml - 6, y + 4, d);
+    s << buf;
+  }
+  const double bw = pw / std::max<std::size_t>(counts.size(), 1);
+  for (std::size_t b = 0; b < counts.size(); ++b) {
+    if (counts[b] <= 0) continue;
+    const double y = y_of(double(counts[b]));
+    std::snprintf(buf, sizeof buf, "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" fill=\"%s\"/>\n",
+                  ml + b * bw, y, std::max(bw - 1, 0.5), mt + ph - y, palette[0]);
+    s << buf;
+  }
+  for (int t = 0; t <= 4; ++t) {
+    const double x = ml + pw * t / 4, v = lo + (hi - lo) * t / 4;
+    std::snprintf(buf, sizeof buf, "<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%.4g</text>\n", x,
+                  mt + ph + 18, v);
+    s << buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "<rect x=\"%d\" y=\"%d\" width=\"%.0f\" height=\"%.0f\" fill=\"none\" stroke=\"black\"/>\n", ml,
+                mt, pw, ph);
+  s << buf;
+  s << "<text x=\"" << ml + pw / 2 << "\" y=\"" << height - 10 << "\" text-anchor=\"middle\">" << escape(x_label)
+    << "</text>\n<text x=\"16\" y=\"" << mt + ph / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 16 "
+    << mt + ph / 2 << ")\">voxels (log scale)</text>\n</svg>\n";
+  return s.str();
+}
+
 }  // namespace flowscene

@@ -1,5 +1,6 @@
-// Log-log line charts as standalone SVG: the work-precision plots of
-// `flowscene accuracy`, readable in any browser or image viewer.
+// Charts as standalone SVG, readable in any browser or image viewer: the
+// work-precision plots of `flowscene accuracy` and the histograms of
+// `flowscene histogram`.
 #pragma once
 
 #include <string>
@@ -22,5 +23,10 @@ struct PlotPanel {
 // legend; series keep their colour across panels (by position).
 std::string loglog_svg(const std::string& title, const std::vector<PlotPanel>& panels, const std::string& x_label,
                        const std::string& y_label, int columns = 2);
+
+// A histogram as a bar chart with a linear x axis over [lo, hi] and a log-scaled
+// count axis (CFD distributions span decades); empty bins draw nothing.
+std::string histogram_svg(const std::string& title, double lo, double hi, const std::vector<long long>& counts,
+                          const std::string& x_label);
 
 }  // namespace flowscene

@@ -13,6 +13,7 @@ add_executable(flowscene_unit_tests
   unit/test_render.cpp
   unit/test_raycaster.cpp
   unit/test_field_io.cpp
+  unit/test_derived_quantities.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
 # test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.
@@ -39,7 +40,9 @@ add_test(NAME cli.field_io
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/field_io_cli.sh ${FLOWSCENE_BIN} ${TEST_WORK}/field_io)
 add_test(NAME cli.accuracy
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/accuracy.sh ${FLOWSCENE_BIN} ${TEST_WORK}/accuracy ${Python3_EXECUTABLE})
-set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy PROPERTIES LABELS cli)
+add_test(NAME cli.histogram
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/histogram.sh ${FLOWSCENE_BIN} ${TEST_WORK}/histogram ${Python3_EXECUTABLE})
+set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo

@@ -1,0 +1,62 @@
+#include "volume/voxel_lattice.h"
+
+#include "util/errors.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace flowscene {
+
+VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std::string& what) {
+  if (!(voxel > 0) || !std::isfinite(voxel)) throw UsageError(what + ": voxel_size must be positive");
+  const Vec3 e = box.extent();
+  VoxelLattice l;
+  l.voxel = voxel;
+  const double n[3] = {std::floor(e.x / voxel), std::floor(e.y / voxel), std::floor(e.z / voxel)};
+  if (std::max(n[0], 1.0) * std::max(n[1], 1.0) * std::max(n[2], 1.0) > 1024.0 * 1024.0 * 1024.0)
+    throw UsageError(what + ": voxel_size " + std::to_string(voxel) + " gives more than 1024^3 voxels");
+  l.nx = std::max(1, int(n[0])), l.ny = std::max(1, int(n[1])), l.nz = std::max(1, int(n[2]));
+  l.origin = box.min + Vec3{0.5 * voxel, 0.5 * voxel, 0.5 * voxel};
+  return l;
+}
+
+openvdb::math::Transform::Ptr VoxelLattice::transform() const {
+  auto xform = openvdb::math::Transform::createLinearTransform(voxel);
+  xform->postTranslate(openvdb::Vec3d(origin.x, origin.y, origin.z));
+  return xform;
+}
+
+openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name, float threshold) {
+  openvdb::initialize();
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName(name);
+  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+  grid->setTransform(lattice.transform());
+  auto acc = grid->getAccessor();
+  for (int k = 0; k < lattice.nz; ++k)
+    for (int j = 0; j < lattice.ny; ++j)
+      for (int i = 0; i < lattice.nx; ++i) {
+        const float v = values[lattice.index(i, j, k)];
+        if (std::fabs(v) > threshold) acc.setValue(openvdb::Coord(i, j, k), v);
+      }
+  return grid;
+}
+
+openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,
+                                         const std::vector<unsigned char>& keep, const std::string& name) {
+  openvdb::initialize();
+  auto grid = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+  grid->setName(name);
+  grid->setTransform(lattice.transform());
+  auto acc = grid->getAccessor();
+  for (int k = 0; k < lattice.nz; ++k)
+    for (int j = 0; j < lattice.ny; ++j)
+      for (int i = 0; i < lattice.nx; ++i) {
+        const std::size_t n = lattice.index(i, j, k);
+        if (keep[n]) acc.setValue(openvdb::Coord(i, j, k), values[n]);
+      }
+  return grid;
+}
+
+}  // namespace flowscene

@@ -1,0 +1,50 @@
+// The voxel lattice every field volume is computed on, and the step from dense
+// values on it to a sparse OpenVDB grid.
+//
+// Voxel (i, j, k) has its centre at origin + (i, j, k) * voxel; the lattice covers
+// a box with centres at bounds.min + (i + 1/2) * voxel, so voxels never straddle
+// the domain boundary. Values are stored x fastest: index i + nx * (j + ny * k).
+// Volumes are computed dense (each voxel written once by exactly one task, so any
+// thread count gives the same values) and made sparse in a fixed order.
+#pragma once
+
+#include "util/vec3.h"
+
+#include <openvdb/openvdb.h>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+struct VoxelLattice {
+  Point3 origin;      // world position of voxel (0, 0, 0)'s centre
+  double voxel = 1;   // edge length, world units
+  int nx = 0, ny = 0, nz = 0;
+
+  // The lattice of voxels of edge `voxel` that fits inside `box` (at least one
+  // voxel per axis). Throws UsageError beyond 1024^3 voxels or for voxel <= 0.
+  static VoxelLattice covering(const Bounds3& box, double voxel, const std::string& what);
+
+  std::size_t count() const { return std::size_t(nx) * std::size_t(ny) * std::size_t(nz); }
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k));
+  }
+  Point3 centre(int i, int j, int k) const {
+    return {origin.x + i * voxel, origin.y + j * voxel, origin.z + k * voxel};
+  }
+  // The OpenVDB transform that puts index (i, j, k) at centre(i, j, k).
+  openvdb::math::Transform::Ptr transform() const;
+};
+
+// A sparse FloatGrid from dense lattice values: voxels whose |value| exceeds
+// `threshold` become active, the rest stay background 0 (they change no image).
+openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name, float threshold);
+
+// A sparse Vec3SGrid, active where `keep` (one flag per voxel) is nonzero.
+openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,
+                                         const std::vector<unsigned char>& keep, const std::string& name);
+
+}  // namespace flowscene
