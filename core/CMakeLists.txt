@@ -25,6 +25,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   trace/accuracy.cpp
   shape/colormap.cpp
   volume/voxel_lattice.cpp
+  volume/lic.cpp
   volume/speed_density.cpp
   volume/quantity_volume.cpp
   scene/manifest.cpp

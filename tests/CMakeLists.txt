@@ -14,6 +14,7 @@ add_executable(flowscene_unit_tests
   unit/test_raycaster.cpp
   unit/test_field_io.cpp
   unit/test_derived_quantities.cpp
+  unit/test_lic.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
 # test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.
