@@ -74,6 +74,18 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
   report["points"] = points;
   report["steps"] = steps;
   report["volume_active_voxels"] = built.density ? built.density->activeVoxelCount() : 0;
+  // Each scalar volume: how much of its lattice is stored, and the file it made.
+  report["volumes"] = ordered_json::array();
+  for (const auto& v : built.volumes) {
+    std::error_code ec;
+    const auto bytes = std::filesystem::file_size(out / "volumes" / (v.name + ".vdb"), ec);
+    report["volumes"].push_back({{"name", v.name},
+                                 {"active_voxels", v.active_voxels},
+                                 {"lattice_voxels", v.lattice_voxels},
+                                 {"active_fraction", v.lattice_voxels ? double(v.active_voxels) / v.lattice_voxels : 0.0},
+                                 {"value_range", {v.value_min, v.value_max}},
+                                 {"file_bytes", ec ? 0 : (long long)bytes}});
+  }
   report["renderers"] = ordered_json::object();
 
   int exit_code = 0;

@@ -24,6 +24,8 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   trace/evenly_spaced.cpp
   trace/accuracy.cpp
   shape/colormap.cpp
+  shape/transfer_function.cpp
+  shape/vector_color.cpp
   volume/voxel_lattice.cpp
   volume/lic.cpp
   volume/speed_density.cpp

@@ -2,6 +2,7 @@
 
 #include "exporters/povray_writer.h"
 #include "io/vdb_writer.h"
+#include "render/image.h"
 #include "util/write_file.h"
 #include "util/errors.h"
 
@@ -68,6 +69,23 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     v.absorption = spec.density->absorption;
     v.step_voxels = spec.density->step_voxels;
     write_vdb(out_dir / v.file, {built.density});
+    m.volumes.push_back(v);
+  }
+  for (const auto& b : built.volumes) {
+    VolumeDesc v;
+    v.name = b.name;
+    v.file = "volumes/" + b.name + ".vdb";
+    v.grid = b.name;
+    v.value_min = b.value_min, v.value_max = b.value_max;
+    v.transfer = b.transfer;
+    v.emission = b.emission, v.absorption = b.absorption, v.step_voxels = b.step_voxels;
+    openvdb::GridPtrVec grids{b.grid};
+    if (b.color) {
+      v.color_grid = b.color->getName();
+      grids.push_back(b.color);
+    }
+    write_vdb(out_dir / v.file, grids);
+    if (!b.legend_png.empty()) write_image(out_dir / b.legend_png, b.legend);
     m.volumes.push_back(v);
   }
 

@@ -68,13 +68,14 @@ std::string curves_include(const std::string& id, const CurvesData& d) {
 struct Df3Volume {
   std::string bytes;
   Point3 box_min, box_max;  // world
-  double max_value = 0;
 };
 
-// Dense df3 of a float grid's active region padded by one zero voxel on every side,
-// axes permuted to POV-Ray's (x, z, y) order. POV-Ray puts sample m of n at unit
+// Dense df3 files over a grid's active region padded by one background voxel on
+// every side, axes permuted to POV-Ray's (x, z, y) order; `value` gives each
+// voxel's number in [0, 1], stored in 16 bits. POV-Ray puts sample m of n at unit
 // coordinate m/n (measured), so the df3 unit cube spans index [start, start + n).
-Df3Volume make_df3(const openvdb::FloatGrid& grid, const std::string& file) {
+template <typename Value>
+Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, Value value) {
   Df3Volume out;
   openvdb::CoordBBox bbox = grid.evalActiveVoxelBoundingBox();
   if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
@@ -82,9 +83,6 @@ Df3Volume make_df3(const openvdb::FloatGrid& grid, const std::string& file) {
   const openvdb::Coord lo = bbox.min(), dim = bbox.dim();
   if (std::max({dim.x(), dim.y(), dim.z()}) > 65535 || double(dim.x()) * dim.y() * dim.z() > 512.0 * 1024 * 1024)
     throw RunError(file + ": volume too large for a df3 file");
-  auto acc = grid.getConstAccessor();
-  for (auto it = grid.cbeginValueOn(); it; ++it) out.max_value = std::max(out.max_value, double(*it));
-  const double scale = out.max_value > 0 ? 65535.0 / out.max_value : 0.0;
 
   // POV axes: px = world x, py = world z, pz = world y.
   const int nx = dim.x(), ny = dim.z(), nz = dim.y();
@@ -98,10 +96,8 @@ Df3Volume make_df3(const openvdb::FloatGrid& grid, const std::string& file) {
   put16(unsigned(nz));
   for (int pz = 0; pz < nz; ++pz)
     for (int py = 0; py < ny; ++py)
-      for (int px = 0; px < nx; ++px) {
-        float v = acc.getValue(lo + openvdb::Coord(px, pz, py));
-        put16(unsigned(std::lround(std::clamp(double(v) * scale, 0.0, 65535.0))));
-      }
+      for (int px = 0; px < nx; ++px)
+        put16(unsigned(std::lround(std::clamp(value(lo + openvdb::Coord(px, pz, py)), 0.0, 1.0) * 65535.0)));
   openvdb::Vec3d a = grid.indexToWorld(lo.asVec3d()), b = grid.indexToWorld((lo + dim).asVec3d());
   out.box_min = {a.x(), a.y(), a.z()};
   out.box_max = {b.x(), b.y(), b.z()};
@@ -151,25 +147,59 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     const std::string path = (scene_dir / v.file).string();
     openvdb::io::File file(path);
     openvdb::FloatGrid::Ptr grid;
+    openvdb::Vec3SGrid::Ptr color;
     try {
       file.open();
       grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(v.grid));
+      if (!v.color_grid.empty()) color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(v.color_grid));
       file.close();
     } catch (const openvdb::Exception& e) {
       throw InputError(path, "grid '" + v.grid + "'", e.what());
     }
     if (!grid) throw InputError(path, "grid '" + v.grid + "'", "not a float grid");
-    std::string df3_name = safe_name(v.name) + ".df3";
-    Df3Volume df3 = make_df3(*grid, path);
+    if (!v.color_grid.empty() && !color) throw InputError(path, "grid '" + v.color_grid + "'", "not a Vec3 float grid");
+    const std::string id = safe_name(v.name);
+    auto acc = grid->getConstAccessor();
+    auto t_of = [&](const openvdb::Coord& ijk) { return v.normalized(acc.getValue(ijk)); };
+    const std::string df3_name = id + ".df3";
+    Df3Volume df3 = make_df3(*grid, path, t_of);
     write_file_atomic(dir / df3_name, df3.bytes);
     const double voxel = grid->voxelSize()[0];
     const double diagonal = length(df3.box_max - df3.box_min);
     const int samples = std::clamp(int(std::ceil(diagonal / (voxel * v.step_voxels))), 8, 4096);
-    const double k = df3.max_value;  // df3 stores d / max, so scale the coefficients back
-    Rgb e{v.emission_color[0] * v.emission * k, v.emission_color[1] * v.emission * k,
-          v.emission_color[2] * v.emission * k};
-    pov << "FS_EmissionAbsorptionVolume(\"" << df3_name << "\", " << pov_vec(df3.box_min) << ", "
-        << pov_vec(df3.box_max) << ", " << pov_rgb(e) << ", " << v.absorption * k << ", " << samples << ")\n";
+    // The transfer table, entry for entry: POV-Ray interpolates color_maps linearly too.
+    std::ostringstream absorb, emit;
+    for (std::size_t i = 0; i < v.transfer.t.size(); ++i) {
+      const double a = v.absorption * v.transfer.absorption[i];
+      const Rgb& e = v.transfer.emission[i];
+      absorb << " [" << v.transfer.t[i] << " " << pov_rgb(a, a, a) << "]";
+      emit << " [" << v.transfer.t[i] << " "
+           << pov_rgb(v.emission * e[0] * v.emission_color[0], v.emission * e[1] * v.emission_color[1],
+                      v.emission * e[2] * v.emission_color[2])
+           << "]";
+    }
+    pov << "#declare FS_" << id << "_Absorption = color_map {" << absorb.str() << " }\n";
+    if (!color) {
+      pov << "#declare FS_" << id << "_Emission = color_map {" << emit.str() << " }\n"
+          << "FS_TransferVolume(\"" << df3_name << "\", " << pov_vec(df3.box_min) << ", " << pov_vec(df3.box_max)
+          << ", FS_" << id << "_Absorption, FS_" << id << "_Emission, " << samples << ")\n";
+      continue;
+    }
+    // Per-voxel colour: one df3 per channel holding A(t) * colour (both in [0, 1]).
+    auto cacc = color->getConstAccessor();
+    std::string channel_files[3];
+    for (int k = 0; k < 3; ++k) {
+      channel_files[k] = id + "_" + "rgb"[k] + ".df3";
+      Df3Volume ch = make_df3(*grid, path, [&](const openvdb::Coord& ijk) {
+        return v.transfer.absorption_at(t_of(ijk)) * double(cacc.getValue(ijk)[k]);
+      });
+      write_file_atomic(dir / channel_files[k], ch.bytes);
+    }
+    pov << "FS_ColorVolume(\"" << df3_name << "\", \"" << channel_files[0] << "\", \"" << channel_files[1] << "\", \""
+        << channel_files[2] << "\", " << pov_vec(df3.box_min) << ", " << pov_vec(df3.box_max) << ", FS_" << id
+        << "_Absorption, "
+        << pov_rgb(v.emission * v.emission_color[0], v.emission * v.emission_color[1], v.emission * v.emission_color[2])
+        << ", " << samples << ")\n";
   }
 
   write_file_atomic(dir / "flowscene.inc", povray_template_text);

@@ -16,11 +16,18 @@
 //       [Offsets[i], Offsets[i+1]); Emissive: true for validation (emission only),
 //       false for diffuse shading. Each segment is a linear sphere_sweep whose
 //       pigment interpolates the two end colours along the segment.
-//   FS_EmissionAbsorptionVolume(File, BoxMin, BoxMax, Emission, Absorption, Samples)
-//       File: df3 file name; BoxMin, BoxMax: the box the df3 unit cube maps to
-//       (sample m of n lies at BoxMin + (BoxMax-BoxMin) * m/n); Emission: rgb
-//       radiance per unit length at density 1; Absorption: coefficient per unit
-//       length at density 1; Samples: media samples per ray.
+//   FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
+//       File: df3 file name holding t in [0, 1] (the grid value normalized by the
+//       manifest's value_range); BoxMin, BoxMax: the box the df3 unit cube maps to
+//       (sample m of n lies at BoxMin + (BoxMax-BoxMin) * m/n); AbsorptionMap:
+//       color_map from t to the absorption coefficient per unit length (grey);
+//       EmissionMap: color_map from t to rgb radiance per unit length (the
+//       manifest's transfer table, entry for entry, so POV-Ray interpolates it as
+//       the other renderers do); Samples: media samples per ray.//   FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
+//       A volume whose colour varies per voxel (vector volumes): File holds t as
+//       above, FileR/G/B hold A(t) times the voxel's red, green and blue; the
+//       emission is Emission (rgb per unit length) times those, one medium per
+//       channel; AbsorptionMap as above.
 
 #include "transforms.inc"
 
@@ -83,7 +90,54 @@
   }
 #end
 
-#macro FS_EmissionAbsorptionVolume(File, BoxMin, BoxMax, Emission, Absorption, Samples)
+#macro FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
+  box {
+    <0, 0, 0>, <1, 1, 1>
+    texture { pigment { rgbt 1 } }
+    hollow
+    interior {
+      // Two media over the same density: their coefficients add, so one absorbs
+      // by A(t) and the other emits E(t), as the transfer table says.
+      media {
+        method 3
+        intervals 1
+        samples Samples
+        absorption 1
+        density {
+          density_file df3 File interpolate 1
+          color_map { AbsorptionMap }
+        }
+      }
+      media {
+        method 3
+        intervals 1
+        samples Samples
+        emission 1
+        density {
+          density_file df3 File interpolate 1
+          color_map { EmissionMap }
+        }
+      }
+    }
+    scale BoxMax - BoxMin
+    translate BoxMin
+  }
+#end
+
+#macro FS_ChannelMedium(File, Emission, Samples)
+  media {
+    method 3
+    intervals 1
+    samples Samples
+    emission Emission
+    density {
+      density_file df3 File interpolate 1
+      color_map { [0 rgb 0] [1 rgb 1] }
+    }
+  }
+#end
+
+#macro FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
   box {
     <0, 0, 0>, <1, 1, 1>
     texture { pigment { rgbt 1 } }
@@ -93,13 +147,15 @@
         method 3
         intervals 1
         samples Samples
-        emission Emission
-        absorption Absorption
+        absorption 1
         density {
           density_file df3 File interpolate 1
-          color_map { [0 rgb 0] [1 rgb 1] }
+          color_map { AbsorptionMap }
         }
       }
+      FS_ChannelMedium(FileR, Emission * <1, 0, 0>, Samples)
+      FS_ChannelMedium(FileG, Emission * <0, 1, 0>, Samples)
+      FS_ChannelMedium(FileB, Emission * <0, 0, 1>, Samples)
     }
     scale BoxMax - BoxMin
     translate BoxMin

@@ -14,6 +14,7 @@ add_executable(flowscene_unit_tests
   unit/test_raycaster.cpp
   unit/test_field_io.cpp
   unit/test_derived_quantities.cpp
+  unit/test_vector_color.cpp
   unit/test_lic.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
@@ -43,7 +44,11 @@ add_test(NAME cli.accuracy
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/accuracy.sh ${FLOWSCENE_BIN} ${TEST_WORK}/accuracy ${Python3_EXECUTABLE})
 add_test(NAME cli.histogram
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/histogram.sh ${FLOWSCENE_BIN} ${TEST_WORK}/histogram ${Python3_EXECUTABLE})
-set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram PROPERTIES LABELS cli)
+add_test(NAME cli.export_only_used
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_only_used.sh ${FLOWSCENE_BIN} ${TEST_WORK}/export_only_used
+          ${PROJECT_SOURCE_DIR}/examples)
+set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.export_only_used
+                     PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo
@@ -64,6 +69,15 @@ set_tests_properties(addon.manifest_io PROPERTIES
 # The demo in validation mode through the reference, Blender and POV-Ray; images,
 # diffs and report.json stay in tests/work/demo_validation for inspection.
 add_test(NAME render.demo_validation
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/demo_validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/demo_validation
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/demo_validation
           ${Python3_EXECUTABLE} 30)
 set_tests_properties(render.demo_validation PROPERTIES LABELS render TIMEOUT 900)
+# Every example scene, the same way (threshold per scene: 30 dB to start).
+file(GLOB FLOWSCENE_EXAMPLES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.toml)
+foreach(example ${FLOWSCENE_EXAMPLES})
+  get_filename_component(name ${example} NAME_WE)
+  add_test(NAME render.example_${name}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}
+            ${Python3_EXECUTABLE} 30 ${example})
+  set_tests_properties(render.example_${name} PROPERTIES LABELS render TIMEOUT 900)
+endforeach()

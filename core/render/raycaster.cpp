@@ -16,6 +16,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 
 namespace flowscene {
 
@@ -32,6 +33,7 @@ struct CurveGeometry {
 
 struct VolumeGeometry {
   openvdb::FloatGrid::Ptr grid;
+  openvdb::Vec3SGrid::Ptr color;  // per-voxel colour (vector volumes), or null
   VolumeDesc desc;
   Bounds3 world_box;  // active voxels, padded by one voxel, in world space
   double voxel = 1;
@@ -88,6 +90,10 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
     openvdb::io::File file(path);
     file.open();
     vol.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
+    if (!desc.color_grid.empty()) {
+      vol.color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(desc.color_grid));
+      if (!vol.color) throw InputError(path, "grid '" + desc.color_grid + "'", "not a Vec3 float grid");
+    }
     file.close();
   } catch (const openvdb::Exception& e) {
     throw InputError(path, "grid '" + desc.grid + "'", e.what());
@@ -205,17 +211,31 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       auto acc = vol.grid->getConstAccessor();
       openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(
           acc, vol.grid->transform());
+      std::optional<openvdb::Vec3SGrid::ConstAccessor> color_acc;
+      std::optional<openvdb::tools::GridSampler<openvdb::Vec3SGrid::ConstAccessor, openvdb::tools::BoxSampler>>
+          color_sampler;
+      if (vol.color) {
+        color_acc.emplace(vol.color->getConstAccessor());
+        color_sampler.emplace(*color_acc, vol.color->transform());
+      }
       // Midpoint rule per step; within a step the medium is taken as homogeneous so
       // emission and absorption integrate exactly: L += T * e * (1 - exp(-sa*dt)) / sa.
       for (double t = t0; t < t1 && transmittance > 1e-4; t += step) {
         double dt = std::min(step, t1 - t);
         Point3 p = o + d * (t + 0.5 * dt);
-        double density = sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z));
-        if (density <= 0) continue;
-        double sa = vol.desc.absorption * density;
-        double e = vol.desc.emission * density;
+        // The transfer table (manifest): t from the grid value, then A(t) and E(t).
+        const double tv = vol.desc.normalized(sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z)));
+        const double opacity = vol.desc.transfer.absorption_at(tv);
+        Rgb emitted = vol.desc.transfer.emission_at(tv);
+        if (color_sampler) {  // emission = A(t) * the voxel's colour
+          const openvdb::Vec3s c = color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
+          emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
+        }
+        if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;
+        double sa = vol.desc.absorption * opacity;
         double weight = sa > 0 ? (1.0 - std::exp(-sa * dt)) / sa : dt;
-        for (int k = 0; k < 3; ++k) radiance[k] += transmittance * e * vol.desc.emission_color[k] * weight;
+        for (int k = 0; k < 3; ++k)
+          radiance[k] += transmittance * vol.desc.emission * emitted[k] * vol.desc.emission_color[k] * weight;
         transmittance *= std::exp(-sa * dt);
       }
     }

@@ -3,9 +3,16 @@
 #include "field/field_spec.h"
 #include "shape/colormap.h"
 #include "trace/seeding.h"
+#include "shape/transfer_function.h"
+#include "shape/vector_color.h"
+#include "volume/lic.h"
+#include "volume/quantity_volume.h"
 #include "volume/speed_density.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 
 namespace flowscene {
@@ -24,6 +31,141 @@ class StageTimer {
   std::vector<std::pair<std::string, double>>& out_;
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
+
+// A scalar_volume look: the quantity (or LIC) on its lattice, its range and
+// transfer table, and the sparse grid of the voxels that change the image.
+BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& look, const ProgressCallback& progress) {
+  BuiltVolume out;
+  VoxelLattice lattice;
+  std::vector<float> value;
+  std::vector<unsigned char> keep;
+  if (look.quantity == "lic") {
+    LicParams p;
+    p.voxel_size = look.voxel_size;
+    p.length_voxels = look.lic_length;
+    p.kernel = look.lic_kernel == "box" ? LicKernel::box : LicKernel::hann;
+    p.noise = look.lic_noise == "sparse"            ? LicNoise::sparse
+              : look.lic_noise == "multi_frequency" ? LicNoise::multi_frequency
+                                                    : LicNoise::white;
+    p.mask_low = look.lic_mask;
+    LicVolume lic = compute_volume_lic(field, p, progress);
+    lattice = lic.lattice, value = std::move(lic.value), keep = std::move(lic.keep);
+  } else {
+    QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt,
+                                              progress);
+    lattice = q.lattice, value = std::move(q.value), keep = std::move(q.valid);
+  }
+  bool any = false;
+  double lo = 0, hi = 0;
+  for (std::size_t n = 0; n < value.size(); ++n)
+    if (keep[n]) {
+      lo = any ? std::min(lo, double(value[n])) : value[n];
+      hi = any ? std::max(hi, double(value[n])) : value[n];
+      any = true;
+    }
+  if (look.range) {
+    lo = (*look.range)[0], hi = (*look.range)[1];
+  } else if (is_diverging_colormap(look.colormap)) {
+    hi = std::max(std::fabs(lo), std::fabs(hi)), lo = -hi;
+  }
+  if (!(hi > lo)) hi = lo + 1;  // a constant field: any range shows it
+  out.value_min = lo, out.value_max = hi;
+  out.transfer = make_transfer_table(look.colormap, look.opacity.empty() ? default_opacity(look.colormap) : look.opacity);
+  out.emission = look.emission, out.absorption = look.absorption, out.step_voxels = look.step_voxels;
+
+  // Keep the voxels whose emission or absorption shows; if the background value
+  // (0, what inactive voxels read as) shows itself, every evaluated voxel stays.
+  VolumeDesc d;
+  d.value_min = lo, d.value_max = hi, d.transfer = out.transfer;
+  auto shows = [&](double v) {
+    const double t = d.normalized(v);
+    const Rgb e = d.transfer.emission_at(t);
+    return d.transfer.absorption_at(t) > 1e-4 || std::max({e[0], e[1], e[2]}) > 1e-4;
+  };
+  const bool keep_all = shows(0.0);
+  std::vector<float> stored(value.size(), 0.0f);
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName(out.name);
+  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
+  grid->setTransform(lattice.transform());
+  auto acc = grid->getAccessor();
+  for (int k = 0; k < lattice.nz; ++k)
+    for (int j = 0; j < lattice.ny; ++j)
+      for (int i = 0; i < lattice.nx; ++i) {
+        const std::size_t n = lattice.index(i, j, k);
+        if (keep[n] && (keep_all || shows(value[n]))) acc.setValue(openvdb::Coord(i, j, k), value[n]);
+      }
+  out.grid = grid;
+  out.active_voxels = (long long)grid->activeVoxelCount();
+  out.lattice_voxels = (long long)lattice.count();
+  return out;
+}
+
+// A vector_volume look (seed 002): magnitude grid, HLS colour grid, legend.
+BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& look) {
+  BuiltVolume out;
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, "vector volume");
+  const bool perturbation = look.vector == "perturbation_velocity", vorticity_of = look.vector == "vorticity";
+  const Vec3 free_stream = estimate_free_stream(field);
+  Vec3 axis = look.axis ? *look.axis : free_stream;
+  if (!(length(axis) > 0)) axis = {0, 0, 1};
+  const HlsMapping mapping = HlsMapping::about(axis);
+  std::vector<Vec3> w(lattice.count());
+  std::vector<unsigned char> valid(lattice.count(), 0);
+  tbb::parallel_for(0, lattice.nz, [&](int k) {
+    for (int j = 0; j < lattice.ny; ++j)
+      for (int i = 0; i < lattice.nx; ++i) {
+        const Point3 p = lattice.centre(i, j, k);
+        const std::size_t n = lattice.index(i, j, k);
+        const Sample s = field.sample(p);
+        if (s.status != SampleStatus::ok) continue;
+        if (vorticity_of) {
+          auto J = velocity_gradient(field, p);
+          if (!J) continue;
+          w[n] = vorticity(*J);
+        } else {
+          w[n] = perturbation ? s.v - free_stream : s.v;
+        }
+        valid[n] = is_finite(w[n]) ? 1 : 0;
+      }
+  });
+  double max_mag = 0;
+  for (std::size_t n = 0; n < w.size(); ++n)
+    if (valid[n]) max_mag = std::max(max_mag, length(w[n]));
+  if (look.max_magnitude) max_mag = *look.max_magnitude;
+  if (!(max_mag > 0)) max_mag = 1;
+  out.value_min = 0, out.value_max = max_mag;
+  out.transfer = make_transfer_table("gray", look.opacity);
+  for (std::size_t i = 0; i < out.transfer.t.size(); ++i)  // E = A: white, scaled per voxel by its colour
+    out.transfer.emission[i] = {out.transfer.absorption[i], out.transfer.absorption[i], out.transfer.absorption[i]};
+  out.emission = look.emission, out.absorption = look.absorption, out.step_voxels = look.step_voxels;
+
+  auto magnitude = openvdb::FloatGrid::create(0.0f);
+  auto color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+  for (auto* g : {static_cast<openvdb::GridBase*>(magnitude.get()), static_cast<openvdb::GridBase*>(color.get())})
+    g->setTransform(lattice.transform());
+  magnitude->setGridClass(openvdb::GRID_FOG_VOLUME);
+  auto macc = magnitude->getAccessor();
+  auto cacc = color->getAccessor();
+  const bool keep_all = opacity_at(look.opacity, 0.0) > 1e-4;
+  for (int k = 0; k < lattice.nz; ++k)
+    for (int j = 0; j < lattice.ny; ++j)
+      for (int i = 0; i < lattice.nx; ++i) {
+        const std::size_t n = lattice.index(i, j, k);
+        if (!valid[n]) continue;
+        const double mag = length(w[n]);
+        if (!keep_all && opacity_at(look.opacity, std::min(mag / max_mag, 1.0)) <= 1e-4) continue;
+        const Rgb c = vector_hls_linear(w[n], mapping);
+        macc.setValue(openvdb::Coord(i, j, k), float(mag));
+        cacc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3s(float(c[0]), float(c[1]), float(c[2])));
+      }
+  out.grid = magnitude;
+  out.color = color;
+  out.legend = hls_legend(mapping, out.transfer);
+  out.active_voxels = (long long)magnitude->activeVoxelCount();
+  out.lattice_voxels = (long long)lattice.count();
+  return out;
+}
 
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
   if (s.type == "rake") return seed_rake(s.a, s.b, s.count);
@@ -59,7 +201,31 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
 
   if (spec.density) {
     out.density = make_speed_density(*field, {spec.density->voxel_size, spec.density->low});
+    out.density->setSaveFloatAsHalf(spec.density->half_float);
     if (progress) progress("volume", 1.0);
+  }
+  for (const auto& look : spec.scalar_volumes) {
+    BuiltVolume v = build_scalar_volume(*field, look, progress);
+    v.grid->setSaveFloatAsHalf(look.half_float);
+    // Names are the quantity; a second look of the same quantity gets a suffix.
+    v.name = look.quantity;
+    for (int n = 2; std::any_of(out.volumes.begin(), out.volumes.end(), [&](const auto& o) { return o.name == v.name; }) ||
+                    (out.density && v.name == "density");
+         ++n)
+      v.name = look.quantity + "_" + std::to_string(n);
+    v.grid->setName(v.name);
+    out.volumes.push_back(std::move(v));
+  }
+  for (const auto& look : spec.vector_volumes) {
+    BuiltVolume v = build_vector_volume(*field, look);
+    v.name = "hls_" + look.vector;
+    for (int n = 2; std::any_of(out.volumes.begin(), out.volumes.end(), [&](const auto& o) { return o.name == v.name; });
+         ++n)
+      v.name = "hls_" + look.vector + "_" + std::to_string(n);
+    v.grid->setName(v.name);
+    v.color->setName(v.name + "_color");
+    v.legend_png = "legend_" + v.name + ".png";
+    out.volumes.push_back(std::move(v));
   }
   timer.done("volume");
   return out;

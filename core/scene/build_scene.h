@@ -1,9 +1,12 @@
 // The plan, foundation subset: turns a SceneSpec into the artifacts its looks use.
 //
 // Only what some look needs is computed: streamline sets that no tube references
-// are not traced, and the density volume exists only when a density look does.
+// are not traced, the density volume exists only when a density look does, and
+// each scalar_volume look computes its one quantity (no velocity, vorticity or
+// LIC grid unless a look shows it).
 #pragma once
 
+#include "render/image.h"
 #include "scene/scene_spec.h"
 #include "trace/curve_set.h"
 #include "util/progress.h"
@@ -24,10 +27,25 @@ struct BuiltTubes {
   TraceStats stats;
 };
 
+// A scalar volume look, computed: its sparse grid and the transfer table that
+// shows it.
+struct BuiltVolume {
+  std::string name;  // grid and file name (the quantity, made unique)
+  openvdb::FloatGrid::Ptr grid;
+  openvdb::Vec3SGrid::Ptr color;  // vector volumes: the HLS colour per voxel (grid NAME_color)
+  std::string legend_png;          // vector volumes: the hue-wheel legend, written beside the manifest
+  Image legend;
+  double value_min = 0, value_max = 1;
+  TransferTable transfer;
+  double emission = 1, absorption = 1, step_voxels = 0.5;
+  long long active_voxels = 0, lattice_voxels = 0;
+};
+
 struct BuiltScene {
   Bounds3 bounds;
   std::vector<BuiltTubes> tubes;
   openvdb::FloatGrid::Ptr density;  // null when no density look
+  std::vector<BuiltVolume> volumes;  // one per scalar_volume look
   std::vector<std::pair<std::string, double>> stage_seconds;  // in pipeline order
 };
 

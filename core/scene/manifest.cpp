@@ -72,6 +72,76 @@ class JsonReader {
 
 }  // namespace
 
+namespace {
+
+ordered_json transfer_to_json(const TransferTable& t) {
+  ordered_json j;
+  j["t"] = t.t;
+  j["absorption"] = t.absorption;
+  j["emission"] = ordered_json::array();
+  for (const Rgb& e : t.emission) j["emission"].push_back({e[0], e[1], e[2]});
+  return j;
+}
+
+TransferTable transfer_from_json(const JsonReader& r, const ordered_json& j) {
+  const std::string where = "volumes[].transfer.";
+  TransferTable t;
+  t.t.clear(), t.absorption.clear(), t.emission.clear();
+  auto numbers = [&](const char* key) {
+    std::vector<double> out;
+    const auto& a = r.at(j, key, where);
+    if (!a.is_array()) r.fail(where + key, "expected an array");
+    for (const auto& x : a) {
+      if (!x.is_number() || !std::isfinite(x.get<double>())) r.fail(where + key, "expected finite numbers");
+      out.push_back(x.get<double>());
+    }
+    return out;
+  };
+  t.t = numbers("t");
+  t.absorption = numbers("absorption");
+  const auto& e = r.at(j, "emission", where);
+  if (!e.is_array()) r.fail(where + "emission", "expected an array of [r, g, b]");
+  for (const auto& c : e) {
+    if (!c.is_array() || c.size() != 3 || !c[0].is_number() || !c[1].is_number() || !c[2].is_number())
+      r.fail(where + "emission", "expected an array of [r, g, b]");
+    t.emission.push_back({c[0].get<double>(), c[1].get<double>(), c[2].get<double>()});
+  }
+  const std::size_t n = t.t.size();
+  if (n < 2 || n > TransferTable::max_entries) r.fail(where + "t", "needs 2 to 32 entries");
+  if (t.absorption.size() != n || t.emission.size() != n) r.fail(where, "t, absorption and emission differ in length");
+  if (t.t.front() != 0.0 || t.t.back() != 1.0) r.fail(where + "t", "must run from 0 to 1");
+  for (std::size_t i = 1; i < n; ++i)
+    if (!(t.t[i] > t.t[i - 1])) r.fail(where + "t", "must increase");
+  return t;
+}
+
+// The segment of the table holding t and the fraction along it.
+std::pair<std::size_t, double> locate_in(const std::vector<double>& ts, double t) {
+  t = std::clamp(t, 0.0, 1.0);
+  std::size_t i = std::size_t(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
+  i = std::clamp<std::size_t>(i, 1, ts.size() - 1) - 1;
+  const double span = ts[i + 1] - ts[i];
+  return {i, span > 0 ? std::clamp((t - ts[i]) / span, 0.0, 1.0) : 0.0};
+}
+
+}  // namespace
+
+double TransferTable::absorption_at(double x) const {
+  auto [i, f] = locate_in(t, x);
+  return absorption[i] + f * (absorption[i + 1] - absorption[i]);
+}
+
+Rgb TransferTable::emission_at(double x) const {
+  auto [i, f] = locate_in(t, x);
+  Rgb out;
+  for (int k = 0; k < 3; ++k) out[k] = emission[i][k] + f * (emission[i + 1][k] - emission[i][k]);
+  return out;
+}
+
+double VolumeDesc::normalized(double s) const {
+  return std::clamp((s - value_min) / (value_max - value_min), 0.0, 1.0);
+}
+
 std::string manifest_to_json(const Manifest& m) {
   ordered_json j;
   j["format"] = "flowscene-scene";
@@ -111,14 +181,18 @@ std::string manifest_to_json(const Manifest& m) {
                              {"color", {{"byte_offset", l.color}, {"dtype", "float32"}, {"components", 3}}}}}});
   }
   j["volumes"] = ordered_json::array();
-  for (const auto& v : m.volumes)
+  for (const auto& v : m.volumes) {
     j["volumes"].push_back({{"name", v.name},
                             {"file", v.file},
                             {"grid", v.grid},
+                            {"value_range", {v.value_min, v.value_max}},
+                            {"transfer", transfer_to_json(v.transfer)},
                             {"emission_color", to_json(v.emission_color)},
                             {"emission", v.emission},
                             {"absorption", v.absorption},
                             {"step_voxels", v.step_voxels}});
+    if (!v.color_grid.empty()) j["volumes"].back()["color_grid"] = v.color_grid;
+  }
   return j.dump(2) + "\n";
 }
 
@@ -179,6 +253,15 @@ Manifest read_manifest(const std::filesystem::path& file) {
     v.name = r.string(vj, "name", "volumes[].");
     v.file = r.string(vj, "file", "volumes[].");
     v.grid = r.string(vj, "grid", "volumes[].");
+    if (vj.contains("value_range")) {
+      const auto& range = vj.at("value_range");
+      if (!range.is_array() || range.size() != 2 || !range[0].is_number() || !range[1].is_number())
+        r.fail("volumes[].value_range", "expected [min, max]");
+      v.value_min = range[0].get<double>(), v.value_max = range[1].get<double>();
+      if (!(v.value_max > v.value_min)) r.fail("volumes[].value_range", "max must exceed min");
+    }
+    if (vj.contains("transfer")) v.transfer = transfer_from_json(r, vj.at("transfer"));
+    if (vj.contains("color_grid")) v.color_grid = r.string(vj, "color_grid", "volumes[].");
     v.emission_color = r.triple(vj, "emission_color", "volumes[].");
     v.emission = r.number(vj, "emission", "volumes[].");
     v.absorption = r.number(vj, "absorption", "volumes[].");

@@ -57,14 +57,37 @@ CurvesLayout curves_layout(std::size_t curves, std::size_t points);
 // An emission-absorption volume over a named OpenVDB float grid d(x):
 // absorption coefficient sigma_a = absorption * d (1/world unit), emitted radiance
 // per unit length = emission * d * emission_color.
+// How a volume's grid value s becomes emission and absorption, the same in every
+// renderer: t = clamp((s - value_min) / (value_max - value_min), 0, 1), then
+// piecewise-linear tables over t give A(t) (opacity) and E(t) (opacity times
+// colour). At most 32 entries, Blender's colour-ramp limit, so each renderer can
+// hold the table exactly (a Blender ColorRamp, a POV-Ray color_map).
+struct TransferTable {
+  std::vector<double> t{0.0, 1.0};           // increasing, from 0 to 1
+  std::vector<double> absorption{0.0, 1.0};  // A(t), in [0, 1]
+  std::vector<Rgb> emission{Rgb{0, 0, 0}, Rgb{1, 1, 1}};  // E(t), linear RGB
+
+  static constexpr std::size_t max_entries = 32;
+  // A and E at t (clamped to [0, 1]).
+  double absorption_at(double t) const;
+  Rgb emission_at(double t) const;
+};
+
 struct VolumeDesc {
   std::string name;
   std::string file;  // .vdb, relative to the manifest
   std::string grid = "density";
-  Rgb emission_color{1, 1, 1};
-  double emission = 1.0;
-  double absorption = 1.0;
-  double step_voxels = 0.5;  // ray-march step for the renderers that take one
+  double value_min = 0, value_max = 1;  // the grid values that map to t = 0 and t = 1
+  TransferTable transfer;
+  // When set, a Vec3 grid in the same file holding each voxel's colour (linear
+  // RGB): the emission is then emission * A(t) * colour * tint, and E(t) unused.
+  std::string color_grid;
+  Rgb emission_color{1, 1, 1};  // a tint on E(t)
+  double emission = 1.0;        // emitted radiance per world unit: emission * E(t) * tint
+  double absorption = 1.0;      // absorption coefficient per world unit: absorption * A(t)
+  double step_voxels = 0.5;     // ray-march step for the renderers that take one
+  // t of a grid value.
+  double normalized(double s) const;
 };
 
 struct RenderDesc {

@@ -1,5 +1,7 @@
 #include "scene/scene_spec.h"
 
+#include "field/derived_quantities.h"
+#include "shape/colormap.h"
 #include "util/errors.h"
 
 #include <toml++/toml.h>
@@ -126,6 +128,91 @@ class SceneReader {
   std::string source_;
 };
 
+// A `colormap` key: one of the named maps (shape/colormap.h).
+std::string colormap_key(const SceneReader& r, const toml::table& t, const std::string& fallback,
+                         const std::string& path) {
+  const std::string name = r.string(t, "colormap", fallback, path);
+  const auto& names = colormap_names();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    r.fail(*t.get("colormap"), path + "colormap", "'" + name + "' is not one of " + list);
+  }
+  return name;
+}
+
+// Opacity points [[t, o], ...]: 2 to 16 of them, t increasing, both in [0, 1].
+std::vector<std::array<double, 2>> parse_opacity(const SceneReader& r, const toml::node& n, const std::string& path) {
+  std::vector<std::array<double, 2>> out;
+  auto a = n.as_array();
+  if (!a || a->size() < 2 || a->size() > 16) r.fail(n, path + "opacity", "expected 2 to 16 [t, opacity] points");
+  for (const auto& pt : *a) {
+    auto p = pt.as_array();
+    if (!p || p->size() != 2 || !p->get(0)->is_number() || !p->get(1)->is_number())
+      r.fail(n, path + "opacity", "expected [t, opacity] pairs");
+    std::array<double, 2> point{p->get(0)->value<double>().value(), p->get(1)->value<double>().value()};
+    if (!(point[0] >= 0 && point[0] <= 1 && point[1] >= 0 && point[1] <= 1))
+      r.fail(n, path + "opacity", "t and opacity must lie in [0, 1]");
+    if (!out.empty() && !(point[0] > out.back()[0])) r.fail(n, path + "opacity", "t must increase from point to point");
+    out.push_back(point);
+  }
+  return out;
+}
+
+VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table& t, const std::string& path) {
+  r.check_keys(t, path, {"type", "vector", "axis", "voxel_size", "max_magnitude", "opacity", "emission", "absorption",
+                         "step_voxels"});
+  VectorVolumeLookSpec v;
+  v.vector = r.string(t, "vector", v.vector, path, {"velocity", "perturbation_velocity", "vorticity"});
+  if (t.get("axis")) {
+    auto a = r.triple(t, "axis", {0, 0, 1}, path);
+    v.axis = Vec3{a[0], a[1], a[2]};
+    if (length(*v.axis) == 0) r.fail(*t.get("axis"), path + "axis", "must not be zero");
+  }
+  v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
+  if (t.get("max_magnitude")) v.max_magnitude = r.number(t, "max_magnitude", 1, path, 1e-30, 1e30);
+  if (const toml::node* n = t.get("opacity")) v.opacity = parse_opacity(r, *n, path);
+  v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
+  v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  return v;
+}
+
+ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path) {
+  r.check_keys(t, path, {"type", "quantity", "voxel_size", "colormap", "range", "opacity", "emission", "absorption",
+                         "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise", "lic_mask"});
+  ScalarVolumeLookSpec v;
+  v.quantity = r.string(t, "quantity", v.quantity, path);
+  if (v.quantity != "lic") {
+    try {
+      parse_quantity(v.quantity);
+    } catch (const UsageError& e) {
+      r.fail(*t.get("quantity"), path + "quantity", std::string(e.what()) + " or lic");
+    }
+  }
+  v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
+  v.colormap = colormap_key(r, t, v.colormap, path);
+  if (const toml::node* n = t.get("range")) {
+    auto a = n->as_array();
+    if (!a || a->size() != 2 || !a->get(0)->is_number() || !a->get(1)->is_number())
+      r.fail(*n, path + "range", "expected [min, max]");
+    std::array<double, 2> range{a->get(0)->value<double>().value(), a->get(1)->value<double>().value()};
+    if (!(range[1] > range[0]) || !std::isfinite(range[0]) || !std::isfinite(range[1]))
+      r.fail(*n, path + "range", "expected finite [min, max] with max > min");
+    v.range = range;
+  }
+  if (const toml::node* n = t.get("opacity")) v.opacity = parse_opacity(r, *n, path);
+  v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
+  v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.half_float = r.boolean(t, "half_float", v.half_float, path);
+  v.lic_length = r.number(t, "lic_length", v.lic_length, path, 0.5, 10000);
+  v.lic_kernel = r.string(t, "lic_kernel", v.lic_kernel, path, {"box", "hann"});
+  v.lic_noise = r.string(t, "lic_noise", v.lic_noise, path, {"white", "sparse", "multi_frequency"});
+  v.lic_mask = r.number(t, "lic_mask", v.lic_mask, path, -1, 1);
+  return v;
+}
+
 }  // namespace
 
 SceneSpec parse_scene(const std::string& text, const std::string& source) {
@@ -179,8 +266,18 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     for (std::size_t i = 0; i < arr->size(); ++i) {
       std::string path = "looks[" + std::to_string(i) + "].";
       const auto& t = r.table(*arr->get(i), path);
-      std::string type = r.string(t, "type", "", path, {"tube", "density_volume"});
-      if (type.empty()) r.fail(*arr->get(i), path + "type", "every look needs a type (tube, density_volume)");
+      std::string type = r.string(t, "type", "", path, {"tube", "density_volume", "scalar_volume", "vector_volume"});
+      if (type.empty())
+        r.fail(*arr->get(i), path + "type",
+               "every look needs a type (tube, density_volume, scalar_volume, vector_volume)");
+      if (type == "scalar_volume") {
+        s.scalar_volumes.push_back(parse_scalar_volume(r, t, path));
+        continue;
+      }
+      if (type == "vector_volume") {
+        s.vector_volumes.push_back(parse_vector_volume(r, t, path));
+        continue;
+      }
       if (type == "tube") {
         r.check_keys(t, path, {"type", "streamlines", "radius", "color_by", "colormap", "color"});
         TubeLookSpec tube;
@@ -190,11 +287,12 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         if (!found) r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + tube.streamlines + "'");
         tube.radius = r.number(t, "radius", tube.radius, path, 1e-9, 1e9);
         tube.color_by = r.string(t, "color_by", tube.color_by, path, {"speed", "constant"});
-        tube.colormap = r.string(t, "colormap", tube.colormap, path, {"viridis", "magma", "gray"});
+        tube.colormap = colormap_key(r, t, tube.colormap, path);
         tube.color = r.triple(t, "color", tube.color, path);
         s.tubes.push_back(tube);
       } else {
-        r.check_keys(t, path, {"type", "voxel_size", "low", "emission_color", "emission", "absorption", "step_voxels"});
+        r.check_keys(t, path,
+                     {"type", "voxel_size", "low", "emission_color", "emission", "absorption", "step_voxels", "half_float"});
         if (s.density) r.fail(*arr->get(i), path + "type", "only one density_volume look per scene");
         DensityLookSpec d;
         d.voxel_size = r.number(t, "voxel_size", d.voxel_size, path, 1e-9, 1e9);
@@ -203,6 +301,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         d.emission = r.number(t, "emission", d.emission, path, 0, 1e6);
         d.absorption = r.number(t, "absorption", d.absorption, path, 0, 1e6);
         d.step_voxels = r.number(t, "step_voxels", d.step_voxels, path, 0.01, 100);
+        d.half_float = r.boolean(t, "half_float", d.half_float, path);
         s.density = d;
       }
     }

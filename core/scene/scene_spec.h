@@ -12,6 +12,7 @@
 
 #include <filesystem>
 #include <map>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +50,42 @@ struct DensityLookSpec {
   double emission = 4.0;    // emitted radiance per world unit at d = 1
   double absorption = 4.0;  // absorption coefficient per world unit at d = 1
   double step_voxels = 0.5;
+  bool half_float = false;  // store values as 16-bit floats (half the file; ~3 significant digits)
+};
+
+// A volume of one scalar: a derived quantity of the field (field/derived_quantities.h)
+// or a LIC texture (volume/lic.h), shown through a transfer function: t =
+// (value - range[0]) / (range[1] - range[0]), opacity O(t) piecewise linear through
+// `opacity` points (t, o), colour C(t) from the colormap; the exported table holds
+// A = O and E = O * C (scene/manifest.h). Only voxels with A or E above 1e-4 are
+// stored.
+struct ScalarVolumeLookSpec {
+  std::string quantity = "vorticity_magnitude";  // a Quantity name, or "lic"
+  double voxel_size = 1.0 / 64;                  // world units
+  std::string colormap = "viridis";
+  std::optional<std::array<double, 2>> range;    // default: the data's extremes (symmetric for diverging maps)
+  std::vector<std::array<double, 2>> opacity;    // (t, o) points; default: 0 -> 0, 1 -> 1 (|2t - 1| for diverging maps)
+  double emission = 4.0;                         // radiance per world unit at E = 1
+  double absorption = 4.0;                       // coefficient per world unit at A = 1
+  double step_voxels = 0.5;
+  bool half_float = false;  // store values as 16-bit floats
+  // lic only
+  double lic_length = 20;          // L, voxels each way
+  std::string lic_kernel = "hann";  // box | hann
+  std::string lic_noise = "white";  // white | sparse | multi_frequency
+  double lic_mask = -1;             // keep voxels with |v| / max|v| >= lic_mask (< 0: all)
+};
+
+// A vector field as colour (seed 002): the chosen vector's magnitude through the
+// opacity points (t = |w| / range), its direction through HLS about `axis`
+// (shape/vector_color.h).
+struct VectorVolumeLookSpec {
+  std::string vector = "velocity";     // velocity | perturbation_velocity | vorticity
+  std::optional<Vec3> axis;            // default: the estimated free stream (z if none)
+  double voxel_size = 1.0 / 64;        // world units
+  std::optional<double> max_magnitude; // t = |w| / max_magnitude; default: the data's maximum
+  std::vector<std::array<double, 2>> opacity{{0.0, 0.0}, {1.0, 1.0}};
+  double emission = 4.0, absorption = 4.0, step_voxels = 0.5;
 };
 
 struct SceneSpec {
@@ -57,6 +94,8 @@ struct SceneSpec {
   std::vector<StreamlineSetSpec> streamlines;
   std::vector<TubeLookSpec> tubes;
   std::optional<DensityLookSpec> density;
+  std::vector<ScalarVolumeLookSpec> scalar_volumes;
+  std::vector<VectorVolumeLookSpec> vector_volumes;
   CameraDesc camera;
   std::vector<LightDesc> lights;
   RenderDesc render;

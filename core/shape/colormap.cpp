@@ -32,11 +32,39 @@ const Table magma = {{0.001462, 0.000466, 0.013866}, {0.078815, 0.054184, 0.2116
                      {0.868793, 0.287728, 0.409303}, {0.973381, 0.461520, 0.361965},
                      {0.987053, 0.991438, 0.749504}};
 const Table gray = {{0, 0, 0}, {1, 1, 1}};
+// Diverging, for signed fields: Moreland's cool-warm (2009) through its three
+// published anchors, blue (59, 76, 192), grey (221, 221, 221), red (180, 4, 38).
+const Table coolwarm = {{59 / 255.0, 76 / 255.0, 192 / 255.0}, {221 / 255.0, 221 / 255.0, 221 / 255.0},
+                        {180 / 255.0, 4 / 255.0, 38 / 255.0}};
+// Seed 002's signed map for helicity (its paper colours): negative cyan, zero
+// yellow, positive magenta.
+const Table cyan_yellow_magenta = {{0, 1, 1}, {1, 1, 0}, {1, 0, 1}};
+
+struct Named {
+  const char* name;
+  const Table* table;
+};
+const Named named[] = {{"viridis", &viridis}, {"magma", &magma},       {"gray", &gray},
+                       {"coolwarm", &coolwarm}, {"cyan_yellow_magenta", &cyan_yellow_magenta}};
 }  // namespace
 
+const std::vector<std::string>& colormap_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& m : named) n.push_back(m.name);
+    return n;
+  }();
+  return names;
+}
+
 Rgb colormap_linear(const std::string& name, double t) {
-  const Table* table = name == "viridis" ? &viridis : name == "magma" ? &magma : name == "gray" ? &gray : nullptr;
-  if (!table) throw UsageError("unknown colormap '" + name + "' (known: viridis, magma, gray)");
+  const Table* table = nullptr;
+  std::string known;
+  for (const auto& m : named) {
+    if (name == m.name) table = m.table;
+    known += (known.empty() ? "" : ", ") + std::string(m.name);
+  }
+  if (!table) throw UsageError("unknown colormap '" + name + "' (known: " + known + ")");
   t = std::isfinite(t) ? std::clamp(t, 0.0, 1.0) : 0.0;
   double x = t * double(table->size() - 1);
   std::size_t i = std::min(std::size_t(x), table->size() - 2);

@@ -8,12 +8,15 @@
 #include "scene/manifest.h"
 
 #include <string>
+#include <vector>
 
 namespace flowscene {
 
 // Colour of the named map at t in [0,1] (clamped), linear RGB. Names: viridis,
-// magma, gray. Throws UsageError for an unknown name.
+// magma, gray, and for signed fields coolwarm and cyan_yellow_magenta. Throws
+// UsageError for an unknown name.
 Rgb colormap_linear(const std::string& name, double t);
+const std::vector<std::string>& colormap_names();
 
 double srgb_to_linear(double c);
 double linear_to_srgb(double c);

@@ -41,6 +41,10 @@ class ReadExportedDemo(unittest.TestCase):
         v = self.scene.volumes[0]
         self.assertTrue(os.path.isfile(v.path))
         self.assertEqual(v.grid, "density")
+        # The density look's transfer table is the identity ramp over [0, 1].
+        self.assertEqual(v.value_range, (0.0, 1.0))
+        self.assertEqual(v.transfer.t, [0.0, 1.0])
+        self.assertEqual(v.transfer.absorption, [0.0, 1.0])
         self.assertEqual(self.scene.render.width, 96)
         self.assertTrue(self.scene.render.validation)
         self.assertGreater(self.scene.camera.fov_horizontal_deg, 0)
@@ -70,6 +74,23 @@ class RejectBrokenScenes(unittest.TestCase):
     def test_missing_file(self):
         with self.assertRaisesRegex(SceneReadError, "cannot read"):
             load_scene(os.path.join(self.dir, "absent.json"))
+
+    @unittest.skipUnless(EXPORTED, "needs the exported demo")
+    def test_bad_transfer_tables(self):
+        shutil.copytree(EXPORTED, os.path.join(self.dir, "s"))
+        path = os.path.join(self.dir, "s", "manifest.json")
+        good = json.load(open(path))
+        for transfer, message in [
+                ({"t": [0.0, 0.5], "absorption": [0, 1], "emission": [[0, 0, 0], [1, 1, 1]]}, "from 0 to 1"),
+                ({"t": [0.0, 1.0], "absorption": [0], "emission": [[0, 0, 0], [1, 1, 1]]}, "same 2..32"),
+                ({"t": [0.0, 1.0], "absorption": [0, 1], "emission": [[0, 0], [1, 1, 1]]}, "should be"),
+                ({"t": [0.0, 1.0], "absorption": [0, "x"], "emission": [[0, 0, 0], [1, 1, 1]]}, "numbers")]:
+            broken = json.loads(json.dumps(good))
+            broken["volumes"][0]["transfer"] = transfer
+            with open(path, "w") as f:
+                json.dump(broken, f)
+            with self.assertRaisesRegex(SceneReadError, message):
+                load_scene(path)
 
     @unittest.skipUnless(EXPORTED, "needs the exported demo")
     def test_truncated_curves(self):

@@ -99,7 +99,10 @@ TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
   for (double sigma : {0.5, 4.0}) {
     Manifest m = base_manifest(33);
     const double emission = 2.0;
-    m.volumes.push_back({"slab", "volumes/slab.vdb", "density", {1.0, 0.5, 0.25}, emission, sigma, 0.25});
+    VolumeDesc v;
+    v.name = "slab", v.file = "volumes/slab.vdb", v.grid = "density";
+    v.emission_color = {1.0, 0.5, 0.25}, v.emission = emission, v.absorption = sigma, v.step_voxels = 0.25;
+    m.volumes.push_back(v);
     std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
     Image img = render_reference(dir.path() / "manifest.json", {});
     // Trilinear density is 1 inside and ramps to 0 over one voxel at each face, so

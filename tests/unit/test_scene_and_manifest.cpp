@@ -1,6 +1,8 @@
 // Scene files (validation messages) and the manifest (round trip, bad input).
 #include "scene/manifest.h"
 #include "scene/scene_spec.h"
+#include "shape/colormap.h"
+#include "shape/transfer_function.h"
 #include "util/errors.h"
 
 #include <gtest/gtest.h>
@@ -71,7 +73,12 @@ TEST(Manifest, RoundTrip) {
   m.render.background = {0.1, 0.2, 0.3};
   m.lights.push_back({});
   m.curves.push_back({"c", "curves/c.bin", 2, 10, Shading::diffuse});
-  m.volumes.push_back({"density", "volumes/density.vdb", "density", {1, 0.5, 0.25}, 2.0, 3.0, 0.25});
+  VolumeDesc v;
+  v.name = "helicity", v.file = "volumes/helicity.vdb", v.grid = "helicity";
+  v.value_min = -2, v.value_max = 3;
+  v.transfer = make_transfer_table("coolwarm", {{0.0, 1.0}, {0.4, 0.0}, {1.0, 0.5}});
+  v.emission_color = {1, 0.5, 0.25}, v.emission = 2.0, v.absorption = 3.0, v.step_voxels = 0.25;
+  m.volumes.push_back(v);
   auto dir = std::filesystem::temp_directory_path() / ("flowscene_manifest_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "manifest.json") << manifest_to_json(m);
@@ -85,6 +92,13 @@ TEST(Manifest, RoundTrip) {
   EXPECT_EQ(r.curves[0].shading, Shading::diffuse);
   ASSERT_EQ(r.volumes.size(), 1u);
   EXPECT_DOUBLE_EQ(r.volumes[0].step_voxels, 0.25);
+  EXPECT_DOUBLE_EQ(r.volumes[0].value_min, -2);
+  EXPECT_DOUBLE_EQ(r.volumes[0].value_max, 3);
+  ASSERT_EQ(r.volumes[0].transfer.t.size(), v.transfer.t.size());
+  for (double t : {0.0, 0.13, 0.4, 0.77, 1.0}) {
+    EXPECT_NEAR(r.volumes[0].transfer.absorption_at(t), v.transfer.absorption_at(t), 1e-12);
+    EXPECT_NEAR(r.volumes[0].transfer.emission_at(t)[2], v.transfer.emission_at(t)[2], 1e-12);
+  }
 
   std::ofstream(dir / "bad.json") << "{\"format\": \"flowscene-scene\", \"manifest_version\": 99}";
   try {
@@ -97,6 +111,62 @@ TEST(Manifest, RoundTrip) {
   std::ofstream(dir / "short.bin") << "abc";
   EXPECT_THROW(read_curves_file(dir / "short.bin", 2, 10), InputError);
   std::filesystem::remove_all(dir);
+}
+
+TEST(TransferFunction, TableHoldsOpacityExactlyAndEmissionIsOpacityTimesColour) {
+  const std::vector<std::array<double, 2>> opacity{{0.0, 0.0}, {0.3, 0.0}, {0.55, 0.8}, {1.0, 1.0}};
+  TransferTable t = make_transfer_table("viridis", opacity);
+  ASSERT_LE(t.t.size(), TransferTable::max_entries);
+  EXPECT_EQ(t.t.front(), 0.0);
+  EXPECT_EQ(t.t.back(), 1.0);
+  // The opacity is piecewise linear through its points and every point is an
+  // entry, so the table reproduces it everywhere.
+  for (double x = 0; x <= 1.0; x += 0.01) EXPECT_NEAR(t.absorption_at(x), opacity_at(opacity, x), 1e-12) << x;
+  // At the entries E = O * C exactly; between them within the colormap's curvature.
+  for (std::size_t i = 0; i < t.t.size(); ++i) {
+    const Rgb c = colormap_linear("viridis", t.t[i]);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(t.emission[i][k], t.absorption[i] * c[k], 1e-12);
+  }
+  for (double x = 0; x <= 1.0; x += 0.01) {
+    const Rgb c = colormap_linear("viridis", x);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(t.emission_at(x)[k], opacity_at(opacity, x) * c[k], 0.02) << x;
+  }
+  // Diverging maps default to opacity |2t - 1|: transparent at zero.
+  TransferTable d = make_transfer_table("coolwarm", default_opacity("coolwarm"));
+  EXPECT_NEAR(d.absorption_at(0.5), 0.0, 1e-12);
+  EXPECT_NEAR(d.absorption_at(0.0), 1.0, 1e-12);
+  EXPECT_NEAR(d.absorption_at(0.75), 0.5, 1e-12);
+  // Sixteen opacity points still fit in 32 entries.
+  std::vector<std::array<double, 2>> many;
+  for (int i = 0; i < 16; ++i) many.push_back({i / 15.0, (i % 2) * 1.0});
+  TransferTable m = make_transfer_table("magma", many);
+  EXPECT_LE(m.t.size(), TransferTable::max_entries);
+  for (const auto& p : many) EXPECT_NEAR(m.absorption_at(p[0]), p[1], 1e-12);
+}
+
+TEST(SceneSpec, ScalarVolumeLooks) {
+  SceneSpec s = parse_scene(
+      "[[looks]]\ntype = \"scalar_volume\"\nquantity = \"helicity\"\ncolormap = \"coolwarm\"\nrange = [-2, 2]\n"
+      "opacity = [[0, 1], [0.5, 0], [1, 1]]\n",
+      "s.toml");
+  ASSERT_EQ(s.scalar_volumes.size(), 1u);
+  EXPECT_EQ(s.scalar_volumes[0].quantity, "helicity");
+  EXPECT_DOUBLE_EQ((*s.scalar_volumes[0].range)[0], -2);
+  EXPECT_EQ(s.scalar_volumes[0].opacity.size(), 3u);
+  auto error_of = [](const std::string& text) {
+    try {
+      parse_scene(text, "s.toml");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string head = "[[looks]]\ntype = \"scalar_volume\"\n";
+  EXPECT_NE(error_of(head + "quantity = \"helicty\"\n").find("unknown quantity"), std::string::npos);
+  EXPECT_NE(error_of(head + "colormap = \"jet\"\n").find("not one of"), std::string::npos);
+  EXPECT_NE(error_of(head + "range = [2, 1]\n").find("max > min"), std::string::npos);
+  EXPECT_NE(error_of(head + "opacity = [[0.5, 1], [0.2, 0]]\n").find("increase"), std::string::npos);
+  EXPECT_NE(error_of(head + "opacty = [[0, 1], [1, 0]]\n").find("opacity"), std::string::npos);  // did you mean
 }
 
 TEST(Manifest, CurvesLayoutIsPacked) {

@@ -112,8 +112,27 @@ def build_curves(curves, collection):
     return obj
 
 
+def _fill_ramp(color_ramp, transfer):
+    """The transfer table as a linear colour ramp: element i at t[i] holds
+    (E(t[i]), A(t[i])); Blender interpolates it linearly, as the other renderers do."""
+    color_ramp.interpolation = "LINEAR"
+    color_ramp.color_mode = "RGB"
+    elements = color_ramp.elements
+    while len(elements) > 2:
+        elements.remove(elements[-1])
+    # The table runs from t = 0 to t = 1: the two ends, then each inner entry made
+    # at its own position (moving elements would re-sort them under us).
+    first, last = elements[0], elements[1]
+    first.position, last.position = 0.0, 1.0
+    first.color = (*transfer.emission[0], transfer.absorption[0])
+    last.color = (*transfer.emission[-1], transfer.absorption[-1])
+    for t, a, e in zip(transfer.t[1:-1], transfer.absorption[1:-1], transfer.emission[1:-1]):
+        elements.new(t).color = (*e, a)
+
+
 def build_volume(volume, collection):
-    """A VDB volume with sigma_a = absorption * d and emission = emission * d * color."""
+    """A VDB volume through the manifest's transfer table: sigma_a = absorption * A(t),
+    emission = emission * E(t) * tint, t the grid value normalized by value_range."""
     data = bpy.data.volumes.new(volume.name)
     data.filepath = volume.path
     obj = bpy.data.objects.new(volume.name, data)
@@ -134,21 +153,44 @@ def build_volume(volume, collection):
     attr = nodes.new("ShaderNodeAttribute")
     attr.attribute_type = "GEOMETRY"
     attr.attribute_name = volume.grid
+    # t = clamp((s - min) / (max - min)), then the manifest's transfer table as one
+    # linear colour ramp: colour = E(t), alpha = A(t), entry for entry.
+    to_t = nodes.new("ShaderNodeMapRange")
+    to_t.clamp = True
+    to_t.inputs["From Min"].default_value = volume.value_range[0]
+    to_t.inputs["From Max"].default_value = volume.value_range[1]
+    ramp = nodes.new("ShaderNodeValToRGB")
+    _fill_ramp(ramp.color_ramp, volume.transfer)
     absorb_scale = nodes.new("ShaderNodeMath")
     absorb_scale.operation = "MULTIPLY"
     absorb_scale.inputs[1].default_value = volume.absorption
-    emit_scale = nodes.new("ShaderNodeMath")
-    emit_scale.operation = "MULTIPLY"
-    emit_scale.inputs[1].default_value = volume.emission
+    tint = nodes.new("ShaderNodeMixRGB")
+    tint.blend_type = "MULTIPLY"
+    tint.inputs["Fac"].default_value = 1.0
+    tint.inputs["Color2"].default_value = (*volume.emission_color, 1.0)
     absorption = nodes.new("ShaderNodeVolumeAbsorption")
     absorption.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)  # absorbs all wavelengths equally
     emission = nodes.new("ShaderNodeEmission")
-    emission.inputs["Color"].default_value = (*volume.emission_color, 1.0)
+    emission.inputs["Strength"].default_value = volume.emission
     add = nodes.new("ShaderNodeAddShader")
-    links.new(attr.outputs["Fac"], absorb_scale.inputs[0])
-    links.new(attr.outputs["Fac"], emit_scale.inputs[0])
+    links.new(attr.outputs["Fac"], to_t.inputs["Value"])
+    links.new(to_t.outputs["Result"], ramp.inputs["Fac"])
+    links.new(ramp.outputs["Alpha"], absorb_scale.inputs[0])
+    if volume.color_grid:
+        # Per-voxel colour: emission = emission * A(t) * colour.
+        color_attr = nodes.new("ShaderNodeAttribute")
+        color_attr.attribute_type = "GEOMETRY"
+        color_attr.attribute_name = volume.color_grid
+        emit_scale = nodes.new("ShaderNodeMath")
+        emit_scale.operation = "MULTIPLY"
+        emit_scale.inputs[1].default_value = volume.emission
+        links.new(ramp.outputs["Alpha"], emit_scale.inputs[0])
+        links.new(emit_scale.outputs["Value"], emission.inputs["Strength"])
+        links.new(color_attr.outputs["Color"], tint.inputs["Color1"])
+    else:
+        links.new(ramp.outputs["Color"], tint.inputs["Color1"])
+    links.new(tint.outputs["Color"], emission.inputs["Color"])
     links.new(absorb_scale.outputs["Value"], absorption.inputs["Density"])
-    links.new(emit_scale.outputs["Value"], emission.inputs["Strength"])
     links.new(absorption.outputs["Volume"], add.inputs[0])
     links.new(emission.outputs["Emission"], add.inputs[1])
     links.new(add.outputs["Shader"], out.inputs["Volume"])

@@ -55,6 +55,14 @@ class Curves:
 
 
 @dataclass
+class Transfer:
+    """Piecewise-linear tables over t in [0, 1]: opacity A(t) and emission E(t)."""
+    t: list = field(default_factory=lambda: [0.0, 1.0])
+    absorption: list = field(default_factory=lambda: [0.0, 1.0])
+    emission: list = field(default_factory=lambda: [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)])
+
+
+@dataclass
 class Volume:
     name: str
     path: str  # absolute path of the .vdb
@@ -63,6 +71,9 @@ class Volume:
     emission: float
     absorption: float
     step_voxels: float
+    value_range: tuple = (0.0, 1.0)  # grid values mapped to t = 0 and t = 1
+    transfer: Transfer = field(default_factory=Transfer)
+    color_grid: str = ""  # a Vec3 grid of per-voxel colours: emission = A(t) * colour
 
 
 @dataclass
@@ -103,6 +114,30 @@ def _triple(obj, key, where):
     if len(value) != 3 or not all(isinstance(v, (int, float)) for v in value):
         raise SceneReadError(f"{where}: key '{key}' should be 3 numbers")
     return tuple(float(v) for v in value)
+
+
+def _numbers(obj, key, where, count=None):
+    value = _get(obj, key, list, where)
+    if (count is not None and len(value) != count) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise SceneReadError(f"{where}: key '{key}' should be {count or 'a list of'} numbers")
+    return [float(v) for v in value]
+
+
+def _read_transfer(obj, where) -> Transfer:
+    t = _numbers(obj, "t", where)
+    absorption = _numbers(obj, "absorption", where)
+    emission = _get(obj, "emission", list, where)
+    if not 2 <= len(t) <= 32 or len(absorption) != len(t) or len(emission) != len(t):
+        raise SceneReadError(f"{where}: t, absorption and emission need the same 2..32 entries")
+    if t[0] != 0.0 or t[-1] != 1.0 or any(b <= a for a, b in zip(t, t[1:])):
+        raise SceneReadError(f"{where}: t must increase from 0 to 1")
+    colours = []
+    for c in emission:
+        if not isinstance(c, list) or len(c) != 3 or not all(isinstance(v, (int, float)) for v in c):
+            raise SceneReadError(f"{where}: emission entries should be [r, g, b]")
+        colours.append(tuple(float(v) for v in c))
+    return Transfer(t, absorption, colours)
 
 
 def _read_array(data: bytes, byte_offset: int, typecode: str, count: int, where: str) -> array.array:
@@ -181,8 +216,18 @@ def load_scene(manifest_path: str) -> Scene:
         path = os.path.join(folder, _get(entry, "file", str, w))
         if not os.path.isfile(path):
             raise SceneReadError(f"{path}: volume file missing")
-        scene.volumes.append(Volume(_get(entry, "name", str, w), path, _get(entry, "grid", str, w),
-                                    _triple(entry, "emission_color", w), _get(entry, "emission", float, w),
-                                    _get(entry, "absorption", float, w), _get(entry, "step_voxels", float, w)))
+        volume = Volume(_get(entry, "name", str, w), path, _get(entry, "grid", str, w),
+                        _triple(entry, "emission_color", w), _get(entry, "emission", float, w),
+                        _get(entry, "absorption", float, w), _get(entry, "step_voxels", float, w))
+        if "value_range" in entry:
+            lo, hi = _numbers(entry, "value_range", w, 2)
+            if not hi > lo:
+                raise SceneReadError(f"{w}: key 'value_range' needs max > min")
+            volume.value_range = (lo, hi)
+        if "transfer" in entry:
+            volume.transfer = _read_transfer(_get(entry, "transfer", dict, w), f"{w}.transfer")
+        if "color_grid" in entry:
+            volume.color_grid = _get(entry, "color_grid", str, w)
+        scene.volumes.append(volume)
     return scene
 

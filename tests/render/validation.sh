@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
-# The demo scene at 160x120 in validation mode through the reference ray caster,
-# Blender (Cycles) and POV-Ray; each production renderer must reach MIN_PSNR dB
-# against the reference. Images, diff images and report.json stay in OUTDIR.
-# Usage: demo_validation.sh FLOWSCENE OUTDIR PYTHON MIN_PSNR
+# A scene (the demo when SCENE is not given) at 160x120 in validation mode through
+# the reference ray caster, Blender (Cycles) and POV-Ray; each production renderer
+# must reach MIN_PSNR dB against the reference. Images, diff images and
+# report.json stay in OUTDIR.
+# Usage: validation.sh FLOWSCENE OUTDIR PYTHON MIN_PSNR [SCENE]
 set -eu
 flowscene=$1
 out=$2
 python=$3
 min_psnr=$4
+scene=${5:-}
 rm -rf "$out"
-"$flowscene" demo --validation --size 160x120 --out "$out" >/dev/null
+if [ -n "$scene" ]; then
+  "$flowscene" render "$scene" --validation --size 160x120 --out "$out" >/dev/null
+else
+  "$flowscene" demo --validation --size 160x120 --out "$out" >/dev/null
+fi
 "$python" - "$out/report.json" "$min_psnr" <<'PY'
 import json, sys
 report = json.load(open(sys.argv[1]))

@@ -1,0 +1,28 @@
+// Transfer functions for scalar volumes: a colormap and piecewise-linear opacity
+// points turned into the table every renderer evaluates the same way
+// (TransferTable in scene/manifest.h).
+#pragma once
+
+#include "scene/manifest.h"
+
+#include <array>
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+// Maps whose middle is "zero" (coolwarm, cyan_yellow_magenta): their default
+// opacity is |2t - 1| and their default range is symmetric about 0.
+bool is_diverging_colormap(const std::string& name);
+
+// The default opacity points (t, o) for a colormap.
+std::vector<std::array<double, 2>> default_opacity(const std::string& colormap);
+
+// Opacity through the points (t, o), constant beyond the first and last.
+double opacity_at(const std::vector<std::array<double, 2>>& points, double t);
+
+// The table: entries at every opacity point and at evenly spaced t between them
+// (32 in all at most), holding A = O(t) and E = O(t) * C(t).
+TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity);
+
+}  // namespace flowscene
