@@ -30,6 +30,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   volume/lic.cpp
   volume/speed_density.cpp
   volume/quantity_volume.cpp
+  volume/streamline_density.cpp
   scene/manifest.cpp
   scene/scene_spec.cpp
   scene/build_scene.cpp

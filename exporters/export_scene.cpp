@@ -77,6 +77,7 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     v.file = "volumes/" + b.name + ".vdb";
     v.grid = b.name;
     v.value_min = b.value_min, v.value_max = b.value_max;
+    v.normalization = b.normalization;
     v.transfer = b.transfer;
     v.emission = b.emission, v.absorption = b.absorption, v.step_voxels = b.step_voxels;
     openvdb::GridPtrVec grids{b.grid};

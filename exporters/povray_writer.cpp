@@ -161,19 +161,29 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     const std::string id = safe_name(v.name);
     auto acc = grid->getConstAccessor();
     auto t_of = [&](const openvdb::Coord& ijk) { return v.normalized(acc.getValue(ijk)); };
+    // The df3 holds u, the value over the data's whole extent (background 0
+    // included), not t: POV-Ray then interpolates values, as the other renderers
+    // do, before the color_map clamps them to the range. Storing the clamped t
+    // would dim every voxel next to one beyond the range (measured: 22 dB).
+    double lo = std::min(v.value_min, 0.0), hi = std::max(v.value_max, 0.0);
+    for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
+    auto u_of_value = [&](double value) { return (value - lo) / (hi - lo); };
     const std::string df3_name = id + ".df3";
-    Df3Volume df3 = make_df3(*grid, path, t_of);
+    Df3Volume df3 = make_df3(*grid, path, [&](const openvdb::Coord& ijk) { return u_of_value(acc.getValue(ijk)); });
     write_file_atomic(dir / df3_name, df3.bytes);
     const double voxel = grid->voxelSize()[0];
     const double diagonal = length(df3.box_max - df3.box_min);
     const int samples = std::clamp(int(std::ceil(diagonal / (voxel * v.step_voxels))), 8, 4096);
-    // The transfer table, entry for entry: POV-Ray interpolates color_maps linearly too.
+    // The transfer table, entry for entry at the u of each t (POV-Ray interpolates
+    // color_maps linearly too, and holds the end entries beyond them).
     std::ostringstream absorb, emit;
+    absorb.precision(9), emit.precision(9);
     for (std::size_t i = 0; i < v.transfer.t.size(); ++i) {
       const double a = v.absorption * v.transfer.absorption[i];
       const Rgb& e = v.transfer.emission[i];
-      absorb << " [" << v.transfer.t[i] << " " << pov_rgb(a, a, a) << "]";
-      emit << " [" << v.transfer.t[i] << " "
+      const double u = u_of_value(v.value_min + v.transfer.t[i] * (v.value_max - v.value_min));
+      absorb << " [" << u << " " << pov_rgb(a, a, a) << "]";
+      emit << " [" << u << " "
            << pov_rgb(v.emission * e[0] * v.emission_color[0], v.emission * e[1] * v.emission_color[1],
                       v.emission * e[2] * v.emission_color[2])
            << "]";

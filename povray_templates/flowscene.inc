@@ -17,14 +17,16 @@
 //       false for diffuse shading. Each segment is a linear sphere_sweep whose
 //       pigment interpolates the two end colours along the segment.
 //   FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
-//       File: df3 file name holding t in [0, 1] (the grid value normalized by the
-//       manifest's value_range); BoxMin, BoxMax: the box the df3 unit cube maps to
+//       File: df3 file name holding u in [0, 1], the grid value normalized over the
+//       data's whole extent (the color_maps place the manifest's transfer entries
+//       at their u, so values interpolate before the range clamps them, as in
+//       the other renderers); BoxMin, BoxMax: the box the df3 unit cube maps to
 //       (sample m of n lies at BoxMin + (BoxMax-BoxMin) * m/n); AbsorptionMap:
-//       color_map from t to the absorption coefficient per unit length (grey);
-//       EmissionMap: color_map from t to rgb radiance per unit length (the
+//       color_map from u to the absorption coefficient per unit length (grey);
+//       EmissionMap: color_map from u to rgb radiance per unit length (the
 //       manifest's transfer table, entry for entry, so POV-Ray interpolates it as
 //       the other renderers do); Samples: media samples per ray.//   FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
-//       A volume whose colour varies per voxel (vector volumes): File holds t as
+//       A volume whose colour varies per voxel (vector volumes): File holds u as
 //       above, FileR/G/B hold A(t) times the voxel's red, green and blue; the
 //       emission is Emission (rgb per unit length) times those, one medium per
 //       channel; AbsorptionMap as above.

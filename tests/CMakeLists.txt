@@ -15,6 +15,7 @@ add_executable(flowscene_unit_tests
   unit/test_field_io.cpp
   unit/test_derived_quantities.cpp
   unit/test_vector_color.cpp
+  unit/test_streamline_density.cpp
   unit/test_lic.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
@@ -70,14 +71,21 @@ set_tests_properties(addon.manifest_io PROPERTIES
 # diffs and report.json stay in tests/work/demo_validation for inspection.
 add_test(NAME render.demo_validation
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/demo_validation
-          ${Python3_EXECUTABLE} 30)
+          ${Python3_EXECUTABLE} 42)
 set_tests_properties(render.demo_validation PROPERTIES LABELS render TIMEOUT 900)
-# Every example scene, the same way (threshold per scene: 30 dB to start).
+# Every example scene, the same way. Each example states its own threshold in a
+# comment line "# validation_min_psnr = N" (30 dB when it does not), raised as the
+# match improves.
 file(GLOB FLOWSCENE_EXAMPLES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.toml)
 foreach(example ${FLOWSCENE_EXAMPLES})
   get_filename_component(name ${example} NAME_WE)
+  set(min_psnr 30)
+  file(STRINGS ${example} threshold_line REGEX "^# validation_min_psnr = [0-9.]+$")
+  if(threshold_line)
+    string(REGEX REPLACE "^# validation_min_psnr = ([0-9.]+)$" "\\1" min_psnr "${threshold_line}")
+  endif()
   add_test(NAME render.example_${name}
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}
-            ${Python3_EXECUTABLE} 30 ${example})
+            ${Python3_EXECUTABLE} ${min_psnr} ${example})
   set_tests_properties(render.example_${name} PROPERTIES LABELS render TIMEOUT 900)
 endforeach()

@@ -8,12 +8,14 @@
 #include "volume/lic.h"
 #include "volume/quantity_volume.h"
 #include "volume/speed_density.h"
+#include "volume/streamline_density.h"
 
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <chrono>
+#include <map>
 
 namespace flowscene {
 
@@ -34,12 +36,24 @@ class StageTimer {
 
 // A scalar_volume look: the quantity (or LIC) on its lattice, its range and
 // transfer table, and the sparse grid of the voxels that change the image.
-BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& look, const ProgressCallback& progress) {
+BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& look, const CurveSet* lines,
+                                const ProgressCallback& progress) {
   BuiltVolume out;
   VoxelLattice lattice;
   std::vector<float> value;
   std::vector<unsigned char> keep;
-  if (look.quantity == "lic") {
+  if (lines) {
+    lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, look.quantity + " volume");
+    const SplatMode mode = look.quantity == "line_density" ? SplatMode::line_density : SplatMode::tube_occupancy;
+    value = splat_streamlines(*lines, lattice, look.radius, mode);
+    keep.assign(value.size(), 1);
+    out.normalization = look.quantity == "line_density"
+                            ? "curve length per unit volume (world units^-2) of streamline set '" + look.streamlines +
+                                  "', Wendland C2 kernel of radius " + std::to_string(look.radius) +
+                                  " renormalized per sample, so the volume integral is the curves' length"
+                            : "1 within " + std::to_string(look.radius) + " of a curve of streamline set '" +
+                                  look.streamlines + "', else 0";
+  } else if (look.quantity == "lic") {
     LicParams p;
     p.voxel_size = look.voxel_size;
     p.length_voxels = look.lic_length;
@@ -180,12 +194,22 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
   out.bounds = field->bounds();
   timer.done("field");
 
-  for (const auto& tube : spec.tubes) {
+  // Each streamline set that some look uses is traced once.
+  std::map<std::string, std::pair<CurveSet, TraceStats>> traced;
+  auto curves_of = [&](const std::string& name) -> const std::pair<CurveSet, TraceStats>& {
+    auto it = traced.find(name);
+    if (it != traced.end()) return it->second;
     auto set = std::find_if(spec.streamlines.begin(), spec.streamlines.end(),
-                            [&](const auto& s) { return s.name == tube.streamlines; });
+                            [&](const auto& s) { return s.name == name; });
+    TraceStats stats;
+    CurveSet c = trace_streamlines(*field, make_seeds(set->seeding), set->trace, &stats, progress);
+    return traced.emplace(name, std::make_pair(std::move(c), stats)).first->second;
+  };
+  for (const auto& tube : spec.tubes) {
     BuiltTubes built;
-    built.name = set->name;
-    built.curves = trace_streamlines(*field, make_seeds(set->seeding), set->trace, &built.stats, progress);
+    built.name = tube.streamlines;
+    built.curves = curves_of(tube.streamlines).first;
+    built.stats = curves_of(tube.streamlines).second;
     const CurveSet& c = built.curves;
     built.radius.assign(c.points(), float(tube.radius));
     double max_speed = 0;
@@ -197,6 +221,8 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
                            : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
     out.tubes.push_back(std::move(built));
   }
+  for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest
+    if (!look.streamlines.empty()) curves_of(look.streamlines);
   timer.done("trace");
 
   if (spec.density) {
@@ -205,7 +231,8 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     if (progress) progress("volume", 1.0);
   }
   for (const auto& look : spec.scalar_volumes) {
-    BuiltVolume v = build_scalar_volume(*field, look, progress);
+    const bool from_lines = look.quantity == "line_density" || look.quantity == "tube_occupancy";
+    BuiltVolume v = build_scalar_volume(*field, look, from_lines ? &curves_of(look.streamlines).first : nullptr, progress);
     v.grid->setSaveFloatAsHalf(look.half_float);
     // Names are the quantity; a second look of the same quantity gets a suffix.
     v.name = look.quantity;

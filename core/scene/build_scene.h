@@ -36,6 +36,7 @@ struct BuiltVolume {
   std::string legend_png;          // vector volumes: the hue-wheel legend, written beside the manifest
   Image legend;
   double value_min = 0, value_max = 1;
+  std::string normalization;  // what the values mean, when not a field quantity (line densities)
   TransferTable transfer;
   double emission = 1, absorption = 1, step_voxels = 0.5;
   long long active_voxels = 0, lattice_voxels = 0;

@@ -192,6 +192,7 @@ std::string manifest_to_json(const Manifest& m) {
                             {"absorption", v.absorption},
                             {"step_voxels", v.step_voxels}});
     if (!v.color_grid.empty()) j["volumes"].back()["color_grid"] = v.color_grid;
+    if (!v.normalization.empty()) j["volumes"].back()["normalization"] = v.normalization;
   }
   return j.dump(2) + "\n";
 }
@@ -262,6 +263,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
     }
     if (vj.contains("transfer")) v.transfer = transfer_from_json(r, vj.at("transfer"));
     if (vj.contains("color_grid")) v.color_grid = r.string(vj, "color_grid", "volumes[].");
+    if (vj.contains("normalization")) v.normalization = r.string(vj, "normalization", "volumes[].");
     v.emission_color = r.triple(vj, "emission_color", "volumes[].");
     v.emission = r.number(vj, "emission", "volumes[].");
     v.absorption = r.number(vj, "absorption", "volumes[].");

@@ -78,6 +78,7 @@ struct VolumeDesc {
   std::string file;  // .vdb, relative to the manifest
   std::string grid = "density";
   double value_min = 0, value_max = 1;  // the grid values that map to t = 0 and t = 1
+  std::string normalization;            // optional: what the grid values mean (line densities)
   TransferTable transfer;
   // When set, a Vec3 grid in the same file holding each voxel's colour (linear
   // RGB): the emission is then emission * A(t) * colour * tint, and E(t) unused.

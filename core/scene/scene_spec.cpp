@@ -178,17 +178,27 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
   return v;
 }
 
-ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path) {
-  r.check_keys(t, path, {"type", "quantity", "voxel_size", "colormap", "range", "opacity", "emission", "absorption",
-                         "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise", "lic_mask"});
+ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path,
+                                         const std::vector<StreamlineSetSpec>& sets) {
+  r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "range", "opacity",
+                         "emission", "absorption", "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise",
+                         "lic_mask"});
   ScalarVolumeLookSpec v;
   v.quantity = r.string(t, "quantity", v.quantity, path);
-  if (v.quantity != "lic") {
+  const bool from_lines = v.quantity == "line_density" || v.quantity == "tube_occupancy";
+  if (v.quantity != "lic" && !from_lines) {
     try {
       parse_quantity(v.quantity);
     } catch (const UsageError& e) {
-      r.fail(*t.get("quantity"), path + "quantity", std::string(e.what()) + " or lic");
+      r.fail(*t.get("quantity"), path + "quantity", std::string(e.what()) + ", lic, line_density or tube_occupancy");
     }
+  }
+  if (from_lines) {
+    v.streamlines = r.string(t, "streamlines", "", path);
+    if (!std::any_of(sets.begin(), sets.end(), [&](const auto& set) { return set.name == v.streamlines; }))
+      r.fail(t.get("streamlines") ? *t.get("streamlines") : static_cast<const toml::node&>(t), path + "streamlines",
+             "no streamline set named '" + v.streamlines + "'");
+    v.radius = r.number(t, "radius", v.radius, path, 1e-9, 1e9);
   }
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
   v.colormap = colormap_key(r, t, v.colormap, path);
@@ -271,7 +281,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         r.fail(*arr->get(i), path + "type",
                "every look needs a type (tube, density_volume, scalar_volume, vector_volume)");
       if (type == "scalar_volume") {
-        s.scalar_volumes.push_back(parse_scalar_volume(r, t, path));
+        s.scalar_volumes.push_back(parse_scalar_volume(r, t, path, s.streamlines));
         continue;
       }
       if (type == "vector_volume") {

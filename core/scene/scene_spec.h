@@ -60,7 +60,11 @@ struct DensityLookSpec {
 // A = O and E = O * C (scene/manifest.h). Only voxels with A or E above 1e-4 are
 // stored.
 struct ScalarVolumeLookSpec {
-  std::string quantity = "vorticity_magnitude";  // a Quantity name, or "lic"
+  // a Quantity name, "lic", or a streamline density: "line_density" (curve length
+  // per unit volume) or "tube_occupancy" (volume/streamline_density.h)
+  std::string quantity = "vorticity_magnitude";
+  std::string streamlines;  // line_density, tube_occupancy: the streamline set
+  double radius = 0.02;     // line_density, tube_occupancy: kernel or tube radius, world units
   double voxel_size = 1.0 / 64;                  // world units
   std::string colormap = "viridis";
   std::optional<std::array<double, 2>> range;    // default: the data's extremes (symmetric for diverging maps)
