@@ -84,7 +84,8 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   }
   if (!(hi > lo)) hi = lo + 1;  // a constant field: any range shows it
   out.value_min = lo, out.value_max = hi;
-  out.transfer = make_transfer_table(look.colormap, look.opacity.empty() ? default_opacity(look.colormap) : look.opacity);
+  out.transfer = make_transfer_table(look.colormap, look.opacity.empty() ? default_opacity(look.colormap) : look.opacity,
+                                     look.colors);
   out.emission = look.emission, out.absorption = look.absorption, out.step_voxels = look.step_voxels;
 
   // Keep the voxels whose emission or absorption shows; if the background value

@@ -180,8 +180,8 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
 
 ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path,
                                          const std::vector<StreamlineSetSpec>& sets) {
-  r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "range", "opacity",
-                         "emission", "absorption", "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise",
+  r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "colors", "range",
+                         "opacity", "emission", "absorption", "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise",
                          "lic_mask"});
   ScalarVolumeLookSpec v;
   v.quantity = r.string(t, "quantity", v.quantity, path);
@@ -212,6 +212,22 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
     v.range = range;
   }
   if (const toml::node* n = t.get("opacity")) v.opacity = parse_opacity(r, *n, path);
+  if (const toml::node* n = t.get("colors")) {
+    auto a = n->as_array();
+    if (!a || a->size() < 2 || a->size() > 16) r.fail(*n, path + "colors", "expected 2 to 16 [t, r, g, b] points");
+    for (const auto& pt : *a) {
+      auto p = pt.as_array();
+      if (!p || p->size() != 4) r.fail(*n, path + "colors", "expected [t, r, g, b] points");
+      std::array<double, 4> c{};
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!p->get(k)->is_number()) r.fail(*n, path + "colors", "expected [t, r, g, b] numbers");
+        c[k] = p->get(k)->value<double>().value();
+        if (!(c[k] >= 0 && c[k] <= (k == 0 ? 1.0 : 1e3))) r.fail(*n, path + "colors", "t in [0, 1], colours >= 0");
+      }
+      if (!v.colors.empty() && !(c[0] > v.colors.back()[0])) r.fail(*n, path + "colors", "t must increase");
+      v.colors.push_back(c);
+    }
+  }
   v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
   v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
   v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);

@@ -69,6 +69,7 @@ struct ScalarVolumeLookSpec {
   std::string colormap = "viridis";
   std::optional<std::array<double, 2>> range;    // default: the data's extremes (symmetric for diverging maps)
   std::vector<std::array<double, 2>> opacity;    // (t, o) points; default: 0 -> 0, 1 -> 1 (|2t - 1| for diverging maps)
+  std::vector<std::array<double, 4>> colors;     // (t, r, g, b) points, linear RGB: replaces the colormap
   double emission = 4.0;                         // radiance per world unit at E = 1
   double absorption = 4.0;                       // coefficient per world unit at A = 1
   double step_voxels = 0.5;

@@ -26,12 +26,29 @@ double opacity_at(const std::vector<std::array<double, 2>>& points, double t) {
   return points.back()[1];
 }
 
-TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity) {
-  // Every opacity point is an entry (so the opacity is exact); evenly spaced
+namespace {
+Rgb color_at(const ColorPoints& points, double t) {
+  if (t <= points.front()[0]) return {points.front()[1], points.front()[2], points.front()[3]};
+  for (std::size_t i = 1; i < points.size(); ++i)
+    if (t <= points[i][0]) {
+      const double span = points[i][0] - points[i - 1][0];
+      const double f = span > 0 ? (t - points[i - 1][0]) / span : 1.0;
+      Rgb c;
+      for (int k = 0; k < 3; ++k) c[k] = points[i - 1][k + 1] + f * (points[i][k + 1] - points[i - 1][k + 1]);
+      return c;
+    }
+  return {points.back()[1], points.back()[2], points.back()[3]};
+}
+}  // namespace
+
+TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity,
+                                  const ColorPoints& colors) {
+  // Every opacity and colour point is an entry (so both are exact); evenly spaced
   // entries fill in for the colormap, dropping those nearest an opacity point
   // while there are more than 32.
   std::vector<double> must{0.0, 1.0};
   for (const auto& p : opacity) must.push_back(p[0]);
+  for (const auto& c : colors) must.push_back(c[0]);
   std::sort(must.begin(), must.end());
   must.erase(std::unique(must.begin(), must.end(), [](double a, double b) { return std::fabs(a - b) < 1e-9; }),
              must.end());
@@ -63,7 +80,7 @@ TransferTable make_transfer_table(const std::string& colormap, const std::vector
   table.absorption.clear(), table.emission.clear();
   for (double t : ts) {
     const double o = opacity_at(opacity, t);
-    const Rgb c = colormap_linear(colormap, t);
+    const Rgb c = colors.empty() ? colormap_linear(colormap, t) : color_at(colors, t);
     table.absorption.push_back(o);
     table.emission.push_back({o * c[0], o * c[1], o * c[2]});
   }

@@ -21,8 +21,13 @@ std::vector<std::array<double, 2>> default_opacity(const std::string& colormap);
 // Opacity through the points (t, o), constant beyond the first and last.
 double opacity_at(const std::vector<std::array<double, 2>>& points, double t);
 
-// The table: entries at every opacity point and at evenly spaced t between them
-// (32 in all at most), holding A = O(t) and E = O(t) * C(t).
-TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity);
+// Colour points (t, r, g, b), linear RGB: a colormap of the user's own.
+using ColorPoints = std::vector<std::array<double, 4>>;
+
+// The table: entries at every opacity and colour point and at evenly spaced t
+// between them (32 in all at most), holding A = O(t) and E = O(t) * C(t). C is
+// the named colormap, or piecewise linear through `colors` when given.
+TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity,
+                                  const ColorPoints& colors = {});
 
 }  // namespace flowscene

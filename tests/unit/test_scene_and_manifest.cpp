@@ -136,6 +136,11 @@ TEST(TransferFunction, TableHoldsOpacityExactlyAndEmissionIsOpacityTimesColour) 
   EXPECT_NEAR(d.absorption_at(0.5), 0.0, 1e-12);
   EXPECT_NEAR(d.absorption_at(0.0), 1.0, 1e-12);
   EXPECT_NEAR(d.absorption_at(0.75), 0.5, 1e-12);
+  // Colour points of one's own are entries too, so the colour is exact there.
+  TransferTable own = make_transfer_table("gray", {{0.0, 1.0}, {1.0, 1.0}}, {{0.0, 1, 0, 0}, {0.3, 0, 1, 0}, {1.0, 0, 0, 1}});
+  EXPECT_NEAR(own.emission_at(0.3)[1], 1.0, 1e-12);
+  EXPECT_NEAR(own.emission_at(0.15)[0], 0.5, 1e-12);
+  EXPECT_NEAR(own.emission_at(0.65)[2], 0.5, 1e-12);
   // Sixteen opacity points still fit in 32 entries.
   std::vector<std::array<double, 2>> many;
   for (int i = 0; i < 16; ++i) many.push_back({i / 15.0, (i % 2) * 1.0});
@@ -167,6 +172,9 @@ TEST(SceneSpec, ScalarVolumeLooks) {
   EXPECT_NE(error_of(head + "range = [2, 1]\n").find("max > min"), std::string::npos);
   EXPECT_NE(error_of(head + "opacity = [[0.5, 1], [0.2, 0]]\n").find("increase"), std::string::npos);
   EXPECT_NE(error_of(head + "opacty = [[0, 1], [1, 0]]\n").find("opacity"), std::string::npos);  // did you mean
+  EXPECT_NE(error_of(head + "colors = [[0, 1, 0, 0], [0, 0, 1, 0]]\n").find("increase"), std::string::npos);
+  EXPECT_NE(error_of(head + "quantity = \"line_density\"\nstreamlines = \"none\"\n").find("no streamline set"),
+            std::string::npos);
 }
 
 TEST(Manifest, CurvesLayoutIsPacked) {
