@@ -36,11 +36,7 @@ void BM_Rk4Tornado256(benchmark::State& state) {
 // Args: seeds, loop detection (1 = on, the default).
 BENCHMARK(BM_Rk4Tornado256)->Args({10000, 1})->Args({10000, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
 
-}  // namespace
-}  // namespace flowscene
 
-namespace flowscene {
-namespace {
 // Trilinear sampling alone, along a straight path a tenth of a cell per sample
 // (as tracing does): the cost floor under every integrator.
 void BM_SampleUniformGrid(benchmark::State& state) {
@@ -61,10 +57,7 @@ void BM_SampleUniformGrid(benchmark::State& state) {
   state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SampleUniformGrid);
-}  // namespace
-}  // namespace flowscene
-namespace flowscene {
-namespace {
+
 // Sampling as a tracer does it: each position depends on the previous sample,
 // for 1..8 independent walkers interleaved. Measured: interleaving does not pay
 // (about 50 M samples/s with one walker or eight), so a tracer that steps several
@@ -90,11 +83,7 @@ void BM_SampleChain(benchmark::State& state) {
   state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SampleChain)->Arg(1)->Arg(2)->Arg(4)->Arg(8);
-}  // namespace
-}  // namespace flowscene
 
-namespace flowscene {
-namespace {
 // The arithmetic floor of an RK4 streamline step on the 256^3 tornado: four
 // dependent samples and normalizations, nothing recorded. Compare with
 // BM_Rk4Tornado256 to see what bookkeeping costs.

@@ -98,20 +98,9 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
     return d.transfer.absorption_at(t) > 1e-4 || std::max({e[0], e[1], e[2]}) > 1e-4;
   };
   const bool keep_all = shows(0.0);
-  std::vector<float> stored(value.size(), 0.0f);
-  auto grid = openvdb::FloatGrid::create(0.0f);
-  grid->setName(out.name);
-  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
-  grid->setTransform(lattice.transform());
-  auto acc = grid->getAccessor();
-  for (int k = 0; k < lattice.nz; ++k)
-    for (int j = 0; j < lattice.ny; ++j)
-      for (int i = 0; i < lattice.nx; ++i) {
-        const std::size_t n = lattice.index(i, j, k);
-        if (keep[n] && (keep_all || shows(value[n]))) acc.setValue(openvdb::Coord(i, j, k), value[n]);
-      }
-  out.grid = grid;
-  out.active_voxels = (long long)grid->activeVoxelCount();
+  out.grid = sparse_float_grid(lattice, value, out.name,
+                               [&](std::size_t n, float v) { return keep[n] && (keep_all || shows(v)); });
+  out.active_voxels = (long long)out.grid->activeVoxelCount();
   out.lattice_voxels = (long long)lattice.count();
   return out;
 }

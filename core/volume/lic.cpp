@@ -566,21 +566,8 @@ std::vector<float> make_lic_noise(const Field& field, const LicParams& params) {
 }
 
 openvdb::FloatGrid::Ptr make_lic_grid(const LicVolume& lic) {
-  openvdb::initialize();
-  auto grid = openvdb::FloatGrid::create(0.0f);
-  grid->setName("lic");
-  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
-  grid->setTransform(lic.lattice.transform());
-  auto acc = grid->getAccessor();
-  const VoxelLattice& l = lic.lattice;
-  // setValue activates the voxel whatever its value: a kept 0 stays visible to the mask.
-  for (int k = 0; k < l.nz; ++k)
-    for (int j = 0; j < l.ny; ++j)
-      for (int i = 0; i < l.nx; ++i) {
-        const std::size_t n = l.index(i, j, k);
-        if (lic.keep[n]) acc.setValue(openvdb::Coord(i, j, k), lic.value[n]);
-      }
-  return grid;
+  // Active where kept, whatever the value: a kept 0 stays visible to the mask.
+  return sparse_float_grid(lic.lattice, lic.value, "lic", [&](std::size_t n, float) { return lic.keep[n] != 0; });
 }
 
 }  // namespace flowscene

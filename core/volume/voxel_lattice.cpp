@@ -27,7 +27,8 @@ openvdb::math::Transform::Ptr VoxelLattice::transform() const {
 }
 
 openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
-                                          const std::string& name, float threshold) {
+                                          const std::string& name,
+                                          const std::function<bool(std::size_t, float)>& keep) {
   openvdb::initialize();
   auto grid = openvdb::FloatGrid::create(0.0f);
   grid->setName(name);
@@ -37,10 +38,15 @@ openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std
   for (int k = 0; k < lattice.nz; ++k)
     for (int j = 0; j < lattice.ny; ++j)
       for (int i = 0; i < lattice.nx; ++i) {
-        const float v = values[lattice.index(i, j, k)];
-        if (std::fabs(v) > threshold) acc.setValue(openvdb::Coord(i, j, k), v);
+        const std::size_t n = lattice.index(i, j, k);
+        if (keep(n, values[n])) acc.setValue(openvdb::Coord(i, j, k), values[n]);
       }
   return grid;
+}
+
+openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name, float threshold) {
+  return sparse_float_grid(lattice, values, name, [threshold](std::size_t, float v) { return std::fabs(v) > threshold; });
 }
 
 openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,

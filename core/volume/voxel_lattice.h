@@ -13,6 +13,7 @@
 #include <openvdb/openvdb.h>
 
 #include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -38,8 +39,12 @@ struct VoxelLattice {
   openvdb::math::Transform::Ptr transform() const;
 };
 
-// A sparse FloatGrid from dense lattice values: voxels whose |value| exceeds
-// `threshold` become active, the rest stay background 0 (they change no image).
+// A sparse FloatGrid (fog volume) from dense lattice values: voxel n becomes
+// active when keep(n, value) says so, the rest stay background 0 (they change no
+// image). The threshold form keeps |value| > threshold.
+openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name,
+                                          const std::function<bool(std::size_t, float)>& keep);
 openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
                                           const std::string& name, float threshold);
 

@@ -158,14 +158,6 @@ TEST(SceneSpec, ScalarVolumeLooks) {
   EXPECT_EQ(s.scalar_volumes[0].quantity, "helicity");
   EXPECT_DOUBLE_EQ((*s.scalar_volumes[0].range)[0], -2);
   EXPECT_EQ(s.scalar_volumes[0].opacity.size(), 3u);
-  auto error_of = [](const std::string& text) {
-    try {
-      parse_scene(text, "s.toml");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   const std::string head = "[[looks]]\ntype = \"scalar_volume\"\n";
   EXPECT_NE(error_of(head + "quantity = \"helicty\"\n").find("unknown quantity"), std::string::npos);
   EXPECT_NE(error_of(head + "colormap = \"jet\"\n").find("not one of"), std::string::npos);
