@@ -87,6 +87,7 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   out.transfer = make_transfer_table(look.colormap, look.opacity.empty() ? default_opacity(look.colormap) : look.opacity,
                                      look.colors);
   out.emission = look.emission, out.absorption = look.absorption, out.step_voxels = look.step_voxels;
+  if (look.attenuation == "per_cell") out.emission /= lattice.voxel, out.absorption /= lattice.voxel;
 
   // Keep the voxels whose emission or absorption shows; if the background value
   // (0, what inactive voxels read as) shows itself, every evaluated voxel stays.

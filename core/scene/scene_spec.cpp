@@ -181,8 +181,8 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
 ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path,
                                          const std::vector<StreamlineSetSpec>& sets) {
   r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "colors", "range",
-                         "opacity", "emission", "absorption", "step_voxels", "half_float", "lic_length", "lic_kernel", "lic_noise",
-                         "lic_mask"});
+                         "opacity", "emission", "absorption", "step_voxels", "half_float", "attenuation", "lic_length",
+                         "lic_kernel", "lic_noise", "lic_mask"});
   ScalarVolumeLookSpec v;
   v.quantity = r.string(t, "quantity", v.quantity, path);
   const bool from_lines = v.quantity == "line_density" || v.quantity == "tube_occupancy";
@@ -232,6 +232,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
   v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
   v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
   v.half_float = r.boolean(t, "half_float", v.half_float, path);
+  v.attenuation = r.string(t, "attenuation", v.attenuation, path, {"exponential", "per_cell"});
   v.lic_length = r.number(t, "lic_length", v.lic_length, path, 0.5, 10000);
   v.lic_kernel = r.string(t, "lic_kernel", v.lic_kernel, path, {"box", "hann"});
   v.lic_noise = r.string(t, "lic_noise", v.lic_noise, path, {"white", "sparse", "multi_frequency"});

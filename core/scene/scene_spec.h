@@ -74,6 +74,12 @@ struct ScalarVolumeLookSpec {
   double absorption = 4.0;                       // coefficient per world unit at A = 1
   double step_voxels = 0.5;
   bool half_float = false;  // store values as 16-bit floats
+  // Seed 002's two attenuation models: "exponential" (emission and absorption per
+  // world unit, Beer-Lambert by distance) or "per_cell" (per cell crossed, every
+  // cell weighing the same whatever its size). On flowscene's uniform voxel
+  // lattices per_cell is exponential with the coefficients divided by the voxel
+  // size: exact for a ray crossing cells along an axis, equal on average otherwise.
+  std::string attenuation = "exponential";
   // lic only
   double lic_length = 20;          // L, voxels each way
   std::string lic_kernel = "hann";  // box | hann

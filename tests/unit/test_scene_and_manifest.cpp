@@ -1,4 +1,5 @@
 // Scene files (validation messages) and the manifest (round trip, bad input).
+#include "scene/build_scene.h"
 #include "scene/manifest.h"
 #include "scene/scene_spec.h"
 #include "shape/colormap.h"
@@ -167,6 +168,24 @@ TEST(SceneSpec, ScalarVolumeLooks) {
   EXPECT_NE(error_of(head + "colors = [[0, 1, 0, 0], [0, 0, 1, 0]]\n").find("increase"), std::string::npos);
   EXPECT_NE(error_of(head + "quantity = \"line_density\"\nstreamlines = \"none\"\n").find("no streamline set"),
             std::string::npos);
+}
+
+TEST(SceneSpec, PerCellAttenuationScalesByTheVoxel) {
+  // Seed 002's equal weight per cell: coefficients per cell crossed become per
+  // world unit divided by the voxel size, so halving the voxel doubles them.
+  const std::string look = "field = \"builtin:tornado?res=16\"\n[[looks]]\ntype = \"scalar_volume\"\n"
+                           "quantity = \"speed\"\nemission = 2.0\nabsorption = 3.0\nattenuation = \"per_cell\"\n";
+  BuiltScene coarse = build_scene(parse_scene(look + "voxel_size = 0.1\n", "s.toml"));
+  BuiltScene fine = build_scene(parse_scene(look + "voxel_size = 0.05\n", "s.toml"));
+  ASSERT_EQ(coarse.volumes.size(), 1u);
+  EXPECT_NEAR(coarse.volumes[0].absorption, 30.0, 1e-9);
+  EXPECT_NEAR(coarse.volumes[0].emission, 20.0, 1e-9);
+  EXPECT_NEAR(fine.volumes[0].absorption, 60.0, 1e-9);
+  BuiltScene exponential = build_scene(parse_scene(
+      "field = \"builtin:tornado?res=16\"\n[[looks]]\ntype = \"scalar_volume\"\nquantity = \"speed\"\n"
+      "absorption = 3.0\nvoxel_size = 0.1\n",
+      "s.toml"));
+  EXPECT_NEAR(exponential.volumes[0].absorption, 3.0, 1e-12);
 }
 
 TEST(Manifest, CurvesLayoutIsPacked) {
