@@ -73,6 +73,18 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
   report["curves"] = curves;
   report["points"] = points;
   report["steps"] = steps;
+  // Curve simplification to the image (Douglas-Peucker at render.simplify_pixels).
+  std::size_t traced_points = 0;
+  double max_px = 0, max_world = 0;
+  for (const auto& t : built.tubes) {
+    traced_points += spec.simplify_pixels > 0 ? t.simplified.points_before : t.curves.points();
+    max_px = std::max(max_px, t.simplified.max_error_pixels), max_world = std::max(max_world, t.simplified.max_error_world);
+  }
+  report["simplification"] = {{"tolerance_pixels", spec.simplify_pixels},
+                              {"points_traced", traced_points},
+                              {"points_kept", points},
+                              {"max_error_pixels", max_px},
+                              {"max_error_world", max_world}};
   report["volume_active_voxels"] = built.density ? built.density->activeVoxelCount() : 0;
   // Each scalar volume: how much of its lattice is stored, and the file it made.
   report["volumes"] = ordered_json::array();

@@ -26,6 +26,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   shape/colormap.cpp
   shape/transfer_function.cpp
   shape/vector_color.cpp
+  shape/simplify.cpp
   volume/voxel_lattice.cpp
   volume/lic.cpp
   volume/speed_density.cpp

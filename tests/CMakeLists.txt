@@ -16,6 +16,7 @@ add_executable(flowscene_unit_tests
   unit/test_derived_quantities.cpp
   unit/test_vector_color.cpp
   unit/test_streamline_density.cpp
+  unit/test_simplify.cpp
   unit/test_lic.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)

@@ -172,6 +172,27 @@ BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& 
   return out;
 }
 
+// Drops the points the image cannot show (shape/simplify.h), with their radius
+// and colour; the tubes interpolate between the points that remain.
+void simplify_tubes(BuiltTubes& t, const SceneSpec& spec) {
+  const auto kept = simplify_for_image(t.curves, spec.camera, spec.render.width, spec.simplify_pixels, t.simplified);
+  CurveSet c;
+  c.seeds = t.curves.seeds, c.termination = t.curves.termination, c.termination_start = t.curves.termination_start;
+  std::vector<float> radius;
+  std::vector<Rgb> color;
+  std::size_t k = 0;
+  for (std::size_t curve = 0; curve < t.curves.curves(); ++curve) {
+    for (; k < kept.size() && kept[k] < t.curves.end(curve); ++k) {
+      const std::uint32_t i = kept[k];
+      c.positions.push_back(t.curves.positions[i]), c.arc_length.push_back(t.curves.arc_length[i]);
+      c.speed.push_back(t.curves.speed[i]), c.time.push_back(t.curves.time[i]);
+      radius.push_back(t.radius[i]), color.push_back(t.color[i]);
+    }
+    c.offsets.push_back(std::uint32_t(c.positions.size()));
+  }
+  t.curves = std::move(c), t.radius = std::move(radius), t.color = std::move(color);
+}
+
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
   if (s.type == "rake") return seed_rake(s.a, s.b, s.count);
   return seed_random_box(s.box, s.count, s.rng_seed);
@@ -210,6 +231,7 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
       built.color[i] = tube.color_by == "constant"
                            ? tube.color
                            : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
+    if (spec.simplify_pixels > 0) simplify_tubes(built, spec);
     out.tubes.push_back(std::move(built));
   }
   for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest

@@ -8,6 +8,7 @@
 
 #include "render/image.h"
 #include "scene/scene_spec.h"
+#include "shape/simplify.h"
 #include "trace/curve_set.h"
 #include "util/progress.h"
 
@@ -25,6 +26,7 @@ struct BuiltTubes {
   std::vector<float> radius;  // per point, world units
   std::vector<Rgb> color;     // per point, linear RGB
   TraceStats stats;
+  SimplifyReport simplified;  // points before and after, and the error it cost
 };
 
 // A scalar volume look, computed: its sparse grid and the transfer table that

@@ -110,6 +110,9 @@ struct SceneSpec {
   CameraDesc camera;
   std::vector<LightDesc> lights;
   RenderDesc render;
+  // Tubes keep only the points the image needs: Douglas-Peucker with a tolerance
+  // of this many pixel footprints (shape/simplify.h); 0 keeps every point.
+  double simplify_pixels = 0.25;
 };
 
 // Parses scene text; `source` names it in error messages (a path or "<demo>").
