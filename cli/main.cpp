@@ -8,6 +8,7 @@
 #include "render/image.h"
 #include "render/raycaster.h"
 #include "render_pipeline.h"
+#include "scene/plan.h"
 #include "scene/scene_spec.h"
 #include "accuracy_command.h"
 #include "histogram_command.h"
@@ -73,6 +74,12 @@ int run(int argc, char** argv) {
   render->add_option("SCENE", scene_file, "Scene file (.toml)")->required();
   render->add_option("--frames", frames, "Animation frames (not available yet)");
   add_render_options(render, render_args, "flowscene-out");
+
+  std::string plan_file;
+  bool plan_files_only = false;
+  auto* plan = app.add_subcommand("plan", "Print what a scene computes and writes, for which look, and what it leaves out");
+  plan->add_option("SCENE", plan_file, "Scene file (.toml), or 'demo' for the embedded demo")->required();
+  plan->add_flag("--files", plan_files_only, "Print only the files the export writes, one per line");
 
   std::string export_file, export_out = "flowscene-out";
   auto* exp = app.add_subcommand("export", "Export a scene file (manifest, curves, volumes, POV-Ray) without rendering");
@@ -140,6 +147,16 @@ int run(int argc, char** argv) {
   if (*render) {
     if (frames != 0) throw UsageError("--frames: animation is not available yet");
     return run_render(load_scene_file(scene_file), make_request(render_args));
+  }
+  if (*plan) {
+    const SceneSpec spec =
+        plan_file == "demo" ? parse_scene(demo_scene_text(), "<demo scene>") : load_scene_file(plan_file);
+    const Plan p = plan_scene(spec);
+    if (plan_files_only)
+      for (const auto& f : p.files()) std::cout << f << "\n";
+    else
+      std::cout << format_plan(p);
+    return 0;
   }
   if (*exp) {
     RenderRequest r;

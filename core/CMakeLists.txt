@@ -35,6 +35,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   scene/manifest.cpp
   scene/scene_spec.cpp
   scene/build_scene.cpp
+  scene/plan.cpp
   render/image.cpp
   render/compare.cpp
   render/raycaster.cpp

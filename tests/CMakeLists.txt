@@ -49,8 +49,11 @@ add_test(NAME cli.histogram
 add_test(NAME cli.export_only_used
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_only_used.sh ${FLOWSCENE_BIN} ${TEST_WORK}/export_only_used
           ${PROJECT_SOURCE_DIR}/examples)
+add_test(NAME cli.plan_matches_export
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plan_matches_export.sh ${FLOWSCENE_BIN} ${TEST_WORK}/plan
+          ${PROJECT_SOURCE_DIR}/examples)
 set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.export_only_used
-                     PROPERTIES LABELS cli)
+                     cli.plan_matches_export PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo

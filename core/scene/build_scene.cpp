@@ -3,6 +3,7 @@
 #include "field/field_spec.h"
 #include "shape/colormap.h"
 #include "trace/seeding.h"
+#include "scene/plan.h"
 #include "shape/transfer_function.h"
 #include "shape/vector_color.h"
 #include "volume/lic.h"
@@ -243,25 +244,18 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     out.density->setSaveFloatAsHalf(spec.density->half_float);
     if (progress) progress("volume", 1.0);
   }
+  const auto names = volume_look_names(spec);
   for (const auto& look : spec.scalar_volumes) {
     const bool from_lines = look.quantity == "line_density" || look.quantity == "tube_occupancy";
     BuiltVolume v = build_scalar_volume(*field, look, from_lines ? &curves_of(look.streamlines).first : nullptr, progress);
     v.grid->setSaveFloatAsHalf(look.half_float);
-    // Names are the quantity; a second look of the same quantity gets a suffix.
-    v.name = look.quantity;
-    for (int n = 2; std::any_of(out.volumes.begin(), out.volumes.end(), [&](const auto& o) { return o.name == v.name; }) ||
-                    (out.density && v.name == "density");
-         ++n)
-      v.name = look.quantity + "_" + std::to_string(n);
+    v.name = names[out.volumes.size()];  // the plan's names (scene/plan.h)
     v.grid->setName(v.name);
     out.volumes.push_back(std::move(v));
   }
   for (const auto& look : spec.vector_volumes) {
     BuiltVolume v = build_vector_volume(*field, look);
-    v.name = "hls_" + look.vector;
-    for (int n = 2; std::any_of(out.volumes.begin(), out.volumes.end(), [&](const auto& o) { return o.name == v.name; });
-         ++n)
-      v.name = "hls_" + look.vector + "_" + std::to_string(n);
+    v.name = names[out.volumes.size()];
     v.grid->setName(v.name);
     v.color->setName(v.name + "_color");
     v.legend_png = "legend_" + v.name + ".png";

@@ -1,0 +1,133 @@
+#include "scene/plan.h"
+
+#include <algorithm>
+#include <cctype>
+#include <set>
+#include <sstream>
+
+namespace flowscene {
+
+namespace {
+// The POV-Ray writer's identifiers (exporters/povray_writer.cpp): non-alphanumerics become '_'.
+std::string pov_id(const std::string& name) {
+  std::string s;
+  for (char ch : name) s += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+  return s;
+}
+
+std::string join(const std::vector<std::string>& items, const std::string& sep) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : sep) + s;
+  return out;
+}
+}  // namespace
+
+std::vector<std::string> volume_look_names(const SceneSpec& spec) {
+  std::vector<std::string> names;
+  auto unique = [&](const std::string& base) {
+    std::string name = base;
+    for (int n = 2; std::find(names.begin(), names.end(), name) != names.end() || (spec.density && name == "density");
+         ++n)
+      name = base + "_" + std::to_string(n);
+    names.push_back(name);
+  };
+  for (const auto& look : spec.scalar_volumes) unique(look.quantity);
+  for (const auto& look : spec.vector_volumes) unique("hls_" + look.vector);
+  return names;
+}
+
+std::vector<std::string> Plan::files() const {
+  std::set<std::string> all;
+  for (const auto& s : steps) all.insert(s.files.begin(), s.files.end());
+  return {all.begin(), all.end()};
+}
+
+Plan plan_scene(const SceneSpec& spec) {
+  Plan plan;
+  // Which looks use which streamline set.
+  std::vector<std::vector<std::string>> users(spec.streamlines.size());
+  auto set_index = [&](const std::string& name) {
+    for (std::size_t i = 0; i < spec.streamlines.size(); ++i)
+      if (spec.streamlines[i].name == name) return i;
+    return spec.streamlines.size();
+  };
+  for (std::size_t i = 0; i < spec.tubes.size(); ++i)
+    if (auto s = set_index(spec.tubes[i].streamlines); s < users.size())
+      users[s].push_back("tube of '" + spec.tubes[i].streamlines + "'");
+  for (const auto& look : spec.scalar_volumes)
+    if (!look.streamlines.empty())
+      if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back(look.quantity + " volume");
+
+  plan.steps.push_back({"field", spec.field, {"every look"}, {}});
+  for (std::size_t i = 0; i < spec.streamlines.size(); ++i) {
+    const auto& set = spec.streamlines[i];
+    if (users[i].empty()) {
+      plan.left_out.push_back("streamlines." + set.name + ": not traced, no look uses it");
+      continue;
+    }
+    std::ostringstream d;
+    d << to_string(set.trace.integrator) << ", " << set.seeding.count << " " << set.seeding.type << " seeds, max "
+      << set.trace.max_steps << " steps";
+    plan.steps.push_back({"streamlines." + set.name, d.str(), users[i], {}});
+  }
+  for (const auto& tube : spec.tubes) {
+    const std::string id = pov_id(tube.streamlines);
+    std::ostringstream d;
+    d << "tubes of radius " << tube.radius << ", colour by " << tube.color_by;
+    if (spec.simplify_pixels > 0) d << ", only the points the image needs (within " << spec.simplify_pixels << " px)";
+    plan.steps.push_back({"curves " + tube.streamlines,
+                          d.str(),
+                          {"tube of '" + tube.streamlines + "'"},
+                          {"curves/" + tube.streamlines + ".bin", "povray/curves_" + id + ".inc"}});
+  }
+  if (spec.density) {
+    std::ostringstream d;
+    d << "speed density, voxel " << spec.density->voxel_size << ", low " << spec.density->low;
+    plan.steps.push_back({"volume density", d.str(), {"density_volume"}, {"volumes/density.vdb", "povray/density.df3"}});
+  }
+  const auto names = volume_look_names(spec);
+  std::size_t n = 0;
+  for (const auto& look : spec.scalar_volumes) {
+    const std::string& name = names[n++];
+    std::ostringstream d;
+    d << look.quantity << ", voxel " << look.voxel_size << ", " << (look.colors.empty() ? look.colormap : "own colours")
+      << ", only voxels that show";
+    plan.steps.push_back({"volume " + name,
+                          d.str(),
+                          {"scalar_volume " + look.quantity},
+                          {"volumes/" + name + ".vdb", "povray/" + pov_id(name) + ".df3"}});
+  }
+  for (const auto& look : spec.vector_volumes) {
+    const std::string& name = names[n++];
+    const std::string id = pov_id(name);
+    std::ostringstream d;
+    d << look.vector << " as HLS colour (seed 002), voxel " << look.voxel_size;
+    plan.steps.push_back({"volume " + name,
+                          d.str(),
+                          {"vector_volume " + look.vector},
+                          {"volumes/" + name + ".vdb", "legend_" + name + ".png", "povray/" + id + ".df3",
+                           "povray/" + id + "_r.df3", "povray/" + id + "_g.df3", "povray/" + id + "_b.df3"}});
+  }
+  plan.steps.push_back({"scene", "manifest and POV-Ray scene", {"every renderer"},
+                        {"manifest.json", "povray/scene.pov", "povray/flowscene.inc"}});
+
+  const bool any_volume = spec.density || !spec.scalar_volumes.empty() || !spec.vector_volumes.empty();
+  plan.left_out.push_back(std::string("velocity grid: not written, ") +
+                          (any_volume ? "volume looks store only their own quantity" : "no look samples it"));
+  if (spec.render.validation) plan.left_out.push_back("shading normals and lights: validation mode draws emission only");
+  return plan;
+}
+
+std::string format_plan(const Plan& plan) {
+  std::ostringstream s;
+  s << "computed and written:\n";
+  for (const auto& step : plan.steps) {
+    s << "  " << step.artifact << ": " << step.detail << "\n      for " << join(step.used_by, ", ") << "\n";
+    if (!step.files.empty()) s << "      writes " << join(step.files, ", ") << "\n";
+  }
+  s << "left out:\n";
+  for (const auto& l : plan.left_out) s << "  " << l << "\n";
+  return s.str();
+}
+
+}  // namespace flowscene

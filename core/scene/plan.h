@@ -1,0 +1,34 @@
+// The plan: what a scene computes and writes, and for which look; and what it
+// leaves out because no look needs it. `flowscene plan SCENE` prints it;
+// build_scene and export_scene follow the same rules (the volume names below are
+// shared), and a test checks the plan's files against a real export.
+#pragma once
+
+#include "scene/scene_spec.h"
+
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+struct PlannedStep {
+  std::string artifact;               // e.g. "streamlines.core", "volume helicity"
+  std::string detail;                 // how it is computed
+  std::vector<std::string> used_by;   // the looks that need it, e.g. "looks[0] tube"
+  std::vector<std::string> files;     // what it writes, relative to the export folder
+};
+
+struct Plan {
+  std::vector<PlannedStep> steps;     // in pipeline order
+  std::vector<std::string> left_out;  // what is not computed, and why
+  std::vector<std::string> files() const;  // every file the export writes, sorted
+};
+
+// The grid (and file) names of the scene's volume looks, scalar then vector, in
+// look order: the quantity (or hls_VECTOR), with _2, _3 ... for repeats.
+std::vector<std::string> volume_look_names(const SceneSpec& spec);
+
+Plan plan_scene(const SceneSpec& spec);
+std::string format_plan(const Plan& plan);
+
+}  // namespace flowscene
