@@ -33,6 +33,21 @@ add_subdirectory(core)
 add_subdirectory(exporters)
 add_subdirectory(cli)
 
+# The Blender add-on as an installable zip (Edit > Preferences > Add-ons > Install
+# in Blender): <build>/flowscene_importer.zip, remade when an add-on file changes.
+file(GLOB_RECURSE FLOWSCENE_ADDON_FILES CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/blender_addon
+     ${PROJECT_SOURCE_DIR}/blender_addon/flowscene_importer/*.py
+     ${PROJECT_SOURCE_DIR}/blender_addon/flowscene_importer/*.toml)
+list(FILTER FLOWSCENE_ADDON_FILES EXCLUDE REGEX "__pycache__")
+list(TRANSFORM FLOWSCENE_ADDON_FILES PREPEND ${PROJECT_SOURCE_DIR}/blender_addon/ OUTPUT_VARIABLE FLOWSCENE_ADDON_DEPENDS)
+set(FLOWSCENE_ADDON_ZIP ${PROJECT_BINARY_DIR}/flowscene_importer.zip)
+add_custom_command(OUTPUT ${FLOWSCENE_ADDON_ZIP}
+  COMMAND ${CMAKE_COMMAND} -E tar cf ${FLOWSCENE_ADDON_ZIP} --format=zip --mtime=2000-01-01 ${FLOWSCENE_ADDON_FILES}
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/blender_addon
+  DEPENDS ${FLOWSCENE_ADDON_DEPENDS}
+  COMMENT "Zipping the Blender add-on")
+add_custom_target(blender_addon_zip ALL DEPENDS ${FLOWSCENE_ADDON_ZIP})
+
 if(FLOWSCENE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -71,6 +71,14 @@ set_tests_properties(addon.manifest_io PROPERTIES
   FIXTURES_REQUIRED exported_demo LABELS addon
   ENVIRONMENT "FLOWSCENE_EXPORTED_SCENE=${TEST_WORK}/exported;PYTHONPATH=${PROJECT_SOURCE_DIR}/blender_addon;PYTHONDONTWRITEBYTECODE=1")
 
+# The add-on zip installed into the real Blender and used through its operator.
+add_test(NAME addon.install_zip
+  COMMAND blender -b --factory-startup --python-exit-code 1 --python ${CMAKE_CURRENT_SOURCE_DIR}/addon/install_zip.py
+          -- ${FLOWSCENE_ADDON_ZIP} ${TEST_WORK}/exported/manifest.json)
+set_tests_properties(addon.install_zip PROPERTIES FIXTURES_REQUIRED exported_demo LABELS addon TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "installed from zip and imported"
+                     ENVIRONMENT "BLENDER_USER_SCRIPTS=${TEST_WORK}/blender_user_scripts")
+
 # The demo in validation mode through the reference, Blender and POV-Ray; images,
 # diffs and report.json stay in tests/work/demo_validation for inspection.
 add_test(NAME render.demo_validation

@@ -11,7 +11,8 @@ import shutil
 import tempfile
 import unittest
 
-from flowscene_importer.io.manifest import SceneReadError, load_scene
+from flowscene_importer.io import detail
+from flowscene_importer.io.manifest import Camera, SceneReadError, load_scene
 
 EXPORTED = os.environ.get("FLOWSCENE_EXPORTED_SCENE", "")
 
@@ -48,6 +49,18 @@ class ReadExportedDemo(unittest.TestCase):
         self.assertEqual(self.scene.render.width, 96)
         self.assertTrue(self.scene.render.validation)
         self.assertGreater(self.scene.camera.fov_horizontal_deg, 0)
+
+
+class TubeDetail(unittest.TestCase):
+    def test_sides_follow_the_pixel_size(self):
+        # Camera 2 units from its target with a 90 degree view: a pixel of a
+        # 400-pixel image is 2 * 2 * tan(45) / 400 = 0.01 there.
+        cam = Camera((0.0, -2.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 90.0)
+        self.assertAlmostEqual(detail.pixel_footprint(cam, 400), 0.01)
+        self.assertEqual(detail.tube_sides(cam, 400, 0.005), 6)    # half a pixel: the minimum
+        self.assertEqual(detail.tube_sides(cam, 400, 0.03), 13)    # 3 px radius: ceil(2 pi 3 / 1.5)
+        self.assertEqual(detail.tube_sides(cam, 4000, 0.03), 24)   # 30 px: the maximum
+        self.assertLess(detail.tube_sides(cam, 400, 0.03), detail.tube_sides(cam, 800, 0.03))
 
 
 class RejectBrokenScenes(unittest.TestCase):

@@ -14,10 +14,10 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-TUBE_PROFILE_RESOLUTION = 24  # polygon sides of the swept circle
+from ..io import detail
 
 
-def _tube_node_group(name, material):
+def _tube_node_group(name, material, sides):
     """Geometry nodes: mesh edges -> curves -> radius from attribute -> tube mesh.
 
     The material is set inside the tree: converting a mesh to curves drops the
@@ -35,7 +35,7 @@ def _tube_node_group(name, material):
     radius.inputs["Name"].default_value = "radius"
     set_radius = nodes.new("GeometryNodeSetCurveRadius")
     profile = nodes.new("GeometryNodeCurvePrimitiveCircle")
-    profile.inputs["Resolution"].default_value = TUBE_PROFILE_RESOLUTION
+    profile.inputs["Resolution"].default_value = sides
     profile.inputs["Radius"].default_value = 1.0  # scaled by each point's radius
     to_mesh = nodes.new("GeometryNodeCurveToMesh")
     to_mesh.inputs["Fill Caps"].default_value = True
@@ -77,8 +77,9 @@ def _tube_material(name, shading):
     return mat
 
 
-def build_curves(curves, collection):
-    """One object per curve set: a mesh of edges with a tube modifier."""
+def build_curves(curves, collection, sides=24):
+    """One object per curve set: a mesh of edges with a tube modifier whose circle
+    has `sides` sides (detail.tube_sides: what the image needs)."""
     positions = np.frombuffer(curves.positions, dtype=np.float32)
     offsets = np.frombuffer(curves.offsets, dtype=np.uint32).astype(np.int64)
     n = curves.point_count
@@ -106,7 +107,7 @@ def build_curves(curves, collection):
     obj = bpy.data.objects.new(curves.name, mesh)
     modifier = obj.modifiers.new("flowscene tubes", "NODES")
     material = _tube_material(f"{curves.name} tubes", curves.shading)
-    modifier.node_group = _tube_node_group(f"{curves.name} tubes", material)
+    modifier.node_group = _tube_node_group(f"{curves.name} tubes", material, sides)
     obj.data.materials.append(material)
     collection.objects.link(obj)
     return obj
@@ -256,7 +257,8 @@ def build_scene(bl_scene, scene):
     bl_scene.collection.children.link(collection)
     for curves in scene.curves:
         if curves.point_count > 0:
-            build_curves(curves, collection)
+            sides = detail.tube_sides(scene.camera, scene.render.width, max(curves.radius))
+            build_curves(curves, collection, sides)
     for volume in scene.volumes:
         build_volume(volume, collection)
     bl_scene.camera = build_camera(scene, scene.camera, collection)
