@@ -31,9 +31,46 @@ struct CurveGeometry {
   Shading shading = Shading::emission;
 };
 
+// A float grid's active region (padded by one voxel) as a dense array, with the
+// range of values per 8^3 block. Sampling is then a trilinear lookup instead of a
+// walk down the tree, and a block over whose values the transfer table shows
+// nothing is crossed in one jump: seed 000's early rejection of empty regions,
+// which OpenVDB's HDDA does on the tree itself.
+struct DenseVolume {
+  static constexpr int block = 8;
+  openvdb::Vec3d origin;  // world position of dense index (0, 0, 0)
+  double voxel = 1;
+  int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
+  std::vector<float> values;
+  std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
+  bool background_shows = false;     // does the value 0 (outside the array) show?
+
+  float at(int i, int j, int k) const {
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return 0.0f;
+    return values[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
+  }
+  // Trilinear at dense index position (x, y, z): voxel centres at integers, as
+  // OpenVDB's BoxSampler.
+  double sample(double x, double y, double z) const {
+    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    const double fx = x - i, fy = y - j, fz = z - k;
+    auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
+    const double c00 = lerp(at(i, j, k), at(i + 1, j, k), fx), c10 = lerp(at(i, j + 1, k), at(i + 1, j + 1, k), fx);
+    const double c01 = lerp(at(i, j, k + 1), at(i + 1, j, k + 1), fx);
+    const double c11 = lerp(at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1), fx);
+    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+  }
+  bool block_shows(double x, double y, double z) const {
+    const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
+    if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
+    return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
+  }
+};
+
 struct VolumeGeometry {
   openvdb::FloatGrid::Ptr grid;
   openvdb::Vec3SGrid::Ptr color;  // per-voxel colour (vector volumes), or null
+  std::optional<DenseVolume> dense;  // when the grid is axis-aligned with uniform voxels and fits
   VolumeDesc desc;
   Bounds3 world_box;  // active voxels, padded by one voxel, in world space
   double voxel = 1;
@@ -81,6 +118,60 @@ class EmbreeScene {
   RTCScene scene_ = nullptr;
 };
 
+// Is the transfer table zero (no absorption, no emission) for every t in [lo, hi]?
+// Piecewise linear: the ends and the entries between them decide.
+bool invisible_over(const VolumeDesc& d, double lo, double hi) {
+  auto zero_at = [&](double t) {
+    const Rgb e = d.transfer.emission_at(t);
+    return d.transfer.absorption_at(t) <= 0 && e[0] <= 0 && e[1] <= 0 && e[2] <= 0;
+  };
+  if (!zero_at(lo) || !zero_at(hi)) return false;
+  for (std::size_t i = 0; i < d.transfer.t.size(); ++i)
+    if (d.transfer.t[i] > lo && d.transfer.t[i] < hi && !zero_at(d.transfer.t[i])) return false;
+  return true;
+}
+
+// The dense copy and its block ranges, for grids with a uniform axis-aligned
+// voxel (every grid flowscene writes) of up to 2^28 voxels; others keep the tree.
+void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
+  const openvdb::math::Transform& xf = vol.grid->transform();
+  if (xf.mapType() != openvdb::math::UniformScaleTranslateMap::mapType()) return;
+  const openvdb::Coord dim = bbox.dim();
+  if (bbox.empty() || double(dim.x()) * dim.y() * dim.z() > double(1 << 28)) return;
+  DenseVolume dv;
+  dv.nx = dim.x(), dv.ny = dim.y(), dv.nz = dim.z();
+  dv.voxel = vol.voxel;
+  dv.origin = xf.indexToWorld(bbox.min().asVec3d());
+  dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, 0.0f);
+  tbb::parallel_for(0, dv.nz, [&](int k) {
+    auto a = vol.grid->getConstAccessor();  // accessors cache nodes: one per task
+    for (int j = 0; j < dv.ny; ++j)
+      for (int i = 0; i < dv.nx; ++i)
+        dv.values[std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k)] =
+            a.getValue(bbox.min() + openvdb::Coord(i, j, k));
+  });
+  const int B = DenseVolume::block;
+  dv.background_shows = !invisible_over(vol.desc, vol.desc.normalized(0.0), vol.desc.normalized(0.0));
+  dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
+  dv.shows.assign(std::size_t(dv.bx) * dv.by * dv.bz, 1);
+  tbb::parallel_for(0, dv.bz, [&](int bk) {
+    for (int bj = 0; bj < dv.by; ++bj)
+      for (int bi = 0; bi < dv.bx; ++bi) {
+        // Samples in the block read its voxels and the next one on each axis.
+        double lo = 1e300, hi = -1e300;
+        for (int k = bk * B; k <= bk * B + B; ++k)
+          for (int j = bj * B; j <= bj * B + B; ++j)
+            for (int i = bi * B; i <= bi * B + B; ++i) {
+              const double v = dv.at(i, j, k);
+              lo = std::min(lo, v), hi = std::max(hi, v);
+            }
+        dv.shows[std::size_t(bi) + std::size_t(dv.bx) * (bj + std::size_t(dv.by) * bk)] =
+            invisible_over(vol.desc, vol.desc.normalized(lo), vol.desc.normalized(hi)) ? 0 : 1;
+      }
+  });
+  vol.dense = std::move(dv);
+}
+
 VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& desc) {
   openvdb::initialize();
   const std::string path = (dir / desc.file).string();
@@ -105,6 +196,7 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
   openvdb::Vec3d a = vol.grid->indexToWorld(bbox.min().asVec3d()), b = vol.grid->indexToWorld(bbox.max().asVec3d());
   vol.world_box = {{std::min(a.x(), b.x()), std::min(a.y(), b.y()), std::min(a.z(), b.z())},
                    {std::max(a.x(), b.x()), std::max(a.y(), b.y()), std::max(a.z(), b.z())}};
+  make_dense(vol, bbox);
   return vol;
 }
 
@@ -218,13 +310,45 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         color_acc.emplace(vol.color->getConstAccessor());
         color_sampler.emplace(*color_acc, vol.color->transform());
       }
+      const DenseVolume* dense = vol.dense ? &*vol.dense : nullptr;
+      // The ray in dense index space (uniform voxels: the same t as in world space).
+      Vec3 io, id;
+      if (dense) {
+        io = Vec3{(o.x - dense->origin.x()) / dense->voxel, (o.y - dense->origin.y()) / dense->voxel,
+                  (o.z - dense->origin.z()) / dense->voxel};
+        id = d / dense->voxel;
+      }
       // Midpoint rule per step; within a step the medium is taken as homogeneous so
       // emission and absorption integrate exactly: L += T * e * (1 - exp(-sa*dt)) / sa.
-      for (double t = t0; t < t1 && transmittance > 1e-4; t += step) {
+      // Steps sit at t0 + s * step whatever is skipped, so skipping changes nothing.
+      for (long long s_index = 0; transmittance > 1e-4; ++s_index) {
+        const double t = t0 + double(s_index) * step;
+        if (!(t < t1)) break;
         double dt = std::min(step, t1 - t);
         Point3 p = o + d * (t + 0.5 * dt);
+        double value;
+        if (dense) {
+          const double x = io.x + id.x * (t + 0.5 * dt), y = io.y + id.y * (t + 0.5 * dt),
+                       z = io.z + id.z * (t + 0.5 * dt);
+          if (!dense->block_shows(x, y, z)) {
+            // Jump to the first step whose midpoint lies past this block.
+            const int B = DenseVolume::block;
+            const double b[3] = {std::floor(std::floor(x) / B) * B, std::floor(std::floor(y) / B) * B,
+                                 std::floor(std::floor(z) / B) * B};
+            const double q[3] = {io.x, io.y, io.z}, v[3] = {id.x, id.y, id.z};
+            double exit = 1e300;
+            for (int a = 0; a < 3; ++a)
+              if (v[a] != 0) exit = std::min(exit, ((v[a] > 0 ? b[a] + B : b[a]) - q[a]) / v[a]);
+            const long long next = (long long)std::ceil((exit - t0) / step - 0.5);
+            if (next > s_index && exit < 1e300) s_index = next - 1;
+            continue;
+          }
+          value = dense->sample(x, y, z);
+        } else {
+          value = sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z));
+        }
         // The transfer table (manifest): t from the grid value, then A(t) and E(t).
-        const double tv = vol.desc.normalized(sampler.wsSample(openvdb::Vec3d(p.x, p.y, p.z)));
+        const double tv = vol.desc.normalized(value);
         const double opacity = vol.desc.transfer.absorption_at(tv);
         Rgb emitted = vol.desc.transfer.emission_at(tv);
         if (color_sampler) {  // emission = A(t) * the voxel's colour
