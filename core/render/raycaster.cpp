@@ -349,18 +349,20 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         }
         // The transfer table (manifest): t from the grid value, then A(t) and E(t).
         const double tv = vol.desc.normalized(value);
-        const double opacity = vol.desc.transfer.absorption_at(tv);
-        Rgb emitted = vol.desc.transfer.emission_at(tv);
+        double opacity;
+        Rgb emitted;
+        vol.desc.transfer.evaluate(tv, opacity, emitted);
         if (color_sampler) {  // emission = A(t) * the voxel's colour
           const openvdb::Vec3s c = color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
           emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
         }
         if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;
-        double sa = vol.desc.absorption * opacity;
-        double weight = sa > 0 ? (1.0 - std::exp(-sa * dt)) / sa : dt;
+        const double sa = vol.desc.absorption * opacity;
+        const double step_transmittance = std::exp(-sa * dt);
+        const double weight = sa > 0 ? (1.0 - step_transmittance) / sa : dt;
         for (int k = 0; k < 3; ++k)
           radiance[k] += transmittance * vol.desc.emission * emitted[k] * vol.desc.emission_color[k] * weight;
-        transmittance *= std::exp(-sa * dt);
+        transmittance *= step_transmittance;
       }
     }
     for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];

@@ -138,8 +138,10 @@ Rgb TransferTable::emission_at(double x) const {
   return out;
 }
 
-double VolumeDesc::normalized(double s) const {
-  return std::clamp((s - value_min) / (value_max - value_min), 0.0, 1.0);
+void TransferTable::evaluate(double x, double& a, Rgb& e) const {
+  auto [i, f] = locate_in(t, x);
+  a = absorption[i] + f * (absorption[i + 1] - absorption[i]);
+  for (int k = 0; k < 3; ++k) e[k] = emission[i][k] + f * (emission[i + 1][k] - emission[i][k]);
 }
 
 std::string manifest_to_json(const Manifest& m) {

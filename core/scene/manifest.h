@@ -71,6 +71,7 @@ struct TransferTable {
   // A and E at t (clamped to [0, 1]).
   double absorption_at(double t) const;
   Rgb emission_at(double t) const;
+  void evaluate(double t, double& a, Rgb& e) const;  // both with one search
 };
 
 struct VolumeDesc {
@@ -88,7 +89,10 @@ struct VolumeDesc {
   double absorption = 1.0;      // absorption coefficient per world unit: absorption * A(t)
   double step_voxels = 0.5;     // ray-march step for the renderers that take one
   // t of a grid value.
-  double normalized(double s) const;
+  double normalized(double s) const {
+    const double t = (s - value_min) / (value_max - value_min);
+    return t < 0 ? 0.0 : (t > 1 ? 1.0 : t);
+  }
 };
 
 struct RenderDesc {
