@@ -42,6 +42,7 @@ struct DenseVolume {
   double voxel = 1;
   int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
   std::vector<float> values;
+  std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
   std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
   bool background_shows = false;     // does the value 0 (outside the array) show?
 
@@ -59,6 +60,24 @@ struct DenseVolume {
     const double c01 = lerp(at(i, j, k + 1), at(i + 1, j, k + 1), fx);
     const double c11 = lerp(at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1), fx);
     return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+  }
+  openvdb::Vec3s color_at(int i, int j, int k) const {
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return openvdb::Vec3s(0.0f);
+    return colors[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
+  }
+  // The colour grid's trilinear value at (x, y, z), channel by channel.
+  openvdb::Vec3s sample_color(double x, double y, double z) const {
+    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    const double f[3] = {x - i, y - j, z - k};
+    openvdb::Vec3s out;
+    for (int c = 0; c < 3; ++c) {
+      auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
+      auto v = [&](int di, int dj, int dk) { return double(color_at(i + di, j + dj, k + dk)[c]); };
+      const double c00 = lerp(v(0, 0, 0), v(1, 0, 0), f[0]), c10 = lerp(v(0, 1, 0), v(1, 1, 0), f[0]);
+      const double c01 = lerp(v(0, 0, 1), v(1, 0, 1), f[0]), c11 = lerp(v(0, 1, 1), v(1, 1, 1), f[0]);
+      out[c] = float(lerp(lerp(c00, c10, f[1]), lerp(c01, c11, f[1]), f[2]));
+    }
+    return out;
   }
   bool block_shows(double x, double y, double z) const {
     const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
@@ -143,12 +162,18 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
   dv.voxel = vol.voxel;
   dv.origin = xf.indexToWorld(bbox.min().asVec3d());
   dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, 0.0f);
+  const bool dense_color = vol.color && vol.color->transform() == xf;
+  if (dense_color) dv.colors.assign(dv.values.size(), openvdb::Vec3s(0.0f));
   tbb::parallel_for(0, dv.nz, [&](int k) {
     auto a = vol.grid->getConstAccessor();  // accessors cache nodes: one per task
+    std::optional<openvdb::Vec3SGrid::ConstAccessor> c;
+    if (dense_color) c.emplace(vol.color->getConstAccessor());
     for (int j = 0; j < dv.ny; ++j)
-      for (int i = 0; i < dv.nx; ++i)
-        dv.values[std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k)] =
-            a.getValue(bbox.min() + openvdb::Coord(i, j, k));
+      for (int i = 0; i < dv.nx; ++i) {
+        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k);
+        dv.values[n] = a.getValue(bbox.min() + openvdb::Coord(i, j, k));
+        if (c) dv.colors[n] = c->getValue(bbox.min() + openvdb::Coord(i, j, k));
+      }
   });
   const int B = DenseVolume::block;
   dv.background_shows = !invisible_over(vol.desc, vol.desc.normalized(0.0), vol.desc.normalized(0.0));
@@ -353,7 +378,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         Rgb emitted;
         vol.desc.transfer.evaluate(tv, opacity, emitted);
         if (color_sampler) {  // emission = A(t) * the voxel's colour
-          const openvdb::Vec3s c = color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
+          const openvdb::Vec3s c = dense && !dense->colors.empty()
+                                       ? dense->sample_color(io.x + id.x * (t + 0.5 * dt), io.y + id.y * (t + 0.5 * dt),
+                                                             io.z + id.z * (t + 0.5 * dt))
+                                       : color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
           emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
         }
         if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;
