@@ -1,7 +1,8 @@
 #include "exporters/povray_writer.h"
 
-#include "render/raycaster.h"  // pixel_grid_side
 #include "exporters/povray_template.h"  // generated: the text of povray_templates/flowscene.inc
+#include "render/raycaster.h"  // pixel_grid_side
+#include "scene/plan.h"      // povray_identifier
 #include "util/write_file.h"
 #include "util/errors.h"
 
@@ -32,12 +33,6 @@ std::string pov_rgb(double r, double g, double b) {
   return buf;
 }
 std::string pov_rgb(const Rgb& c) { return pov_rgb(c[0], c[1], c[2]); }
-
-std::string safe_name(const std::string& name) {
-  std::string s;
-  for (char ch : name) s += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
-  return s;
-}
 
 // The curve arrays as POV-Ray declarations.
 std::string curves_include(const std::string& id, const CurvesData& d) {
@@ -132,7 +127,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   pov << "\n";
 
   for (const auto& cd : m.curves) {
-    std::string id = safe_name(cd.name);
+    std::string id = povray_identifier(cd.name);
     CurvesData data = read_curves_file(scene_dir / cd.file, cd.curves, cd.points);
     std::string inc = "curves_" + id + ".inc";
     write_file_atomic(dir / inc, curves_include(id, data));
@@ -158,7 +153,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     }
     if (!grid) throw InputError(path, "grid '" + v.grid + "'", "not a float grid");
     if (!v.color_grid.empty() && !color) throw InputError(path, "grid '" + v.color_grid + "'", "not a Vec3 float grid");
-    const std::string id = safe_name(v.name);
+    const std::string id = povray_identifier(v.name);
     auto acc = grid->getConstAccessor();
     auto t_of = [&](const openvdb::Coord& ijk) { return v.normalized(acc.getValue(ijk)); };
     // The df3 holds u, the value over the data's whole extent (background 0

@@ -50,33 +50,30 @@ struct DenseVolume {
     if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return 0.0f;
     return values[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
   }
-  // Trilinear at dense index position (x, y, z): voxel centres at integers, as
-  // OpenVDB's BoxSampler.
-  double sample(double x, double y, double z) const {
+  // Trilinear at dense index position (x, y, z) of value(i, j, k): voxel centres
+  // at integers, as OpenVDB's BoxSampler.
+  template <typename Value>
+  static double trilinear(double x, double y, double z, const Value& value) {
     const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
     const double fx = x - i, fy = y - j, fz = z - k;
     auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
-    const double c00 = lerp(at(i, j, k), at(i + 1, j, k), fx), c10 = lerp(at(i, j + 1, k), at(i + 1, j + 1, k), fx);
-    const double c01 = lerp(at(i, j, k + 1), at(i + 1, j, k + 1), fx);
-    const double c11 = lerp(at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1), fx);
+    const double c00 = lerp(value(i, j, k), value(i + 1, j, k), fx);
+    const double c10 = lerp(value(i, j + 1, k), value(i + 1, j + 1, k), fx);
+    const double c01 = lerp(value(i, j, k + 1), value(i + 1, j, k + 1), fx);
+    const double c11 = lerp(value(i, j + 1, k + 1), value(i + 1, j + 1, k + 1), fx);
     return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+  }
+  double sample(double x, double y, double z) const {
+    return trilinear(x, y, z, [&](int i, int j, int k) { return double(at(i, j, k)); });
   }
   openvdb::Vec3s color_at(int i, int j, int k) const {
     if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return openvdb::Vec3s(0.0f);
     return colors[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
   }
-  // The colour grid's trilinear value at (x, y, z), channel by channel.
   openvdb::Vec3s sample_color(double x, double y, double z) const {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
-    const double f[3] = {x - i, y - j, z - k};
     openvdb::Vec3s out;
-    for (int c = 0; c < 3; ++c) {
-      auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
-      auto v = [&](int di, int dj, int dk) { return double(color_at(i + di, j + dj, k + dk)[c]); };
-      const double c00 = lerp(v(0, 0, 0), v(1, 0, 0), f[0]), c10 = lerp(v(0, 1, 0), v(1, 1, 0), f[0]);
-      const double c01 = lerp(v(0, 0, 1), v(1, 0, 1), f[0]), c11 = lerp(v(0, 1, 1), v(1, 1, 1), f[0]);
-      out[c] = float(lerp(lerp(c00, c10, f[1]), lerp(c01, c11, f[1]), f[2]));
-    }
+    for (int c = 0; c < 3; ++c)
+      out[c] = float(trilinear(x, y, z, [&](int i, int j, int k) { return double(color_at(i, j, k)[c]); }));
     return out;
   }
   bool block_shows(double x, double y, double z) const {
@@ -349,12 +346,11 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       for (long long s_index = 0; transmittance > 1e-4; ++s_index) {
         const double t = t0 + double(s_index) * step;
         if (!(t < t1)) break;
-        double dt = std::min(step, t1 - t);
-        Point3 p = o + d * (t + 0.5 * dt);
+        const double dt = std::min(step, t1 - t), tm = t + 0.5 * dt;
+        const Point3 p = o + d * tm;
+        const double x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;  // dense index space
         double value;
         if (dense) {
-          const double x = io.x + id.x * (t + 0.5 * dt), y = io.y + id.y * (t + 0.5 * dt),
-                       z = io.z + id.z * (t + 0.5 * dt);
           if (!dense->block_shows(x, y, z)) {
             // Jump to the first step whose midpoint lies past this block.
             const int B = DenseVolume::block;
@@ -379,8 +375,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         vol.desc.transfer.evaluate(tv, opacity, emitted);
         if (color_sampler) {  // emission = A(t) * the voxel's colour
           const openvdb::Vec3s c = dense && !dense->colors.empty()
-                                       ? dense->sample_color(io.x + id.x * (t + 0.5 * dt), io.y + id.y * (t + 0.5 * dt),
-                                                             io.z + id.z * (t + 0.5 * dt))
+                                       ? dense->sample_color(x, y, z)
                                        : color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
           emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
         }

@@ -146,25 +146,21 @@ BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& 
     out.transfer.emission[i] = {out.transfer.absorption[i], out.transfer.absorption[i], out.transfer.absorption[i]};
   out.emission = look.emission, out.absorption = look.absorption, out.step_voxels = look.step_voxels;
 
-  auto magnitude = openvdb::FloatGrid::create(0.0f);
-  auto color = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
-  for (auto* g : {static_cast<openvdb::GridBase*>(magnitude.get()), static_cast<openvdb::GridBase*>(color.get())})
-    g->setTransform(lattice.transform());
-  magnitude->setGridClass(openvdb::GRID_FOG_VOLUME);
-  auto macc = magnitude->getAccessor();
-  auto cacc = color->getAccessor();
+  // Kept: evaluated voxels whose magnitude shows through the opacity points
+  // (all of them when magnitude 0 itself shows).
   const bool keep_all = opacity_at(look.opacity, 0.0) > 1e-4;
-  for (int k = 0; k < lattice.nz; ++k)
-    for (int j = 0; j < lattice.ny; ++j)
-      for (int i = 0; i < lattice.nx; ++i) {
-        const std::size_t n = lattice.index(i, j, k);
-        if (!valid[n]) continue;
-        const double mag = length(w[n]);
-        if (!keep_all && opacity_at(look.opacity, std::min(mag / max_mag, 1.0)) <= 1e-4) continue;
-        const Rgb c = vector_hls_linear(w[n], mapping);
-        macc.setValue(openvdb::Coord(i, j, k), float(mag));
-        cacc.setValue(openvdb::Coord(i, j, k), openvdb::Vec3s(float(c[0]), float(c[1]), float(c[2])));
-      }
+  std::vector<float> magnitudes(w.size(), 0.0f);
+  std::vector<openvdb::Vec3s> colors(w.size(), openvdb::Vec3s(0.0f));
+  std::vector<unsigned char> keep(w.size(), 0);
+  for (std::size_t n = 0; n < w.size(); ++n) {
+    if (!valid[n]) continue;
+    const double mag = length(w[n]);
+    if (!keep_all && opacity_at(look.opacity, std::min(mag / max_mag, 1.0)) <= 1e-4) continue;
+    const Rgb c = vector_hls_linear(w[n], mapping);
+    magnitudes[n] = float(mag), colors[n] = openvdb::Vec3s(float(c[0]), float(c[1]), float(c[2])), keep[n] = 1;
+  }
+  auto magnitude = sparse_float_grid(lattice, magnitudes, "magnitude", [&](std::size_t n, float) { return keep[n] != 0; });
+  auto color = sparse_vec3_grid(lattice, colors, keep, "color");
   out.grid = magnitude;
   out.color = color;
   out.legend = hls_legend(mapping, out.transfer);
@@ -221,8 +217,8 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
   for (const auto& tube : spec.tubes) {
     BuiltTubes built;
     built.name = tube.streamlines;
-    built.curves = curves_of(tube.streamlines).first;
-    built.stats = curves_of(tube.streamlines).second;
+    const auto& [curves, stats] = curves_of(tube.streamlines);
+    built.curves = curves, built.stats = stats;
     const CurveSet& c = built.curves;
     built.radius.assign(c.points(), float(tube.radius));
     double max_speed = 0;

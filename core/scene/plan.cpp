@@ -7,14 +7,13 @@
 
 namespace flowscene {
 
-namespace {
-// The POV-Ray writer's identifiers (exporters/povray_writer.cpp): non-alphanumerics become '_'.
-std::string pov_id(const std::string& name) {
+std::string povray_identifier(const std::string& name) {
   std::string s;
   for (char ch : name) s += std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
   return s;
 }
 
+namespace {
 std::string join(const std::vector<std::string>& items, const std::string& sep) {
   std::string out;
   for (const auto& s : items) out += (out.empty() ? "" : sep) + s;
@@ -71,7 +70,7 @@ Plan plan_scene(const SceneSpec& spec) {
     plan.steps.push_back({"streamlines." + set.name, d.str(), users[i], {}});
   }
   for (const auto& tube : spec.tubes) {
-    const std::string id = pov_id(tube.streamlines);
+    const std::string id = povray_identifier(tube.streamlines);
     std::ostringstream d;
     d << "tubes of radius " << tube.radius << ", colour by " << tube.color_by;
     if (spec.simplify_pixels > 0) d << ", only the points the image needs (within " << spec.simplify_pixels << " px)";
@@ -95,11 +94,11 @@ Plan plan_scene(const SceneSpec& spec) {
     plan.steps.push_back({"volume " + name,
                           d.str(),
                           {"scalar_volume " + look.quantity},
-                          {"volumes/" + name + ".vdb", "povray/" + pov_id(name) + ".df3"}});
+                          {"volumes/" + name + ".vdb", "povray/" + povray_identifier(name) + ".df3"}});
   }
   for (const auto& look : spec.vector_volumes) {
     const std::string& name = names[n++];
-    const std::string id = pov_id(name);
+    const std::string id = povray_identifier(name);
     std::ostringstream d;
     d << look.vector << " as HLS colour (seed 002), voxel " << look.voxel_size;
     plan.steps.push_back({"volume " + name,

@@ -24,6 +24,10 @@ struct Plan {
   std::vector<std::string> files() const;  // every file the export writes, sorted
 };
 
+// The identifier POV-Ray files and declarations use for a name: letters and
+// digits kept, everything else '_'.
+std::string povray_identifier(const std::string& name);
+
 // The grid (and file) names of the scene's volume looks, scalar then vector, in
 // look order: the quantity (or hls_VECTOR), with _2, _3 ... for repeats.
 std::vector<std::string> volume_look_names(const SceneSpec& spec);

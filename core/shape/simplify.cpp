@@ -13,15 +13,6 @@ double pixel_footprint(const CameraDesc& camera, int width, Point3 p) {
   return 2.0 * depth * std::tan(camera.fov_deg * std::numbers::pi / 360.0) / width;
 }
 
-namespace {
-double distance_to_segment(Point3 x, Point3 a, Point3 b) {
-  const Vec3 ab = b - a;
-  const double len2 = dot(ab, ab);
-  const double t = len2 > 0 ? std::clamp(dot(x - a, ab) / len2, 0.0, 1.0) : 0.0;
-  return distance(x, a + ab * t);
-}
-}  // namespace
-
 std::vector<std::uint32_t> douglas_peucker(const std::vector<Point3>& pts, std::size_t first, std::size_t last,
                                            const std::function<double(Point3)>& tolerance) {
   std::vector<std::uint32_t> kept;

@@ -51,6 +51,15 @@ struct Point3 {
 
 inline double distance(Point3 a, Point3 b) { return length(a - b); }
 
+// Distance from x to the segment [a, b] (a point when a == b).
+inline double distance_to_segment(Point3 x, Point3 a, Point3 b) {
+  const Vec3 ab = b - a;
+  const double len2 = dot(ab, ab);
+  double t = len2 > 0 ? dot(x - a, ab) / len2 : 0.0;
+  t = t < 0 ? 0.0 : (t > 1 ? 1.0 : t);
+  return distance(x, a + ab * t);
+}
+
 // Axis-aligned box in world units.
 struct Bounds3 {
   Point3 min, max;

@@ -39,13 +39,6 @@ std::vector<WeightedPoint> resample(const CurveSet& curves, double spacing) {
   return out;
 }
 
-double distance_to_segment(Point3 x, Point3 a, Point3 b) {
-  const Vec3 ab = b - a;
-  const double len2 = dot(ab, ab);
-  const double t = len2 > 0 ? std::clamp(dot(x - a, ab) / len2, 0.0, 1.0) : 0.0;
-  return distance(x, a + ab * t);
-}
-
 // Voxel index range [lo, hi] along one axis within distance r of coordinate c.
 void reach(double c, double origin, double voxel, double r, int n, int& lo, int& hi) {
   lo = std::max(0, int(std::ceil((c - r - origin) / voxel)));

@@ -26,21 +26,32 @@ openvdb::math::Transform::Ptr VoxelLattice::transform() const {
   return xform;
 }
 
-openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
-                                          const std::string& name,
-                                          const std::function<bool(std::size_t, float)>& keep) {
+namespace {
+// Voxel n of the lattice becomes active with values[n] when keep(n): written in a
+// fixed order, so the tree does not depend on how values were computed.
+template <typename GridT, typename Keep>
+typename GridT::Ptr sparse_grid(const VoxelLattice& lattice, const std::vector<typename GridT::ValueType>& values,
+                                const std::string& name, const Keep& keep) {
   openvdb::initialize();
-  auto grid = openvdb::FloatGrid::create(0.0f);
+  auto grid = GridT::create(typename GridT::ValueType(0));
   grid->setName(name);
-  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
   grid->setTransform(lattice.transform());
   auto acc = grid->getAccessor();
   for (int k = 0; k < lattice.nz; ++k)
     for (int j = 0; j < lattice.ny; ++j)
       for (int i = 0; i < lattice.nx; ++i) {
         const std::size_t n = lattice.index(i, j, k);
-        if (keep(n, values[n])) acc.setValue(openvdb::Coord(i, j, k), values[n]);
+        if (keep(n)) acc.setValue(openvdb::Coord(i, j, k), values[n]);
       }
+  return grid;
+}
+}  // namespace
+
+openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name,
+                                          const std::function<bool(std::size_t, float)>& keep) {
+  auto grid = sparse_grid<openvdb::FloatGrid>(lattice, values, name, [&](std::size_t n) { return keep(n, values[n]); });
+  grid->setGridClass(openvdb::GRID_FOG_VOLUME);
   return grid;
 }
 
@@ -51,18 +62,7 @@ openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std
 
 openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,
                                          const std::vector<unsigned char>& keep, const std::string& name) {
-  openvdb::initialize();
-  auto grid = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
-  grid->setName(name);
-  grid->setTransform(lattice.transform());
-  auto acc = grid->getAccessor();
-  for (int k = 0; k < lattice.nz; ++k)
-    for (int j = 0; j < lattice.ny; ++j)
-      for (int i = 0; i < lattice.nx; ++i) {
-        const std::size_t n = lattice.index(i, j, k);
-        if (keep[n]) acc.setValue(openvdb::Coord(i, j, k), values[n]);
-      }
-  return grid;
+  return sparse_grid<openvdb::Vec3SGrid>(lattice, values, name, [&](std::size_t n) { return keep[n] != 0; });
 }
 
 }  // namespace flowscene
