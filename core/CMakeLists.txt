@@ -27,6 +27,9 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   shape/transfer_function.cpp
   shape/vector_color.cpp
   shape/simplify.cpp
+  shape/mesh.cpp
+  shape/contour_bands.cpp
+  shape/section.cpp
   volume/voxel_lattice.cpp
   volume/lic.cpp
   volume/speed_density.cpp
@@ -39,6 +42,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   render/image.cpp
   render/compare.cpp
   render/raycaster.cpp
+  render/color_bar.cpp
 )
 add_library(flowscene::core ALIAS flowscene_core)
 target_include_directories(flowscene_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -37,6 +37,44 @@ std::string curves_bytes(const BuiltTubes& t) {
   return bytes;
 }
 
+void put_points(std::string& bytes, std::size_t at, const std::vector<Point3>& p) {
+  std::vector<float> buf(3 * p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    buf[3 * i] = float(p[i].x), buf[3 * i + 1] = float(p[i].y), buf[3 * i + 2] = float(p[i].z);
+  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
+}
+void put_vectors(std::string& bytes, std::size_t at, const std::vector<Vec3>& v) {
+  std::vector<float> buf(3 * v.size());
+  for (std::size_t i = 0; i < v.size(); ++i)
+    buf[3 * i] = float(v[i].x), buf[3 * i + 1] = float(v[i].y), buf[3 * i + 2] = float(v[i].z);
+  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
+}
+void put_colors(std::string& bytes, std::size_t at, const std::vector<Rgb>& c) {
+  std::vector<float> buf(3 * c.size());
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (int k = 0; k < 3; ++k) buf[3 * i + std::size_t(k)] = float(c[i][std::size_t(k)]);
+  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
+}
+
+// Writes a mesh file (docs/manifest.md, "Meshes") and returns its description.
+MeshDesc write_mesh(const std::filesystem::path& out_dir, const std::string& name, const std::string& file,
+                    const TriangleMesh& mesh, Shading shading) {
+  MeshDesc d;
+  d.name = name;
+  d.file = file;
+  d.vertices = mesh.positions.size();
+  d.triangles = mesh.triangles.size();
+  d.face_colors = mesh.face_colors;
+  d.shading = shading;
+  const MeshLayout l = mesh_layout(d);
+  std::string bytes(l.total, '\0');
+  put_points(bytes, l.positions, mesh.positions);
+  if (!mesh.triangles.empty()) std::memcpy(&bytes[l.triangles], mesh.triangles.data(), 12 * mesh.triangles.size());
+  put_colors(bytes, l.color, mesh.colors);
+  write_file_atomic(out_dir / d.file, bytes);
+  return d;
+}
+
 }  // namespace
 
 Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std::filesystem::path& out_dir) {
@@ -88,6 +126,28 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     write_vdb(out_dir / v.file, grids);
     if (!b.legend_png.empty()) write_image(out_dir / b.legend_png, b.legend);
     m.volumes.push_back(v);
+  }
+
+  for (const auto& b : built.meshes) m.meshes.push_back(write_mesh(out_dir, b.name, "meshes/" + b.name + ".bin", b.mesh, shading));
+  for (const auto& g : built.glyphs) {
+    GlyphsDesc d;
+    d.name = g.name;
+    d.file = "glyphs/" + g.name + ".bin";
+    d.instances = g.instances.size();
+    d.shading = shading;
+    d.shape = write_mesh(out_dir, g.name + "_shape", "glyphs/" + g.name + "_shape.bin", g.shape, shading);
+    const GlyphsLayout l = glyphs_layout(d.instances);
+    std::string bytes(l.total, '\0');
+    put_points(bytes, l.position, g.instances.position);
+    put_vectors(bytes, l.vector, g.instances.vector);
+    put_colors(bytes, l.color, g.instances.color);
+    write_file_atomic(out_dir / d.file, bytes);
+    m.glyphs.push_back(d);
+  }
+  for (const auto& o : built.overlays) {
+    OverlayDesc d{o.name, "overlays/" + o.name + ".png", o.rect};
+    write_image(out_dir / d.file, o.image);
+    m.overlays.push_back(d);
   }
 
   write_file_atomic(out_dir / "manifest.json", manifest_to_json(m));

@@ -9,7 +9,10 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
 
+#include "shape/mesh.h"  // frame_around
+
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -57,6 +60,86 @@ std::string curves_include(const std::string& id, const CurvesData& d) {
   for (std::size_t i = 0; i < n; ++i)
     s << (i ? "," : "") << "\n  " << pov_rgb(d.color[3 * i], d.color[3 * i + 1], d.color[3 * i + 2]);
   s << "\n};\n";
+  return s.str();
+}
+
+std::string pov_number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", x);
+  return buf;
+}
+
+// A mesh2's vertex_vectors: either in world (converted to POV-Ray's frame) or, for glyph
+// shapes, in the shape's own frame (a matrix places it).
+std::string mesh2_body(const MeshData& d, bool world_frame) {
+  std::ostringstream s;
+  const std::size_t n = d.positions.size() / 3;
+  s << "  vertex_vectors { " << n;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = d.positions[3 * i], y = d.positions[3 * i + 1], z = d.positions[3 * i + 2];
+    s << (i % 4 ? ", " : ",\n    ") << (world_frame ? pov_vec(x, y, z) : "<" + pov_number(x) + ", " + pov_number(y) + ", " + pov_number(z) + ">");
+  }
+  s << " }\n";
+  return s.str();
+}
+
+// The mesh as a POV-Ray declaration FS_<id>_Mesh with its colours in a
+// texture_list: one texture per distinct colour, per face or interpolated between
+// a triangle's vertices.
+std::string mesh_include(const std::string& id, const MeshDesc& desc, const MeshData& d, bool emissive) {
+  std::ostringstream s;
+  const std::size_t t = d.triangles.size() / 3, colors = d.color.size() / 3;
+  std::map<std::array<float, 3>, std::size_t> index_of;
+  std::vector<std::size_t> texture(colors);
+  std::vector<std::array<float, 3>> distinct;
+  for (std::size_t i = 0; i < colors; ++i) {
+    const std::array<float, 3> c{d.color[3 * i], d.color[3 * i + 1], d.color[3 * i + 2]};
+    auto [it, fresh] = index_of.emplace(c, distinct.size());
+    if (fresh) distinct.push_back(c);
+    texture[i] = it->second;
+  }
+  s << "// flowscene mesh '" << desc.name << "': " << desc.vertices << " vertices, " << t << " triangles\n";
+  s << "#declare FS_" << id << "_Mesh = mesh2 {\n" << mesh2_body(d, true);
+  s << "  texture_list { " << distinct.size();
+  for (const auto& c : distinct)
+    s << ",\n    texture { pigment { " << pov_rgb(c[0], c[1], c[2]) << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") }";
+  s << " }\n  face_indices { " << t;
+  for (std::size_t i = 0; i < t; ++i) {
+    const std::uint32_t a = d.triangles[3 * i], b = d.triangles[3 * i + 1], c = d.triangles[3 * i + 2];
+    s << ",\n    <" << a << ", " << b << ", " << c << ">, ";
+    if (desc.face_colors) s << texture[i];
+    else s << texture[a] << ", " << texture[b] << ", " << texture[c];
+  }
+  s << " }\n}\n";
+  return s.str();
+}
+
+// A glyph shape declared once (FS_<id>_Shape) and placed per instance by a matrix
+// whose rows are the images of the shape's x, y, z axes and its origin.
+std::string glyphs_include(const std::string& id, const GlyphsDesc& desc, const MeshData& shape, const GlyphsData& g,
+                           bool emissive) {
+  std::ostringstream s;
+  const std::size_t t = shape.triangles.size() / 3;
+  s << "// flowscene glyphs '" << desc.name << "': " << desc.instances << " instances of a " << t << "-triangle shape\n";
+  s << "#declare FS_" << id << "_Shape = mesh2 {\n" << mesh2_body(shape, false) << "  face_indices { " << t;
+  for (std::size_t i = 0; i < t; ++i)
+    s << (i % 4 ? ", " : ",\n    ") << "<" << shape.triangles[3 * i] << ", " << shape.triangles[3 * i + 1] << ", "
+      << shape.triangles[3 * i + 2] << ">";
+  s << " }\n}\n";
+  for (std::size_t i = 0; i < desc.instances; ++i) {
+    const Vec3 v{g.vector[3 * i], g.vector[3 * i + 1], g.vector[3 * i + 2]};
+    const double scale = length(v);
+    if (!(scale > 0)) continue;
+    Vec3 e1, e2;
+    const Vec3 axis = v / scale;
+    frame_around(axis, e1, e2);
+    e1 = e1 * scale, e2 = e2 * scale;
+    const Vec3 e3 = axis * scale;
+    auto row = [](Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); };
+    s << "object { FS_" << id << "_Shape texture { pigment { " << pov_rgb(g.color[3 * i], g.color[3 * i + 1], g.color[3 * i + 2])
+      << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") } matrix <" << row(e1) << ", " << row(e2) << ", "
+      << row(e3) << ", " << row(Vec3{g.position[3 * i], g.position[3 * i + 1], g.position[3 * i + 2]}) << "> }\n";
+  }
   return s.str();
 }
 
@@ -205,6 +288,37 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
         << "_Absorption, "
         << pov_rgb(v.emission * v.emission_color[0], v.emission * v.emission_color[1], v.emission * v.emission_color[2])
         << ", " << samples << ")\n";
+  }
+
+  for (const auto& md : m.meshes) {
+    const std::string id = povray_identifier(md.name);
+    const std::string inc = "mesh_" + id + ".inc";
+    write_file_atomic(dir / inc, mesh_include(id, md, read_mesh_file(scene_dir / md.file, md), md.shading == Shading::emission));
+    pov << "#include \"" << inc << "\"\nobject { FS_" << id << "_Mesh }\n";
+  }
+  for (const auto& gd : m.glyphs) {
+    const std::string id = povray_identifier(gd.name);
+    const std::string inc = "glyphs_" + id + ".inc";
+    write_file_atomic(dir / inc, glyphs_include(id, gd, read_mesh_file(scene_dir / gd.shape.file, gd.shape),
+                                                read_glyphs_file(scene_dir / gd.file, gd.instances),
+                                                gd.shading == Shading::emission));
+    pov << "#include \"" << inc << "\"\n";
+  }
+  if (!m.overlays.empty()) {
+    // Overlays lie on a plane just in front of the camera, covering their rect of
+    // the picture (the camera is FS_Camera's: horizontal field of view, square pixels).
+    const Vec3 f = normalize(c.look_at - c.position);
+    const Vec3 r = normalize(cross(f, c.up)), u = cross(r, f);
+    const double d = 1e-3 * distance(c.look_at, c.position);
+    const double hw = d * std::tan(0.5 * c.fov_deg * M_PI / 180), hh = hw * m.render.height / m.render.width;
+    for (const auto& o : m.overlays) {
+      auto at = [&](double fx, double fy) { return c.position + f * d + r * ((2 * fx - 1) * hw) - u * ((2 * fy - 1) * hh); };
+      const Point3 bottom_left = at(o.rect[0], o.rect[3]);
+      const Vec3 across = at(o.rect[2], o.rect[3]) - bottom_left, upward = at(o.rect[0], o.rect[1]) - bottom_left;
+      auto row = [](Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); };
+      pov << "FS_Overlay(\"../" << o.file << "\", <" << row(across) << ">, <" << row(upward) << ">, <" << row(f * (1e-3 * d))
+          << ">, " << pov_vec(bottom_left) << ")\n";
+    }
   }
 
   write_file_atomic(dir / "flowscene.inc", povray_template_text);

@@ -163,3 +163,19 @@
     translate BoxMin
   }
 #end
+
+// An image over the picture: a unit square textured with the PNG (sRGB, straight
+// alpha, nearest texel) mapped by Across, Upward, Depth (vectors) onto the plane
+// just in front of the camera, corner BottomLeft; unlit, casting no shadow.
+#macro FS_Overlay(File, Across, Upward, Depth, BottomLeft)
+  box {
+    <0, 0, 0>, <1, 1, 1>
+    texture {
+      pigment { image_map { png File once } }
+      finish { emission 1 ambient 0 diffuse 0 specular 0 }
+    }
+    no_shadow
+    matrix <Across.x, Across.y, Across.z, Upward.x, Upward.y, Upward.z, Depth.x, Depth.y, Depth.z,
+            BottomLeft.x, BottomLeft.y, BottomLeft.z>
+  }
+#end

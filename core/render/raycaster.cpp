@@ -2,6 +2,8 @@
 
 #include "render/camera.h"
 #include "scene/manifest.h"
+#include "shape/colormap.h"
+#include "shape/mesh.h"
 #include "util/errors.h"
 
 #include <embree3/rtcore.h>
@@ -29,6 +31,27 @@ struct CurveGeometry {
   CurvesData data;
   std::vector<std::uint32_t> segment_start;  // first vertex of each Embree segment
   Shading shading = Shading::emission;
+};
+
+// Triangles: a section's mesh, or a glyph shape placed at every instance.
+struct MeshGeometry {
+  TriangleMesh mesh;
+  Shading shading = Shading::emission;
+};
+
+TriangleMesh to_mesh(const MeshData& d, bool face_colors) {
+  TriangleMesh m;
+  m.face_colors = face_colors;
+  for (std::size_t i = 0; i < d.positions.size(); i += 3) m.positions.push_back({d.positions[i], d.positions[i + 1], d.positions[i + 2]});
+  for (std::size_t i = 0; i < d.triangles.size(); i += 3) m.triangles.push_back({d.triangles[i], d.triangles[i + 1], d.triangles[i + 2]});
+  for (std::size_t i = 0; i < d.color.size(); i += 3) m.colors.push_back({d.color[i], d.color[i + 1], d.color[i + 2]});
+  return m;
+}
+
+// An overlay in linear colour with straight alpha, and the pixels it covers.
+struct OverlayGeometry {
+  Image image;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
 // A float grid's active region (padded by one voxel) as a dense array, with the
@@ -121,6 +144,21 @@ class EmbreeScene {
     auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT,
                                                                sizeof(unsigned), c.segment_start.size()));
     for (std::size_t s = 0; s < c.segment_start.size(); ++s) idx[s] = c.segment_start[s];
+    rtcCommitGeometry(g);
+    unsigned id = rtcAttachGeometry(scene_, g);
+    rtcReleaseGeometry(g);
+    return id;
+  }
+  unsigned add_triangles(const TriangleMesh& m) {
+    RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                          3 * sizeof(float), m.positions.size()));
+    for (std::size_t i = 0; i < m.positions.size(); ++i)
+      v[3 * i] = float(m.positions[i].x), v[3 * i + 1] = float(m.positions[i].y), v[3 * i + 2] = float(m.positions[i].z);
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                               3 * sizeof(unsigned), m.triangles.size()));
+    for (std::size_t t = 0; t < m.triangles.size(); ++t)
+      for (int k = 0; k < 3; ++k) idx[3 * t + std::size_t(k)] = m.triangles[t][std::size_t(k)];
     rtcCommitGeometry(g);
     unsigned id = rtcAttachGeometry(scene_, g);
     rtcReleaseGeometry(g);
@@ -259,17 +297,46 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   }
   std::vector<VolumeGeometry> volumes;
   for (const auto& vd : m.volumes) volumes.push_back(load_volume(dir, vd));
+  std::vector<MeshGeometry> meshes;
+  for (const auto& md : m.meshes) meshes.push_back({to_mesh(read_mesh_file(dir / md.file, md), md.face_colors), md.shading});
+  for (const auto& gd : m.glyphs) {
+    const TriangleMesh shape = to_mesh(read_mesh_file(dir / gd.shape.file, gd.shape), gd.shape.face_colors);
+    const GlyphsData data = read_glyphs_file(dir / gd.file, gd.instances);
+    GlyphInstances instances;
+    for (std::size_t i = 0; i < gd.instances; ++i) {
+      instances.position.push_back({data.position[3 * i], data.position[3 * i + 1], data.position[3 * i + 2]});
+      instances.vector.push_back({data.vector[3 * i], data.vector[3 * i + 1], data.vector[3 * i + 2]});
+      instances.color.push_back({data.color[3 * i], data.color[3 * i + 1], data.color[3 * i + 2]});
+    }
+    meshes.push_back({place_instances(shape, instances), gd.shading});
+  }
+  std::vector<OverlayGeometry> overlays;
+  for (const auto& od : m.overlays) {
+    OverlayGeometry o;
+    o.image = read_image(dir / od.file);
+    for (std::size_t i = 0; i < o.image.rgba.size(); i += 4)
+      for (int k = 0; k < 3; ++k) o.image.rgba[i + std::size_t(k)] = float(srgb_to_linear(o.image.rgba[i + std::size_t(k)]));
+    o.x0 = int(std::lround(od.rect[0] * width)), o.x1 = int(std::lround(od.rect[2] * width));
+    o.y0 = int(std::lround(od.rect[1] * height)), o.y1 = int(std::lround(od.rect[3] * height));
+    overlays.push_back(std::move(o));
+  }
   const double load_seconds = seconds_since(t_load);
 
   auto t_build = Clock::now();
   EmbreeScene embree;
-  std::vector<const CurveGeometry*> by_geom_id;
-  for (const auto& c : curves) {
-    if (c.segment_start.empty()) continue;
-    unsigned id = embree.add_curves(c);
-    if (by_geom_id.size() <= id) by_geom_id.resize(id + 1, nullptr);
-    by_geom_id[id] = &c;
-  }
+  struct Hit {
+    const CurveGeometry* curve = nullptr;
+    const MeshGeometry* mesh = nullptr;
+  };
+  std::vector<Hit> by_geom_id;
+  auto record = [&](unsigned id, Hit hit) {
+    if (by_geom_id.size() <= id) by_geom_id.resize(id + 1);
+    by_geom_id[id] = hit;
+  };
+  for (const auto& c : curves)
+    if (!c.segment_start.empty()) record(embree.add_curves(c), {&c, nullptr});
+  for (const auto& g : meshes)
+    if (!g.mesh.triangles.empty()) record(embree.add_triangles(g.mesh), {nullptr, &g});
   embree.commit();
   const double build_seconds = seconds_since(t_build);
 
@@ -298,13 +365,29 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     double t_surface = std::numeric_limits<double>::infinity();
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
       t_surface = rh.ray.tfar;
-      const CurveGeometry& g = *by_geom_id[rh.hit.geomID];
-      std::uint32_t v0 = g.segment_start[rh.hit.primID];
-      std::uint32_t v1 = (v0 + 1 < g.data.radius.size()) ? v0 + 1 : v0;
-      const double u = std::clamp(double(rh.hit.u), 0.0, 1.0);
+      const Hit& hit = by_geom_id[rh.hit.geomID];
       Rgb albedo;
-      for (int k = 0; k < 3; ++k) albedo[k] = (1 - u) * g.data.color[3 * v0 + k] + u * g.data.color[3 * v1 + k];
-      if (g.shading == Shading::emission) {
+      Shading shading;
+      if (hit.curve) {
+        const CurveGeometry& g = *hit.curve;
+        std::uint32_t v0 = g.segment_start[rh.hit.primID];
+        std::uint32_t v1 = (v0 + 1 < g.data.radius.size()) ? v0 + 1 : v0;
+        const double u = std::clamp(double(rh.hit.u), 0.0, 1.0);
+        for (int k = 0; k < 3; ++k) albedo[k] = (1 - u) * g.data.color[3 * v0 + k] + u * g.data.color[3 * v1 + k];
+        shading = g.shading;
+      } else {
+        const TriangleMesh& mesh = hit.mesh->mesh;
+        if (mesh.face_colors) {
+          albedo = mesh.colors[rh.hit.primID];
+        } else {  // Embree's barycentrics: p = (1 - u - v) p0 + u p1 + v p2
+          const auto& t = mesh.triangles[rh.hit.primID];
+          const double u = rh.hit.u, v = rh.hit.v;
+          for (int k = 0; k < 3; ++k)
+            albedo[k] = (1 - u - v) * mesh.colors[t[0]][k] + u * mesh.colors[t[1]][k] + v * mesh.colors[t[2]][k];
+        }
+        shading = hit.mesh->shading;
+      }
+      if (shading == Shading::emission) {
         surface = albedo;
       } else {
         Vec3 n = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
@@ -407,6 +490,14 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       float* px = image.pixel(x, y);
       for (int k = 0; k < 3; ++k) px[k] = float(sum[k] / (aa * aa));
       px[3] = 1.0f;
+      // Overlays on top, nearest texel, straight alpha over the linear picture.
+      for (const auto& o : overlays) {
+        if (x < o.x0 || x >= o.x1 || y < o.y0 || y >= o.y1) continue;
+        const int sx = std::min(o.image.width - 1, int((x - o.x0 + 0.5) / (o.x1 - o.x0) * o.image.width));
+        const int sy = std::min(o.image.height - 1, int((y - o.y0 + 0.5) / (o.y1 - o.y0) * o.image.height));
+        const float* c = o.image.pixel(sx, sy);
+        for (int k = 0; k < 3; ++k) px[k] = c[3] * c[k] + (1 - c[3]) * px[k];
+      }
     }
     int done = ++rows_done;
     if (progress) {

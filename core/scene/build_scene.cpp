@@ -1,7 +1,10 @@
 #include "scene/build_scene.h"
 
 #include "field/field_spec.h"
+#include "render/color_bar.h"
 #include "shape/colormap.h"
+#include "shape/contour_bands.h"
+#include "shape/section.h"
 #include "trace/seeding.h"
 #include "scene/plan.h"
 #include "shape/transfer_function.h"
@@ -190,6 +193,104 @@ void simplify_tubes(BuiltTubes& t, const SceneSpec& spec) {
   t.curves = std::move(c), t.radius = std::move(radius), t.color = std::move(color);
 }
 
+// Where a plane look sits: its axis position (default the domain's centre) or
+// origin, moved through the domain along its normal when animated.
+SectionPlane resolve_plane(const PlaneSpec& p, const Bounds3& domain, int frame, int frames) {
+  SectionPlane plane = p.axis >= 0 ? axis_plane(domain, p.axis, p.position.value_or(
+                                                                      0.5 * (domain.min[p.axis] + domain.max[p.axis])))
+                                   : SectionPlane{p.origin, p.normal};
+  if (p.animate && frames > 0) {
+    // The box's extent along the normal, from its corners.
+    double lo = 1e300, hi = -1e300;
+    for (int c = 0; c < 8; ++c) {
+      const Point3 q{c & 1 ? domain.max.x : domain.min.x, c & 2 ? domain.max.y : domain.min.y,
+                     c & 4 ? domain.max.z : domain.min.z};
+      const double d = dot(q - Point3{0, 0, 0}, plane.normal);
+      lo = std::min(lo, d), hi = std::max(hi, d);
+    }
+    const double target = lo + (hi - lo) * (frame - 0.5) / frames;
+    plane.origin = plane.origin + plane.normal * (target - dot(plane.origin - Point3{0, 0, 0}, plane.normal));
+  }
+  return plane;
+}
+
+// A curve set drawn as thin tubes of one colour (contour lines, outlines, boxes).
+BuiltTubes plain_tubes(const std::string& name, CurveSet curves, double radius, const Rgb& color) {
+  BuiltTubes t;
+  t.name = name;
+  t.curves = std::move(curves);
+  t.radius.assign(t.curves.points(), float(radius));
+  t.color.assign(t.curves.points(), color);
+  return t;
+}
+
+// Colour bar k of the scene: a column at the right, the next one left of it.
+BuiltOverlay color_bar_overlay(const std::string& name, ColorBarSpec bar, const RenderDesc& render, int k) {
+  const double x1 = 0.985 - 0.15 * k, x0 = x1 - 0.14, y0 = 0.08, y1 = 0.92;
+  const int W = render.width, H = render.height;
+  const int px0 = int(std::lround(x0 * W)), px1 = int(std::lround(x1 * W));
+  const int py0 = int(std::lround(y0 * H)), py1 = int(std::lround(y1 * H));
+  const Rgb& bg = render.background;
+  const double luminance = 0.2126 * bg[0] + 0.7152 * bg[1] + 0.0722 * bg[2];
+  bar.text_color = luminance < 0.25 ? Rgb{0.95, 0.95, 0.95} : Rgb{0.02, 0.02, 0.02};
+  BuiltOverlay o;
+  o.name = name;
+  o.image = make_color_bar(bar, std::max(px1 - px0, 8), std::max(py1 - py0, 16));
+  o.rect = {double(px0) / W, double(py0) / H, double(px0 + o.image.width) / W, double(py0 + o.image.height) / H};
+  return o;
+}
+
+void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) {
+  const SurfaceLookNames names = surface_look_names(spec);
+  int bars = 0;
+  for (std::size_t i = 0; i < spec.sections.size(); ++i) {
+    const SectionLookSpec& look = spec.sections[i];
+    const std::string& name = names.sections[i];
+    const Quantity q = parse_quantity(look.quantity);
+    const Vec3 free_stream = q == Quantity::perturbation_speed ? estimate_free_stream(field) : Vec3{};
+    const SectionPlane plane = resolve_plane(look.plane, field.bounds(), spec.frame, spec.frames);
+    const SectionGrid grid = sample_section(field, q, plane, look.resolution, free_stream);
+    double lo, hi;
+    grid.range(lo, hi);
+    if (look.range) lo = (*look.range)[0], hi = (*look.range)[1];
+    if (!look.levels.empty() && !look.range) lo = std::min(lo, look.levels.front()), hi = std::max(hi, look.levels.back());
+    if (!(hi > lo)) hi = lo + 1;  // a constant (or empty) section: one band
+    const std::vector<double> levels = look.levels.empty() ? equal_band_levels(lo, hi, look.bands) : look.levels;
+    std::vector<Rgb> band_colors;
+    for (int b = 0; b <= int(levels.size()); ++b)
+      band_colors.push_back(colormap_linear(look.colormap, (b + 0.5) / double(levels.size() + 1)));
+    auto smooth_color = [&](double v) { return colormap_linear(look.colormap, (v - lo) / (hi - lo)); };
+    BuiltMesh mesh{name, look.coloring == "banded" ? banded_section_mesh(grid, levels, band_colors)
+                                                   : smooth_section_mesh(grid, smooth_color)};
+    out.meshes.push_back(std::move(mesh));
+    if (look.contour_lines && !levels.empty())
+      out.tubes.push_back(plain_tubes(name + "_contours", contour_lines(grid, levels), look.line_radius, look.line_color));
+    if (look.outline && !grid.outline.empty())
+      out.tubes.push_back(plain_tubes(name + "_outline", closed_polyline(grid.outline), 1.5 * look.line_radius,
+                                      look.outline_color));
+    if (look.color_bar) {
+      ColorBarSpec bar;
+      bar.title = look.title, bar.lo = lo, bar.hi = hi;
+      if (look.coloring == "banded") bar.levels = levels, bar.band_colors = band_colors;
+      bar.color_of = smooth_color;
+      out.overlays.push_back(color_bar_overlay("colorbar_" + name, bar, spec.render, bars++));
+    }
+  }
+  for (std::size_t i = 0; i < spec.arrows.size(); ++i) {
+    const ArrowsLookSpec& look = spec.arrows[i];
+    const SectionPlane plane = resolve_plane(look.plane, field.bounds(), spec.frame, spec.frames);
+    // The colours need the largest magnitude first: sample once without colour.
+    double vmax = 0;
+    section_arrows(field, plane, {look.nu, look.nv, look.scale, look.max_length}, [](double) { return Rgb{}; }, &vmax);
+    auto color_of = [&](double m) {
+      return look.color_by == "constant" ? look.color : colormap_linear(look.colormap, vmax > 0 ? m / vmax : 0.0);
+    };
+    BuiltGlyphs g{names.arrows[i], arrow_shape(look.sides),
+                  section_arrows(field, plane, {look.nu, look.nv, look.scale, look.max_length}, color_of)};
+    out.glyphs.push_back(std::move(g));
+  }
+}
+
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
   if (s.type == "rake") return seed_rake(s.a, s.b, s.count);
   return seed_random_box(s.box, s.count, s.rng_seed);
@@ -233,7 +334,24 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
   }
   for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest
     if (!look.streamlines.empty()) curves_of(look.streamlines);
+  const SurfaceLookNames surface_names = surface_look_names(spec);
+  for (std::size_t i = 0; i < spec.line_arrows.size(); ++i) {
+    const LineArrowsLookSpec& look = spec.line_arrows[i];
+    const CurveSet& c = curves_of(look.streamlines).first;
+    double max_speed = 0;
+    for (double v : c.speed) max_speed = std::max(max_speed, v);
+    std::vector<Rgb> colors(c.points());
+    for (std::size_t k = 0; k < c.points(); ++k)
+      colors[k] = look.color_by == "constant" ? look.color
+                                              : colormap_linear(look.colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
+    out.glyphs.push_back({surface_names.line_arrows[i], cone_shape(12, look.radius),
+                          arrows_along_curves(c, colors, look.spacing, look.length)});
+  }
   timer.done("trace");
+
+  build_sections(*field, spec, out);
+  if (spec.box) out.tubes.push_back(plain_tubes("box", box_edges(out.bounds), spec.box->radius, spec.box->color));
+  if (!spec.sections.empty() || !spec.arrows.empty() || spec.box) timer.done("sections");
 
   if (spec.density) {
     out.density = make_speed_density(*field, {spec.density->voxel_size, spec.density->low});

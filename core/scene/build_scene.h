@@ -8,6 +8,7 @@
 
 #include "render/image.h"
 #include "scene/scene_spec.h"
+#include "shape/mesh.h"
 #include "shape/simplify.h"
 #include "trace/curve_set.h"
 #include "util/progress.h"
@@ -44,11 +45,35 @@ struct BuiltVolume {
   long long active_voxels = 0, lattice_voxels = 0;
 };
 
+// A surface look's triangles (a section's bands).
+struct BuiltMesh {
+  std::string name;
+  TriangleMesh mesh;
+};
+
+// A glyph look: one shape, many instances (arrows on a plane, cones along lines).
+struct BuiltGlyphs {
+  std::string name;
+  TriangleMesh shape;
+  GlyphInstances instances;
+};
+
+// An image over the picture (a colour bar), with its place as fractions of the
+// picture, already aligned to whole pixels of the render size.
+struct BuiltOverlay {
+  std::string name;
+  Image image;
+  std::array<double, 4> rect{0, 0, 1, 1};
+};
+
 struct BuiltScene {
   Bounds3 bounds;
   std::vector<BuiltTubes> tubes;
   openvdb::FloatGrid::Ptr density;  // null when no density look
   std::vector<BuiltVolume> volumes;  // one per scalar_volume look
+  std::vector<BuiltMesh> meshes;      // sections
+  std::vector<BuiltGlyphs> glyphs;    // arrows, cones along lines
+  std::vector<BuiltOverlay> overlays;  // colour bars
   std::vector<std::pair<std::string, double>> stage_seconds;  // in pipeline order
 };
 

@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -19,6 +21,22 @@ CurvesLayout curves_layout(std::size_t curves, std::size_t points) {
   l.radius = l.positions + 12 * points;
   l.color = l.radius + 4 * points;
   l.total = l.color + 12 * points;
+  return l;
+}
+
+MeshLayout mesh_layout(const MeshDesc& d) {
+  MeshLayout l;
+  l.triangles = l.positions + 12 * d.vertices;
+  l.color = l.triangles + 12 * d.triangles;
+  l.total = l.color + 12 * (d.face_colors ? d.triangles : d.vertices);
+  return l;
+}
+
+GlyphsLayout glyphs_layout(std::size_t instances) {
+  GlyphsLayout l;
+  l.vector = l.position + 12 * instances;
+  l.color = l.vector + 12 * instances;
+  l.total = l.color + 12 * instances;
   return l;
 }
 
@@ -196,6 +214,49 @@ std::string manifest_to_json(const Manifest& m) {
     if (!v.color_grid.empty()) j["volumes"].back()["color_grid"] = v.color_grid;
     if (!v.normalization.empty()) j["volumes"].back()["normalization"] = v.normalization;
   }
+  auto mesh_json = [](const MeshDesc& d) {
+    const MeshLayout l = mesh_layout(d);
+    return ordered_json{{"name", d.name},
+                        {"file", d.file},
+                        {"vertices", d.vertices},
+                        {"triangles", d.triangles},
+                        {"color_domain", d.face_colors ? "face" : "point"},
+                        {"shading", to_string(d.shading)},
+                        {"layout",
+                         {{"byte_order", "little"},
+                          {"positions", l.positions},
+                          {"triangles", l.triangles},
+                          {"color", l.color},
+                          {"total", l.total}}}};
+  };
+  // Optional arrays: written only when a look made them, so scenes without
+  // sections or glyphs keep their manifests byte for byte.
+  if (!m.meshes.empty()) {
+    j["meshes"] = ordered_json::array();
+    for (const auto& d : m.meshes) j["meshes"].push_back(mesh_json(d));
+  }
+  if (!m.glyphs.empty()) {
+    j["glyphs"] = ordered_json::array();
+    for (const auto& g : m.glyphs) {
+      const GlyphsLayout l = glyphs_layout(g.instances);
+      j["glyphs"].push_back({{"name", g.name},
+                             {"file", g.file},
+                             {"instances", g.instances},
+                             {"shading", to_string(g.shading)},
+                             {"layout",
+                              {{"byte_order", "little"},
+                               {"position", l.position},
+                               {"vector", l.vector},
+                               {"color", l.color},
+                               {"total", l.total}}},
+                             {"shape", mesh_json(g.shape)}});
+    }
+  }
+  if (!m.overlays.empty()) {
+    j["overlays"] = ordered_json::array();
+    for (const auto& o : m.overlays)
+      j["overlays"].push_back({{"name", o.name}, {"file", o.file}, {"rect", o.rect}});
+  }
   return j.dump(2) + "\n";
 }
 
@@ -273,7 +334,101 @@ Manifest read_manifest(const std::filesystem::path& file) {
     if (!(v.step_voxels > 0)) r.fail("volumes[].step_voxels", "must be positive");
     m.volumes.push_back(v);
   }
+  auto count = [&](const ordered_json& o, const char* key, const std::string& where) {
+    const double x = r.number(o, key, where);
+    if (!(x >= 0 && x <= 4e9) || x != std::floor(x)) r.fail(where + key, "expected a count");
+    return std::size_t(x);
+  };
+  auto shading = [&](const ordered_json& o, const std::string& where) {
+    const std::string s = r.string(o, "shading", where);
+    if (s != "emission" && s != "diffuse") r.fail(where + "shading", "unknown shading '" + s + "'");
+    return s == "emission" ? Shading::emission : Shading::diffuse;
+  };
+  auto mesh = [&](const ordered_json& o, const std::string& where) {
+    MeshDesc d;
+    d.name = r.string(o, "name", where);
+    d.file = r.string(o, "file", where);
+    d.vertices = count(o, "vertices", where);
+    d.triangles = count(o, "triangles", where);
+    const std::string domain = r.string(o, "color_domain", where);
+    if (domain != "face" && domain != "point") r.fail(where + "color_domain", "expected \"face\" or \"point\"");
+    d.face_colors = domain == "face";
+    d.shading = shading(o, where);
+    return d;
+  };
+  if (j.contains("meshes"))
+    for (const auto& o : j.at("meshes")) m.meshes.push_back(mesh(o, "meshes[]."));
+  if (j.contains("glyphs"))
+    for (const auto& o : j.at("glyphs")) {
+      GlyphsDesc g;
+      g.name = r.string(o, "name", "glyphs[].");
+      g.file = r.string(o, "file", "glyphs[].");
+      g.instances = count(o, "instances", "glyphs[].");
+      g.shading = shading(o, "glyphs[].");
+      g.shape = mesh(r.at(o, "shape", "glyphs[]."), "glyphs[].shape.");
+      m.glyphs.push_back(g);
+    }
+  if (j.contains("overlays"))
+    for (const auto& o : j.at("overlays")) {
+      OverlayDesc d;
+      d.name = r.string(o, "name", "overlays[].");
+      d.file = r.string(o, "file", "overlays[].");
+      const auto& rect = r.at(o, "rect", "overlays[].");
+      if (!rect.is_array() || rect.size() != 4) r.fail("overlays[].rect", "expected [x0, y0, x1, y1]");
+      for (int k = 0; k < 4; ++k) {
+        if (!rect[std::size_t(k)].is_number()) r.fail("overlays[].rect", "expected [x0, y0, x1, y1]");
+        d.rect[std::size_t(k)] = rect[std::size_t(k)].get<double>();
+      }
+      if (!(d.rect[0] >= 0 && d.rect[0] < d.rect[2] && d.rect[2] <= 1 && d.rect[1] >= 0 && d.rect[1] < d.rect[3] &&
+            d.rect[3] <= 1))
+        r.fail("overlays[].rect", "needs 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1");
+      m.overlays.push_back(d);
+    }
   return m;
+}
+
+namespace {
+// Reads a whole binary file whose size the manifest fixes.
+std::string read_sized_file(const std::filesystem::path& file, std::size_t expected, const char* what) {
+  std::error_code ec;
+  auto size = std::filesystem::file_size(file, ec);
+  if (ec) throw InputError(file.string(), "", std::string("cannot read ") + what + " file");
+  if (size != expected)
+    throw InputError(file.string(), "byte " + std::to_string(size),
+                     "size does not match the manifest (" + std::to_string(expected) + " bytes expected)");
+  std::ifstream in(file, std::ios::binary);
+  std::string bytes(expected, '\0');
+  in.read(bytes.data(), std::streamsize(expected));
+  if (!in) throw InputError(file.string(), "", "short read");
+  return bytes;
+}
+template <typename T>
+std::vector<T> slice(const std::string& bytes, std::size_t offset, std::size_t count) {
+  std::vector<T> out(count);
+  if (count) std::memcpy(out.data(), bytes.data() + offset, count * sizeof(T));
+  return out;
+}
+}  // namespace
+
+MeshData read_mesh_file(const std::filesystem::path& file, const MeshDesc& d) {
+  const MeshLayout l = mesh_layout(d);
+  const std::string bytes = read_sized_file(file, l.total, "mesh");
+  MeshData m;
+  m.positions = slice<float>(bytes, l.positions, 3 * d.vertices);
+  m.triangles = slice<std::uint32_t>(bytes, l.triangles, 3 * d.triangles);
+  m.color = slice<float>(bytes, l.color, 3 * (d.face_colors ? d.triangles : d.vertices));
+  for (std::size_t i = 0; i < m.triangles.size(); ++i)
+    if (m.triangles[i] >= d.vertices)
+      throw InputError(file.string(), "byte " + std::to_string(l.triangles + 4 * i),
+                       "triangle index " + std::to_string(m.triangles[i]) + " is not below the vertex count");
+  return m;
+}
+
+GlyphsData read_glyphs_file(const std::filesystem::path& file, std::size_t instances) {
+  const GlyphsLayout l = glyphs_layout(instances);
+  const std::string bytes = read_sized_file(file, l.total, "glyphs");
+  return {slice<float>(bytes, l.position, 3 * instances), slice<float>(bytes, l.vector, 3 * instances),
+          slice<float>(bytes, l.color, 3 * instances)};
 }
 
 CurvesData read_curves_file(const std::filesystem::path& file, std::size_t curves, std::size_t points) {

@@ -95,6 +95,44 @@ struct VolumeDesc {
   }
 };
 
+// A triangle mesh (sections, boxes). The binary file holds, little-endian and in
+// this order: positions (float32 x3, vertices), triangles (uint32 x3, triangles),
+// color (float32 x3, linear RGB, per triangle or per vertex).
+struct MeshDesc {
+  std::string name;
+  std::string file;
+  std::size_t vertices = 0, triangles = 0;
+  bool face_colors = true;  // "color_domain": "face" or "point"
+  Shading shading = Shading::emission;
+};
+struct MeshLayout {
+  std::size_t positions = 0, triangles = 0, color = 0, total = 0;
+};
+MeshLayout mesh_layout(const MeshDesc& d);
+
+// One shape instanced many times (arrows, cones). The instance file holds
+// position, vector and color (float32 x3 each, instances); instance i puts the
+// shape's origin at position[i] and its +z axis onto vector[i].
+struct GlyphsDesc {
+  std::string name;
+  std::string file;
+  std::size_t instances = 0;
+  MeshDesc shape;
+  Shading shading = Shading::emission;
+};
+struct GlyphsLayout {
+  std::size_t position = 0, vector = 0, color = 0, total = 0;
+};
+GlyphsLayout glyphs_layout(std::size_t instances);
+
+// An RGBA PNG (sRGB, straight alpha) drawn over the picture in the rectangle
+// [x0, y0, x1, y1] (fractions of width and height from the top left).
+struct OverlayDesc {
+  std::string name;
+  std::string file;
+  std::array<double, 4> rect{0, 0, 1, 1};
+};
+
 struct RenderDesc {
   int width = 320, height = 240;
   Rgb background{0, 0, 0};
@@ -110,6 +148,9 @@ struct Manifest {
   RenderDesc render;
   std::vector<CurvesDesc> curves;
   std::vector<VolumeDesc> volumes;
+  std::vector<MeshDesc> meshes;
+  std::vector<GlyphsDesc> glyphs;
+  std::vector<OverlayDesc> overlays;
 };
 
 // Writes manifest.json text (pretty-printed, stable key order).
@@ -126,5 +167,17 @@ struct CurvesData {
   std::vector<float> color;  // rgb per point
 };
 CurvesData read_curves_file(const std::filesystem::path& file, std::size_t curves, std::size_t points);
+
+struct MeshData {
+  std::vector<float> positions;        // xyz per vertex
+  std::vector<std::uint32_t> triangles;  // 3 per triangle, each < vertices
+  std::vector<float> color;            // rgb per triangle or vertex
+};
+MeshData read_mesh_file(const std::filesystem::path& file, const MeshDesc& d);
+
+struct GlyphsData {
+  std::vector<float> position, vector, color;  // xyz per instance
+};
+GlyphsData read_glyphs_file(const std::filesystem::path& file, std::size_t instances);
 
 }  // namespace flowscene

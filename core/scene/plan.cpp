@@ -35,6 +35,22 @@ std::vector<std::string> volume_look_names(const SceneSpec& spec) {
   return names;
 }
 
+SurfaceLookNames surface_look_names(const SceneSpec& spec) {
+  SurfaceLookNames out;
+  std::vector<std::string> taken;
+  auto unique = [&](std::string base) {
+    std::string name = base;
+    for (int n = 2; std::find(taken.begin(), taken.end(), name) != taken.end(); ++n) name = base + "_" + std::to_string(n);
+    taken.push_back(name);
+    return name;
+  };
+  auto plane_suffix = [](const PlaneSpec& p) { return p.axis < 0 ? std::string("plane") : std::string(1, char('x' + p.axis)); };
+  for (const auto& s : spec.sections) out.sections.push_back(unique(s.name.empty() ? "section_" + plane_suffix(s.plane) : s.name));
+  for (const auto& a : spec.arrows) out.arrows.push_back(unique(a.name.empty() ? "arrows_" + plane_suffix(a.plane) : a.name));
+  for (const auto& l : spec.line_arrows) out.line_arrows.push_back(unique("cones_" + l.streamlines));
+  return out;
+}
+
 std::vector<std::string> Plan::files() const {
   std::set<std::string> all;
   for (const auto& s : steps) all.insert(s.files.begin(), s.files.end());

@@ -32,6 +32,14 @@ std::string povray_identifier(const std::string& name);
 // look order: the quantity (or hls_VECTOR), with _2, _3 ... for repeats.
 std::vector<std::string> volume_look_names(const SceneSpec& spec);
 
+// Names of the surface looks, in look order and unique in the scene: sections
+// (their `name`, or section_x/_y/_z/_plane), arrows (arrows_x ...) and line
+// arrows (cones_SET), with _2, _3 ... for repeats.
+struct SurfaceLookNames {
+  std::vector<std::string> sections, arrows, line_arrows;
+};
+SurfaceLookNames surface_look_names(const SceneSpec& spec);
+
 Plan plan_scene(const SceneSpec& spec);
 std::string format_plan(const Plan& plan);
 

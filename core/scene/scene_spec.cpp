@@ -178,6 +178,105 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
   return v;
 }
 
+// The plane keys shared by section and arrows looks.
+PlaneSpec parse_plane(const SceneReader& r, const toml::table& t, const std::string& path) {
+  PlaneSpec p;
+  const bool general = t.get("normal") || t.get("origin");
+  if (general && (t.get("axis") || t.get("position")))
+    r.fail(*t.get(t.get("axis") ? "axis" : "position"), path + (t.get("axis") ? "axis" : "position"),
+           "give either axis and position or origin and normal");
+  if (general) {
+    p.axis = -1;
+    p.origin = r.point(t, "origin", p.origin, path);
+    auto n = r.triple(t, "normal", {0, 0, 1}, path);
+    p.normal = {n[0], n[1], n[2]};
+    if (length(p.normal) == 0) r.fail(*t.get("normal"), path + "normal", "must not be zero");
+    p.normal = normalize(p.normal);
+    if (!t.get("origin")) r.fail(t, path + "origin", "a plane with a normal needs an origin");
+  } else {
+    const std::string axis = r.string(t, "axis", "z", path, {"x", "y", "z"});
+    p.axis = axis[0] - 'x';
+    if (t.get("position")) p.position = r.number(t, "position", 0, path);
+  }
+  p.animate = r.boolean(t, "animate", false, path);
+  return p;
+}
+
+std::vector<double> parse_numbers(const SceneReader& r, const toml::node& n, const std::string& key,
+                                  std::size_t max_count) {
+  std::vector<double> out;
+  auto a = n.as_array();
+  if (!a || a->empty() || a->size() > max_count)
+    r.fail(n, key, "expected an array of 1 to " + std::to_string(max_count) + " numbers");
+  for (const auto& e : *a) {
+    if (!e.is_number()) r.fail(n, key, "expected numbers");
+    const double v = e.value<double>().value();
+    if (!std::isfinite(v)) r.fail(n, key, "values must be finite");
+    if (!out.empty() && !(v > out.back())) r.fail(n, key, "values must increase");
+    out.push_back(v);
+  }
+  return out;
+}
+
+SectionLookSpec parse_section(const SceneReader& r, const toml::table& t, const std::string& path) {
+  r.check_keys(t, path, {"type", "name", "axis", "position", "origin", "normal", "animate", "quantity", "colormap",
+                         "coloring", "bands", "levels", "range", "resolution", "contour_lines", "line_radius",
+                         "line_color", "outline", "outline_color", "color_bar", "title"});
+  SectionLookSpec v;
+  v.name = r.string(t, "name", "", path);
+  v.plane = parse_plane(r, t, path);
+  v.quantity = r.string(t, "quantity", v.quantity, path);
+  try {
+    parse_quantity(v.quantity);
+  } catch (const UsageError& e) {
+    r.fail(*t.get("quantity"), path + "quantity", e.what());
+  }
+  v.colormap = colormap_key(r, t, v.colormap, path);
+  v.coloring = r.string(t, "coloring", v.coloring, path, {"banded", "smooth"});
+  v.bands = int(r.number(t, "bands", v.bands, path, 1, 64));
+  if (const toml::node* n = t.get("levels")) {
+    v.levels = parse_numbers(r, *n, path + "levels", 63);
+    v.bands = int(v.levels.size()) + 1;
+  }
+  if (const toml::node* n = t.get("range")) {
+    auto range = parse_numbers(r, *n, path + "range", 2);
+    if (range.size() != 2) r.fail(*n, path + "range", "expected [min, max]");
+    v.range = std::array<double, 2>{range[0], range[1]};
+  }
+  v.resolution = int(r.number(t, "resolution", v.resolution, path, 2, 4096));
+  v.contour_lines = r.boolean(t, "contour_lines", v.contour_lines, path);
+  v.line_radius = r.number(t, "line_radius", v.line_radius, path, 1e-9, 1e9);
+  v.line_color = r.triple(t, "line_color", v.line_color, path);
+  v.outline = r.boolean(t, "outline", v.outline, path);
+  v.outline_color = r.triple(t, "outline_color", v.outline_color, path);
+  v.color_bar = r.boolean(t, "color_bar", v.color_bar, path);
+  v.title = r.string(t, "title", v.quantity, path);
+  return v;
+}
+
+ArrowsLookSpec parse_arrows(const SceneReader& r, const toml::table& t, const std::string& path) {
+  r.check_keys(t, path, {"type", "name", "axis", "position", "origin", "normal", "animate", "counts", "scale",
+                         "max_length", "color_by", "colormap", "color", "sides"});
+  ArrowsLookSpec v;
+  v.name = r.string(t, "name", "", path);
+  v.plane = parse_plane(r, t, path);
+  if (const toml::node* n = t.get("counts")) {
+    auto a = n->as_array();
+    if (!a || a->size() != 2 || !a->get(0)->is_integer() || !a->get(1)->is_integer())
+      r.fail(*n, path + "counts", "expected [arrows along u, arrows along v]");
+    v.nu = int(a->get(0)->value<long long>().value()), v.nv = int(a->get(1)->value<long long>().value());
+    if (v.nu < 2 || v.nv < 2 || v.nu > 1000 || v.nv > 1000)
+      r.fail(*n, path + "counts", "needs 2 to 1000 arrows per direction (seed 001: at least 2)");
+  }
+  v.scale = r.number(t, "scale", v.scale, path, 0, 1e30);
+  v.max_length = r.number(t, "max_length", v.max_length, path, 0, 1e30);
+  v.color_by = r.string(t, "color_by", v.color_by, path, {"magnitude", "constant"});
+  v.colormap = colormap_key(r, t, v.colormap, path);
+  v.color = r.triple(t, "color", v.color, path);
+  v.sides = int(r.number(t, "sides", v.sides, path, 3, 64));
+  return v;
+}
+
 ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table& t, const std::string& path,
                                          const std::vector<StreamlineSetSpec>& sets) {
   r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "colors", "range",
@@ -293,10 +392,46 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     for (std::size_t i = 0; i < arr->size(); ++i) {
       std::string path = "looks[" + std::to_string(i) + "].";
       const auto& t = r.table(*arr->get(i), path);
-      std::string type = r.string(t, "type", "", path, {"tube", "density_volume", "scalar_volume", "vector_volume"});
+      std::string type = r.string(t, "type", "", path,
+                                  {"tube", "density_volume", "scalar_volume", "vector_volume", "section", "arrows",
+                                   "line_arrows", "box"});
       if (type.empty())
         r.fail(*arr->get(i), path + "type",
-               "every look needs a type (tube, density_volume, scalar_volume, vector_volume)");
+               "every look needs a type (tube, density_volume, scalar_volume, vector_volume, section, arrows, "
+               "line_arrows, box)");
+      if (type == "section") {
+        s.sections.push_back(parse_section(r, t, path));
+        continue;
+      }
+      if (type == "arrows") {
+        s.arrows.push_back(parse_arrows(r, t, path));
+        continue;
+      }
+      if (type == "line_arrows") {
+        r.check_keys(t, path, {"type", "streamlines", "spacing", "length", "radius", "color_by", "colormap", "color"});
+        LineArrowsLookSpec v;
+        v.streamlines = r.string(t, "streamlines", "", path);
+        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
+                         [&](const auto& set) { return set.name == v.streamlines; }))
+          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.spacing = r.number(t, "spacing", v.spacing, path, 1e-9, 1e9);
+        v.length = r.number(t, "length", v.length, path, 1e-9, 1e9);
+        v.radius = r.number(t, "radius", v.radius, path, 0.01, 10);
+        v.color_by = r.string(t, "color_by", v.color_by, path, {"speed", "constant"});
+        v.colormap = colormap_key(r, t, v.colormap, path);
+        v.color = r.triple(t, "color", v.color, path);
+        s.line_arrows.push_back(v);
+        continue;
+      }
+      if (type == "box") {
+        r.check_keys(t, path, {"type", "radius", "color"});
+        if (s.box) r.fail(*arr->get(i), path + "type", "only one box look per scene");
+        BoxLookSpec b;
+        b.radius = r.number(t, "radius", b.radius, path, 1e-9, 1e9);
+        b.color = r.triple(t, "color", b.color, path);
+        s.box = b;
+        continue;
+      }
       if (type == "scalar_volume") {
         s.scalar_volumes.push_back(parse_scalar_volume(r, t, path, s.streamlines));
         continue;
@@ -376,7 +511,17 @@ SceneSpec load_scene_file(const std::filesystem::path& file) {
   if (!in) throw InputError(file.string(), "", "cannot open scene file");
   std::stringstream text;
   text << in.rdbuf();
-  return parse_scene(text.str(), file.string());
+  SceneSpec spec = parse_scene(text.str(), file.string());
+  // A field file named relative to the scene is found beside the scene, wherever
+  // the program runs from.
+  if (spec.field.rfind("builtin:", 0) != 0) {
+    const std::size_t q = spec.field.find('?');
+    const std::filesystem::path path = spec.field.substr(0, q);
+    if (path.is_relative())
+      spec.field = (file.parent_path() / path).lexically_normal().string() +
+                   (q == std::string::npos ? "" : spec.field.substr(q));
+  }
+  return spec;
 }
 
 const std::string& demo_scene_text() {

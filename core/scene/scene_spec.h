@@ -99,6 +99,71 @@ struct VectorVolumeLookSpec {
   double emission = 4.0, absorption = 4.0, step_voxels = 0.5;
 };
 
+// A plane through the domain: normal to `axis` (x, y or z) at world coordinate
+// `position` (default: the domain's centre), or, beyond seed 001, through `origin`
+// with any `normal`.
+struct PlaneSpec {
+  int axis = 2;  // 0, 1, 2; -1 when origin and normal are given
+  std::optional<double> position;
+  Point3 origin{0, 0, 0};
+  Vec3 normal{0, 0, 1};
+  // Moves along the normal through the domain with `render --frames N`: frame f of
+  // N sits at (f - 1/2) / N of the domain's extent along the normal.
+  bool animate = false;
+};
+
+// A cross-section (seed 001) coloured by a scalar: banded contours (exact band
+// polygons) or smooth colour, with optional contour lines, outline and colour bar.
+struct SectionLookSpec {
+  std::string name;  // unique in the scene; default section_x / _y / _z / _plane, numbered when repeated
+  PlaneSpec plane;
+  std::string quantity = "speed";  // a Quantity name (field/derived_quantities.h)
+  std::string colormap = "viridis";
+  std::string coloring = "banded";  // banded | smooth
+  int bands = 10;                   // equal bands over the range
+  std::vector<double> levels;       // explicit interior contour levels, increasing (replace `bands`)
+  std::optional<std::array<double, 2>> range;  // default: the section's extremes
+  int resolution = 128;             // lattice cells along the longer side
+  bool contour_lines = true;
+  double line_radius = 0.0015;      // world units
+  Rgb line_color{0.02, 0.02, 0.02};
+  bool outline = true;
+  Rgb outline_color{0.6, 0.6, 0.6};
+  bool color_bar = true;
+  std::string title;                // colour bar title; default the quantity
+};
+
+// An arrow plot on a plane (seed 001, sec. 3.4 c).
+struct ArrowsLookSpec {
+  std::string name;
+  PlaneSpec plane;
+  int nu = 12, nv = 12;     // arrows per in-plane direction (at least 2)
+  double scale = 0;         // world length per unit |v|; 0: the longest arrow spans 0.9 of its cell
+  double max_length = 0;    // world units; 0: no cap
+  std::string color_by = "magnitude";  // magnitude | constant
+  std::string colormap = "viridis";
+  Rgb color{0.9, 0.9, 0.9};
+  int sides = 12;           // facets around each arrow
+};
+
+// Cones along a streamline set, pointing downstream: direction cues every
+// `spacing` of arc length.
+struct LineArrowsLookSpec {
+  std::string streamlines;
+  double spacing = 0.15;  // world units of arc length
+  double length = 0.03;   // world units
+  double radius = 0.3;    // base radius as a fraction of the length
+  std::string color_by = "speed";  // speed | constant
+  std::string colormap = "viridis";
+  Rgb color{0.9, 0.9, 0.9};
+};
+
+// The domain's 12 edges as thin tubes.
+struct BoxLookSpec {
+  double radius = 0.002;  // world units
+  Rgb color{0.55, 0.55, 0.55};
+};
+
 struct SceneSpec {
   std::string name = "scene";
   std::string field = "builtin:tornado";
@@ -107,9 +172,16 @@ struct SceneSpec {
   std::optional<DensityLookSpec> density;
   std::vector<ScalarVolumeLookSpec> scalar_volumes;
   std::vector<VectorVolumeLookSpec> vector_volumes;
+  std::vector<SectionLookSpec> sections;
+  std::vector<ArrowsLookSpec> arrows;
+  std::vector<LineArrowsLookSpec> line_arrows;
+  std::optional<BoxLookSpec> box;
   CameraDesc camera;
   std::vector<LightDesc> lights;
   RenderDesc render;
+  // Animation: frame (1-based) of `frames`; 0 frames = a still (animated planes
+  // stay where the scene puts them).
+  int frame = 0, frames = 0;
   // Tubes keep only the points the image needs: Douglas-Peucker with a tolerance
   // of this many pixel footprints (shape/simplify.h); 0 keeps every point.
   double simplify_pixels = 0.25;

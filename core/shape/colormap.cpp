@@ -40,12 +40,17 @@ const Table coolwarm = {{59 / 255.0, 76 / 255.0, 192 / 255.0}, {221 / 255.0, 221
 // yellow, positive magenta.
 const Table cyan_yellow_magenta = {{0, 1, 1}, {1, 1, 0}, {1, 0, 1}};
 
+// Seed 001's contour table (sec. 3.3 c): pure blue, red rising to full, then blue
+// falling to pure red; no green anywhere.
+const Table blue_red = {{0, 0, 1}, {1, 0, 1}, {1, 0, 0}};
+
 struct Named {
   const char* name;
   const Table* table;
 };
 const Named named[] = {{"viridis", &viridis}, {"magma", &magma},       {"gray", &gray},
-                       {"coolwarm", &coolwarm}, {"cyan_yellow_magenta", &cyan_yellow_magenta}};
+                       {"coolwarm", &coolwarm}, {"cyan_yellow_magenta", &cyan_yellow_magenta},
+                       {"blue_red", &blue_red}};
 }  // namespace
 
 const std::vector<std::string>& colormap_names() {

@@ -13,7 +13,8 @@
 namespace flowscene {
 
 // Colour of the named map at t in [0,1] (clamped), linear RGB. Names: viridis,
-// magma, gray, and for signed fields coolwarm and cyan_yellow_magenta. Throws
+// magma, gray, seed 001's blue_red (blue, magenta, red: no green), and for signed
+// fields coolwarm and cyan_yellow_magenta. Throws
 // UsageError for an unknown name.
 Rgb colormap_linear(const std::string& name, double t);
 const std::vector<std::string>& colormap_names();

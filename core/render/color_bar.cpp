@@ -1,0 +1,84 @@
+#include "render/color_bar.h"
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace flowscene {
+
+std::vector<double> nice_ticks(double lo, double hi) {
+  std::vector<double> ticks;
+  if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi)) return {lo};
+  const double raw = (hi - lo) / 4;
+  const double power = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = power;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * power >= raw) {
+      step = m * power;
+      break;
+    }
+  for (double t = std::ceil(lo / step - 1e-9) * step; t <= hi + 1e-9 * step; t += step)
+    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
+  return ticks;
+}
+
+namespace {
+std::string label(double v) {
+  char buf[32];
+  const double a = std::abs(v);
+  if (a != 0 && (a < 1e-3 || a >= 1e4)) std::snprintf(buf, sizeof buf, "%.2g", v);
+  else std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
+}  // namespace
+
+Image make_color_bar(const ColorBarSpec& spec, int width, int height) {
+  OIIO::ImageBuf buf(OIIO::ImageSpec(width, height, 4, OIIO::TypeDesc::FLOAT));
+  OIIO::ImageBufAlgo::zero(buf);
+  const int font = std::clamp(height / 16, 7, 28);
+  const int top = font + font / 2 + 2, bottom = height - font / 2 - 2;  // the bar's rows
+  const int bar_x0 = 2, bar_x1 = std::max(bar_x0 + 3, width / 4);
+  const double span = spec.hi - spec.lo;
+  auto row_of = [&](double v) { return bottom - (v - spec.lo) / span * (bottom - top); };
+  auto color_at_row = [&](int y) -> Rgb {
+    const double v = spec.lo + (bottom - (y + 0.5)) / double(bottom - top) * span;
+    if (spec.band_colors.empty()) return spec.color_of(v);
+    const auto band = std::size_t(std::upper_bound(spec.levels.begin(), spec.levels.end(), v) - spec.levels.begin());
+    return spec.band_colors[std::min(band, spec.band_colors.size() - 1)];
+  };
+  for (int y = top; y < bottom; ++y) {
+    const Rgb c = color_at_row(y);
+    const float px[4] = {float(c[0]), float(c[1]), float(c[2]), 1.0f};
+    for (int x = bar_x0; x < bar_x1; ++x) buf.setpixel(x, y, px);
+  }
+  const float ink[4] = {float(spec.text_color[0]), float(spec.text_color[1]), float(spec.text_color[2]), 1.0f};
+  // Ticks: at the band edges when banded (every one if few, else the round values).
+  std::vector<double> ticks = spec.band_colors.empty() || spec.levels.size() > 6 ? nice_ticks(spec.lo, spec.hi)
+                                                                                 : spec.levels;
+  if (!spec.band_colors.empty() && spec.levels.size() <= 6) {
+    ticks.insert(ticks.begin(), spec.lo);
+    ticks.push_back(spec.hi);
+  }
+  for (double t : ticks) {
+    if (t < spec.lo - 1e-9 * std::abs(span) || t > spec.hi + 1e-9 * std::abs(span)) continue;
+    const int y = std::clamp(int(std::lround(row_of(t))), top, bottom - 1);
+    for (int x = bar_x1; x < std::min(width, bar_x1 + 3); ++x) buf.setpixel(x, y, ink);
+    OIIO::ImageBufAlgo::render_text(buf, bar_x1 + 3 + std::max(2, font / 3), y + font / 3, label(t), font, "DejaVuSans", ink);
+  }
+  OIIO::ImageBufAlgo::render_text(buf, bar_x0, font + 1, spec.title, font, "DejaVuSans", ink);
+  Image out(width, height);
+  buf.get_pixels(OIIO::ROI(0, width, 0, height, 0, 1, 0, 4), OIIO::TypeDesc::FLOAT, out.rgba.data());
+  // Text is blended over transparent black, which leaves premultiplied colour
+  // where its edges are soft; the overlay is straight alpha.
+  for (std::size_t i = 0; i < out.rgba.size(); i += 4) {
+    const float a = out.rgba[i + 3];
+    if (a > 0 && a < 1)
+      for (int k = 0; k < 3; ++k) out.rgba[i + std::size_t(k)] = std::min(1.0f, out.rgba[i + std::size_t(k)] / a);
+  }
+  return out;
+}
+
+}  // namespace flowscene

@@ -1,0 +1,31 @@
+// Colour bars: a vertical bar of the colours a look uses, ticks with labels and a
+// title, drawn into an RGBA image that every renderer lays over its picture
+// (manifest "overlays"), so the figure explains itself.
+#pragma once
+
+#include "render/image.h"
+#include "scene/manifest.h"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace flowscene {
+
+struct ColorBarSpec {
+  std::string title;
+  double lo = 0, hi = 1;         // the values at the bar's bottom and top
+  std::vector<double> levels;    // banded: the interior contour levels (each gets a tick)
+  std::vector<Rgb> band_colors;  // banded: levels.size() + 1 colours, bottom up; empty: smooth
+  std::function<Rgb(double)> color_of;  // smooth: colour of a value
+  Rgb text_color{1, 1, 1};
+};
+
+// The bar as a width x height RGBA image (linear RGB, straight alpha; transparent
+// around the bar and the text). Labels use DejaVu Sans through OpenImageIO.
+Image make_color_bar(const ColorBarSpec& spec, int width, int height);
+
+// Tick values for [lo, hi]: 3 to 6 round numbers (1, 2 or 5 times a power of ten).
+std::vector<double> nice_ticks(double lo, double hi);
+
+}  // namespace flowscene
