@@ -18,6 +18,7 @@ add_executable(flowscene_unit_tests
   unit/test_streamline_density.cpp
   unit/test_simplify.cpp
   unit/test_lic.cpp
+  unit/test_sections.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
 # test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.
@@ -78,6 +79,14 @@ add_test(NAME addon.install_zip
 set_tests_properties(addon.install_zip PROPERTIES FIXTURES_REQUIRED exported_demo LABELS addon TIMEOUT 300
                      PASS_REGULAR_EXPRESSION "installed from zip and imported"
                      ENVIRONMENT "BLENDER_USER_SCRIPTS=${TEST_WORK}/blender_user_scripts")
+# Meshes, 10,000 glyphs and an overlay imported from the add-on's sources into the
+# real Blender, checked and rendered; the scene and render.png stay in the work folder.
+add_test(NAME addon.import_meshes_glyphs
+  COMMAND blender -b --factory-startup --python-exit-code 1
+          --python ${CMAKE_CURRENT_SOURCE_DIR}/addon/import_meshes_glyphs.py
+          -- ${PROJECT_SOURCE_DIR}/blender_addon ${TEST_WORK}/import_meshes_glyphs)
+set_tests_properties(addon.import_meshes_glyphs PROPERTIES LABELS addon TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "meshes, glyphs and overlays imported and rendered")
 
 # The demo in validation mode through the reference, Blender and POV-Ray; images,
 # diffs and report.json stay in tests/work/demo_validation for inspection.

@@ -34,5 +34,6 @@ class IMPORT_SCENE_OT_flowscene(bpy.types.Operator, ImportHelper):
         if self.set_render:
             build.configure_render(context.scene, scene)
         self.report({"INFO"}, f"flowscene: imported '{scene.name}' ({len(scene.curves)} curve sets, "
-                              f"{len(scene.volumes)} volumes)")
+                              f"{len(scene.volumes)} volumes, {len(scene.meshes)} meshes, "
+                              f"{len(scene.glyphs)} glyph sets, {len(scene.overlays)} overlays)")
         return {"FINISHED"}

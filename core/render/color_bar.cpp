@@ -12,16 +12,14 @@ namespace flowscene {
 std::vector<double> nice_ticks(double lo, double hi) {
   std::vector<double> ticks;
   if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi)) return {lo};
-  const double raw = (hi - lo) / 4;
+  // About five ticks: the 1-2-5 step nearest (in ratio) to a fifth of the range.
+  const double raw = (hi - lo) / 5;
   const double power = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = power;
+  double step = power, best = 1e300;
   for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * power >= raw) {
-      step = m * power;
-      break;
-    }
-  for (double t = std::ceil(lo / step - 1e-9) * step; t <= hi + 1e-9 * step; t += step)
-    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
+    if (double miss = std::abs(std::log(m * power / raw)); miss < best) best = miss, step = m * power;
+  for (long long k = (long long)std::ceil(lo / step - 1e-9); double(k) * step <= hi + 1e-9 * step; ++k)
+    ticks.push_back(double(k) * step);
   return ticks;
 }
 

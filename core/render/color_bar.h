@@ -25,7 +25,8 @@ struct ColorBarSpec {
 // around the bar and the text). Labels use DejaVu Sans through OpenImageIO.
 Image make_color_bar(const ColorBarSpec& spec, int width, int height);
 
-// Tick values for [lo, hi]: 3 to 6 round numbers (1, 2 or 5 times a power of ten).
+// Tick values for [lo, hi]: multiples of a 1-2-5 step near a fifth of the range
+// (about five ticks).
 std::vector<double> nice_ticks(double lo, double hi);
 
 }  // namespace flowscene

@@ -31,6 +31,9 @@ void write_image(const std::filesystem::path& path, const Image& image) {
       }
       OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::UINT8);
       spec.attribute("oiio:ColorSpace", "sRGB");
+      // Our alpha is straight, as PNG's is: OpenImageIO would otherwise take the
+      // pixels as premultiplied and divide them by alpha on the way out.
+      spec.attribute("oiio:UnassociatedAlpha", 1);
       if (!out->open(named.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, bytes.data()))
         throw RunError(path.string() + ": " + out->geterror());
     }
@@ -40,7 +43,10 @@ void write_image(const std::filesystem::path& path, const Image& image) {
 }
 
 Image read_image(const std::filesystem::path& path) {
-  auto in = OIIO::ImageInput::open(path.string());
+  // Straight alpha as stored (PNG): no premultiplication on the way in.
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto in = OIIO::ImageInput::open(path.string(), &config);
   if (!in) throw InputError(path.string(), "", "cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   if (spec.width < 1 || spec.height < 1 || spec.width > 65536 || spec.height > 65536)

@@ -265,7 +265,7 @@ void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) 
     out.meshes.push_back(std::move(mesh));
     if (look.contour_lines && !levels.empty())
       out.tubes.push_back(plain_tubes(name + "_contours", contour_lines(grid, levels), look.line_radius, look.line_color));
-    if (look.outline && !grid.outline.empty())
+    if (look.outline)
       out.tubes.push_back(plain_tubes(name + "_outline", closed_polyline(grid.outline), 1.5 * look.line_radius,
                                       look.outline_color));
     if (look.color_bar) {

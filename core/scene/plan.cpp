@@ -72,6 +72,8 @@ Plan plan_scene(const SceneSpec& spec) {
   for (const auto& look : spec.scalar_volumes)
     if (!look.streamlines.empty())
       if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back(look.quantity + " volume");
+  for (const auto& look : spec.line_arrows)
+    if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("line_arrows on '" + look.streamlines + "'");
 
   plan.steps.push_back({"field", spec.field, {"every look"}, {}});
   for (std::size_t i = 0; i < spec.streamlines.size(); ++i) {
@@ -123,6 +125,43 @@ Plan plan_scene(const SceneSpec& spec) {
                           {"volumes/" + name + ".vdb", "legend_" + name + ".png", "povray/" + id + ".df3",
                            "povray/" + id + "_r.df3", "povray/" + id + "_g.df3", "povray/" + id + "_b.df3"}});
   }
+  const SurfaceLookNames surface = surface_look_names(spec);
+  auto curves_files = [](const std::string& name) {
+    return std::vector<std::string>{"curves/" + name + ".bin", "povray/curves_" + povray_identifier(name) + ".inc"};
+  };
+  for (std::size_t i = 0; i < spec.sections.size(); ++i) {
+    const auto& look = spec.sections[i];
+    const std::string& name = surface.sections[i];
+    const std::string id = povray_identifier(name);
+    std::ostringstream d;
+    d << look.quantity << " on a plane, " << look.resolution << " cells along its longer side, "
+      << (look.coloring == "banded" ? std::to_string(look.bands) + " exact contour bands" : "smooth colour") << ", "
+      << look.colormap;
+    const std::string user = "section " + name;
+    plan.steps.push_back({"mesh " + name, d.str(), {user}, {"meshes/" + name + ".bin", "povray/mesh_" + id + ".inc"}});
+    if (look.contour_lines && look.bands > 1)
+      plan.steps.push_back({"curves " + name + "_contours", "contour lines at the band edges", {user}, curves_files(name + "_contours")});
+    if (look.outline) plan.steps.push_back({"curves " + name + "_outline", "the section's outline", {user}, curves_files(name + "_outline")});
+    if (look.color_bar)
+      plan.steps.push_back({"overlay colorbar_" + name, "colour bar with ticks and the title '" + look.title + "'", {user},
+                            {"overlays/colorbar_" + name + ".png"}});
+  }
+  auto glyph_step = [&](const std::string& name, const std::string& detail, const std::string& user) {
+    const std::string id = povray_identifier(name);
+    plan.steps.push_back({"glyphs " + name, detail, {user},
+                          {"glyphs/" + name + ".bin", "glyphs/" + name + "_shape.bin", "povray/glyphs_" + id + ".inc"}});
+  };
+  for (std::size_t i = 0; i < spec.arrows.size(); ++i) {
+    const auto& look = spec.arrows[i];
+    glyph_step(surface.arrows[i],
+               std::to_string(look.nu) + " x " + std::to_string(look.nv) + " arrows on a plane, one shape instanced",
+               "arrows " + surface.arrows[i]);
+  }
+  for (std::size_t i = 0; i < spec.line_arrows.size(); ++i)
+    glyph_step(surface.line_arrows[i], "cones every " + std::to_string(spec.line_arrows[i].spacing) + " of arc length",
+               "line_arrows on '" + spec.line_arrows[i].streamlines + "'");
+  if (spec.box) plan.steps.push_back({"curves box", "the domain's 12 edges", {"box"}, curves_files("box")});
+
   plan.steps.push_back({"scene", "manifest and POV-Ray scene", {"every renderer"},
                         {"manifest.json", "povray/scene.pov", "povray/flowscene.inc"}});
 

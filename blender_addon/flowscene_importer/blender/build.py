@@ -2,10 +2,13 @@
 
 Curves become one mesh of edges per curve set (built with numpy and foreach_set,
 no per-point Python loops) swept into tubes by a geometry-nodes modifier that
-reads the per-point "radius" and "color" attributes; volumes are VDB objects with
-an emission-absorption material; camera, lights and world follow the manifest.
-Validation scenes use emission-only materials so that Cycles' image can be
-compared with flowscene's reference ray caster.
+reads the per-point "radius" and colour attributes; meshes are triangle meshes
+with a per-face or per-vertex colour attribute; glyphs are one object of points
+whose geometry-nodes modifier instances the glyph shape on every point; overlays
+are image planes parented to the camera that cover their rect of the picture;
+volumes are VDB objects with an emission-absorption material; camera, lights and
+world follow the manifest. Validation scenes use emission-only materials so that
+Cycles' image can be compared with flowscene's reference ray caster.
 """
 
 import math
@@ -15,6 +18,11 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..io import detail
+
+# The colour attribute of tubes, meshes and glyphs. Not "color": Cycles reads an
+# Attribute node named "color" as its standard volume-colour attribute (black on
+# a mesh), so a mesh attribute of that name never reaches the material.
+COLOR_ATTRIBUTE = "flowscene_color"
 
 
 def _tube_node_group(name, material, sides):
@@ -55,15 +63,18 @@ def _tube_node_group(name, material, sides):
     return ng
 
 
-def _tube_material(name, shading):
+def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY"):
+    """A material whose colour is an attribute: Emission of strength 1 (the stored
+    colour, unlit) or a Principled BSDF with it as base colour."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
+    mat.use_backface_culling = False
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
     attr = nodes.new("ShaderNodeAttribute")
-    attr.attribute_type = "GEOMETRY"
-    attr.attribute_name = "flowscene_color"
+    attr.attribute_type = attribute_type
+    attr.attribute_name = attribute_name
     if shading == "emission":
         shader = nodes.new("ShaderNodeEmission")
         shader.inputs["Strength"].default_value = 1.0
@@ -75,6 +86,10 @@ def _tube_material(name, shading):
         links.new(attr.outputs["Color"], shader.inputs["Base Color"])
         links.new(shader.outputs["BSDF"], out.inputs["Surface"])
     return mat
+
+
+def _tube_material(name, shading):
+    return _color_material(name, shading, COLOR_ATTRIBUTE)
 
 
 def build_curves(curves, collection, sides=24):
@@ -100,7 +115,7 @@ def build_curves(curves, collection, sides=24):
     radius.data.foreach_set("value", np.frombuffer(curves.radius, dtype=np.float32))
     rgba = np.ones((n, 4), dtype=np.float32)
     rgba[:, :3] = np.frombuffer(curves.color, dtype=np.float32).reshape(n, 3)
-    color = mesh.attributes.new("flowscene_color", "FLOAT_COLOR", "POINT")
+    color = mesh.attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
     color.data.foreach_set("color", rgba.ravel())
     mesh.update()
 
@@ -110,6 +125,183 @@ def build_curves(curves, collection, sides=24):
     modifier.node_group = _tube_node_group(f"{curves.name} tubes", material, sides)
     obj.data.materials.append(material)
     collection.objects.link(obj)
+    return obj
+
+
+def _rgba(color, n):
+    """n linear RGB triples as RGBA rows (alpha 1), the layout of FLOAT_COLOR data."""
+    rgba = np.ones((n, 4), dtype=np.float32)
+    rgba[:, :3] = np.frombuffer(color, dtype=np.float32).reshape(n, 3)
+    return rgba
+
+
+def _triangle_mesh(name, mesh):
+    """Mesh data of `mesh`'s vertices and triangles, filled with foreach_set."""
+    nv, nt = mesh.vertex_count, mesh.triangle_count
+    data = bpy.data.meshes.new(name)
+    data.vertices.add(nv)
+    data.vertices.foreach_set("co", np.frombuffer(mesh.positions, dtype=np.float32))
+    data.loops.add(3 * nt)
+    data.loops.foreach_set("vertex_index", np.frombuffer(mesh.triangles, dtype=np.uint32).astype(np.int32))
+    data.polygons.add(nt)
+    data.polygons.foreach_set("loop_start", np.arange(0, 3 * nt, 3, dtype=np.int32))
+    data.polygons.foreach_set("loop_total", np.full(nt, 3, dtype=np.int32))
+    data.update(calc_edges=True)
+    return data
+
+
+def build_mesh(mesh, collection):
+    """One mesh object: the triangles with a FLOAT_COLOR attribute (COLOR_ATTRIBUTE)
+    on the FACE or POINT domain, read by the material's Attribute node: Emission of
+    strength 1 or a Principled BSDF. Cycles draws both sides (no backface culling)."""
+    data = _triangle_mesh(mesh.name, mesh)
+    domain = "FACE" if mesh.color_domain == "face" else "POINT"
+    n = mesh.triangle_count if domain == "FACE" else mesh.vertex_count
+    color = data.attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", domain)
+    color.data.foreach_set("color", _rgba(mesh.color, n).ravel())
+    data.update()
+    data.materials.append(_color_material(f"{mesh.name} colour", mesh.shading, COLOR_ATTRIBUTE))
+    obj = bpy.data.objects.new(mesh.name, data)
+    collection.objects.link(obj)
+    return obj
+
+
+def _glyph_node_group(name, shape_object, material):
+    """Geometry nodes: one instance of the shape on each point, its +z aligned with
+    the point's 'vector' and scaled uniformly by its length. The instances stay
+    instances (nothing is copied per glyph); Instance on Points moves the points'
+    colour attribute onto the instances, where the material's Attribute node of
+    type Instancer reads it."""
+    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    ng.inputs.new("NodeSocketGeometry", "Geometry")
+    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    nodes, links = ng.nodes, ng.links
+    group_in = nodes.new("NodeGroupInput")
+    group_out = nodes.new("NodeGroupOutput")
+    shape = nodes.new("GeometryNodeObjectInfo")
+    shape.transform_space = "ORIGINAL"
+    shape.inputs["Object"].default_value = shape_object
+    set_material = nodes.new("GeometryNodeSetMaterial")  # on the shape, before instancing
+    set_material.inputs["Material"].default_value = material
+    vector = nodes.new("GeometryNodeInputNamedAttribute")
+    vector.data_type = "FLOAT_VECTOR"
+    vector.inputs["Name"].default_value = "vector"
+    vector_out = next(s for s in vector.outputs if s.enabled and s.type == "VECTOR")
+    align = nodes.new("FunctionNodeAlignEulerToVector")
+    align.axis = "Z"
+    length = nodes.new("ShaderNodeVectorMath")
+    length.operation = "LENGTH"
+    instance = nodes.new("GeometryNodeInstanceOnPoints")
+
+    links.new(group_in.outputs["Geometry"], instance.inputs["Points"])
+    links.new(shape.outputs["Geometry"], set_material.inputs["Geometry"])
+    links.new(set_material.outputs["Geometry"], instance.inputs["Instance"])
+    links.new(vector_out, align.inputs["Vector"])
+    links.new(align.outputs["Rotation"], instance.inputs["Rotation"])
+    links.new(vector_out, length.inputs[0])
+    links.new(length.outputs["Value"], instance.inputs["Scale"])  # float -> uniform scale
+    links.new(instance.outputs["Instances"], group_out.inputs["Geometry"])
+    return ng
+
+
+def build_glyphs(glyphs, collection):
+    """ONE object for all glyphs: a mesh of loose points carrying the attributes
+    'vector' (FLOAT_VECTOR) and COLOR_ATTRIBUTE (FLOAT_COLOR), whose geometry-nodes
+    modifier instances the shape object (hidden from render) on every point.
+    Everything is filled with foreach_set: 10,000 glyphs import in milliseconds.
+    Returns the glyph object."""
+    shape_obj = bpy.data.objects.new(f"{glyphs.name} shape", _triangle_mesh(f"{glyphs.name} shape", glyphs.shape))
+    shape_obj.hide_render = True
+    collection.objects.link(shape_obj)
+    try:
+        shape_obj.hide_set(True)  # no stray glyph at the origin in the viewport either
+    except RuntimeError:  # the collection is not in the active view layer
+        pass
+
+    n = glyphs.instance_count
+    data = bpy.data.meshes.new(glyphs.name)
+    data.vertices.add(n)
+    data.vertices.foreach_set("co", np.frombuffer(glyphs.positions, dtype=np.float32))
+    vector = data.attributes.new("vector", "FLOAT_VECTOR", "POINT")
+    vector.data.foreach_set("vector", np.frombuffer(glyphs.vectors, dtype=np.float32))
+    color = data.attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
+    color.data.foreach_set("color", _rgba(glyphs.color, n).ravel())
+    data.update()
+    material = _color_material(f"{glyphs.name} colour", glyphs.shading, COLOR_ATTRIBUTE, "INSTANCER")
+    data.materials.append(material)
+    obj = bpy.data.objects.new(glyphs.name, data)
+    modifier = obj.modifiers.new("flowscene glyphs", "NODES")
+    modifier.node_group = _glyph_node_group(f"{glyphs.name} glyphs", shape_obj, material)
+    collection.objects.link(obj)
+    return obj
+
+
+def build_overlay(overlay, camera_object, scene, distance=None):
+    """A plane parented to the camera that covers overlay.rect of the picture exactly,
+    showing the PNG unlit (emission 1 mixed with transparency by its alpha),
+    seen by camera rays only. `scene` is the parsed flowscene Scene (picture aspect)."""
+    cam = camera_object.data
+    if distance is None:
+        # Close enough that nothing in the scene is in front of it, far enough that
+        # float32 world coordinates place its edges well within a pixel.
+        target = (Vector(scene.camera.position) - Vector(scene.camera.look_at)).length
+        distance = max(0.02 * target, 20.0 * cam.clip_start)
+    # Sensor fit Horizontal: the picture spans 2 d tan(fov/2) across at distance d,
+    # height / width as much upwards.
+    half_w = distance * math.tan(cam.angle_x / 2.0)
+    half_h = half_w * scene.render.height / scene.render.width
+    x0, y0, x1, y1 = overlay.rect
+    left, right = -half_w + 2.0 * half_w * x0, -half_w + 2.0 * half_w * x1
+    top, bottom = half_h - 2.0 * half_h * y0, half_h - 2.0 * half_h * y1
+    data = bpy.data.meshes.new(overlay.name)
+    data.vertices.add(4)
+    data.vertices.foreach_set("co", np.array([left, bottom, -distance, right, bottom, -distance,
+                                              right, top, -distance, left, top, -distance], dtype=np.float32))
+    data.loops.add(4)
+    data.loops.foreach_set("vertex_index", np.arange(4, dtype=np.int32))
+    data.polygons.add(1)
+    data.polygons.foreach_set("loop_start", np.zeros(1, dtype=np.int32))
+    data.polygons.foreach_set("loop_total", np.full(1, 4, dtype=np.int32))
+    uv = data.uv_layers.new(name="UVMap")
+    uv.data.foreach_set("uv", np.array([0, 0, 1, 0, 1, 1, 0, 1], dtype=np.float32))
+    data.update(calc_edges=True)
+
+    image = bpy.data.images.load(overlay.path, check_existing=True)
+    image.colorspace_settings.name = "sRGB"
+    image.alpha_mode = "STRAIGHT"
+    mat = bpy.data.materials.new(f"{overlay.name} overlay")
+    mat.use_nodes = True
+    mat.blend_method = "BLEND"  # Eevee / viewport
+    mat.shadow_method = "NONE"
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.image = image
+    texture.interpolation = "Closest"  # image pixels land 1:1 on picture pixels
+    texture.extension = "EXTEND"
+    emission = nodes.new("ShaderNodeEmission")
+    emission.inputs["Strength"].default_value = 1.0
+    transparent = nodes.new("ShaderNodeBsdfTransparent")
+    mix = nodes.new("ShaderNodeMixShader")
+    links.new(texture.outputs["Color"], emission.inputs["Color"])
+    links.new(texture.outputs["Alpha"], mix.inputs["Fac"])
+    links.new(transparent.outputs["BSDF"], mix.inputs[1])
+    links.new(emission.outputs["Emission"], mix.inputs[2])
+    links.new(mix.outputs["Shader"], out.inputs["Surface"])
+    data.materials.append(mat)
+
+    obj = bpy.data.objects.new(overlay.name, data)
+    obj.parent = camera_object
+    obj.matrix_parent_inverse = Matrix.Identity(4)
+    # Seen by the camera only: no shadows, not in reflections or indirect light.
+    obj.visible_shadow = False
+    obj.visible_diffuse = False
+    obj.visible_glossy = False
+    obj.visible_transmission = False
+    obj.visible_volume_scatter = False
+    collections = camera_object.users_collection
+    (collections[0] if collections else bpy.context.scene.collection).objects.link(obj)
     return obj
 
 
@@ -261,7 +453,13 @@ def build_scene(bl_scene, scene):
             build_curves(curves, collection, sides)
     for volume in scene.volumes:
         build_volume(volume, collection)
+    for mesh in scene.meshes:
+        build_mesh(mesh, collection)
+    for glyphs in scene.glyphs:
+        build_glyphs(glyphs, collection)
     bl_scene.camera = build_camera(scene, scene.camera, collection)
+    for overlay in scene.overlays:
+        build_overlay(overlay, bl_scene.camera, scene)
     if not scene.render.validation:
         build_lights(scene, collection)
     build_world(bl_scene, scene)

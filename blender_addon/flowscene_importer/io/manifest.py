@@ -77,6 +77,51 @@ class Volume:
 
 
 @dataclass
+class Mesh:
+    """A triangle mesh; colour per triangle ("face") or per vertex ("point")."""
+    name: str
+    shading: str  # "emission" (validation) or "diffuse"; both sides drawn
+    color_domain: str  # "face" or "point"
+    positions: array.array  # float32, 3 per vertex
+    triangles: array.array  # uint32, 3 per triangle (vertex indices)
+    color: array.array  # float32, 3 per triangle or vertex (linear RGB)
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.positions) // 3
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.triangles) // 3
+
+
+@dataclass
+class Glyphs:
+    """One shape (a body of revolution about +z, tail z = 0, tip z = 1) instanced
+    at each position, its +z mapped onto the vector, scaled by the vector's length."""
+    name: str
+    shading: str
+    shape: Mesh  # colours unused
+    positions: array.array  # float32, 3 per instance
+    vectors: array.array  # float32, 3 per instance
+    color: array.array  # float32, 3 per instance (linear RGB)
+
+    @property
+    def instance_count(self) -> int:
+        return len(self.positions) // 3
+
+
+@dataclass
+class Overlay:
+    """An image drawn over the picture: rect = (x0, y0, x1, y1) as fractions of the
+    picture's width and height, (0, 0) at the top left."""
+    name: str
+    path: str  # absolute path of the PNG (8-bit RGBA, sRGB, straight alpha)
+    rect: tuple
+    size: tuple  # the PNG's (width, height) in pixels
+
+
+@dataclass
 class RenderSettings:
     width: int
     height: int
@@ -96,6 +141,9 @@ class Scene:
     lights: list = field(default_factory=list)
     curves: list = field(default_factory=list)
     volumes: list = field(default_factory=list)
+    meshes: list = field(default_factory=list)
+    glyphs: list = field(default_factory=list)
+    overlays: list = field(default_factory=list)
 
 
 def _get(obj, key, kind, where):
@@ -177,6 +225,112 @@ def _read_curves(folder: str, entry: dict, where: str) -> Curves:
                   arrays["color"])
 
 
+def _count(obj, key, where) -> int:
+    value = _get(obj, key, int, where)
+    if value < 0:
+        raise SceneReadError(f"{where}: key '{key}' should not be negative")
+    return value
+
+
+def _shading(entry, where) -> str:
+    shading = _get(entry, "shading", str, where)
+    if shading not in ("emission", "diffuse"):
+        raise SceneReadError(f"{where}: unknown shading '{shading}'")
+    return shading
+
+
+def _read_packed(folder: str, entry: dict, where: str, arrays) -> dict:
+    """Reads entry['file'] whose entry['layout'] gives the byte offset of each array
+    in `arrays` ((key, typecode, count), in file order) and the 'total'. The arrays
+    must be packed in that order and the file exactly 'total' bytes long.
+    An offset is a number or, as in curve layouts, {"byte_offset": number}."""
+    path = os.path.join(folder, _get(entry, "file", str, where))
+    layout = _get(entry, "layout", dict, where)
+    lw = f"{where}.layout"
+    byte_order = layout.get("byte_order", "little")
+    if byte_order != "little":
+        raise SceneReadError(f"{lw}: key 'byte_order' is {byte_order!r}, only \"little\" is supported")
+    expected = 0
+    offsets = []
+    for key, typecode, count in arrays:
+        if isinstance(layout.get(key), dict):
+            offset = _get(layout[key], "byte_offset", int, f"{lw}.{key}")
+        else:
+            offset = _get(layout, key, int, lw)
+        if offset != expected:
+            raise SceneReadError(f"{lw}: key '{key}' is at byte {offset}, but packed in order it starts at "
+                                 f"byte {expected}")
+        offsets.append(offset)
+        expected += array.array(typecode).itemsize * count
+    total = _get(layout, "total", int, lw)
+    if total != expected:
+        raise SceneReadError(f"{lw}: key 'total' is {total} bytes, but the arrays take {expected}")
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise SceneReadError(f"{path}: cannot read ({e.strerror})") from None
+    if len(data) != total:
+        raise SceneReadError(f"{path}: file is {len(data)} bytes, {lw} key 'total' says {total}")
+    return {key: _read_array(data, offset, typecode, count, path)
+            for (key, typecode, count), offset in zip(arrays, offsets)}
+
+
+def _read_mesh(folder: str, entry: dict, where: str) -> Mesh:
+    name = _get(entry, "name", str, where)
+    n_vertices = _count(entry, "vertices", where)
+    n_triangles = _count(entry, "triangles", where)
+    domain = _get(entry, "color_domain", str, where)
+    if domain not in ("face", "point"):
+        raise SceneReadError(f"{where}: key 'color_domain' is '{domain}', should be \"face\" or \"point\"")
+    shading = _shading(entry, where)
+    n_colors = n_triangles if domain == "face" else n_vertices
+    a = _read_packed(folder, entry, where, (("positions", "f", 3 * n_vertices),
+                                            ("triangles", "I", 3 * n_triangles),
+                                            ("color", "f", 3 * n_colors)))
+    triangles = a["triangles"]
+    if len(triangles) and max(triangles) >= n_vertices:
+        bad = next(i for i, v in enumerate(triangles) if v >= n_vertices)
+        raise SceneReadError(f"{os.path.join(folder, entry['file'])}: {where} key 'triangles': triangle {bad // 3} "
+                             f"uses vertex {triangles[bad]}, but there are {n_vertices} vertices")
+    return Mesh(name, shading, domain, a["positions"], triangles, a["color"])
+
+
+def _read_glyphs(folder: str, entry: dict, where: str) -> Glyphs:
+    name = _get(entry, "name", str, where)
+    n = _count(entry, "instances", where)
+    shading = _shading(entry, where)
+    shape = _read_mesh(folder, _get(entry, "shape", dict, where), f"{where}.shape")
+    a = _read_packed(folder, entry, where, (("position", "f", 3 * n), ("vector", "f", 3 * n),
+                                            ("color", "f", 3 * n)))
+    return Glyphs(name, shading, shape, a["position"], a["vector"], a["color"])
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _read_overlay(folder: str, entry: dict, where: str) -> Overlay:
+    name = _get(entry, "name", str, where)
+    path = os.path.join(folder, _get(entry, "file", str, where))
+    x0, y0, x1, y1 = _numbers(entry, "rect", where, 4)
+    if not (0.0 <= x0 < x1 <= 1.0 and 0.0 <= y0 < y1 <= 1.0):
+        raise SceneReadError(f"{where}: key 'rect' is {[x0, y0, x1, y1]}, needs 0 <= x0 < x1 <= 1 and "
+                             f"0 <= y0 < y1 <= 1")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError as e:
+        raise SceneReadError(f"{path}: cannot read ({e.strerror})") from None
+    if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
+        raise SceneReadError(f"{path}: not a PNG image ({where} key 'file')")
+    size = (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
+    return Overlay(name, path, (x0, y0, x1, y1), size)
+
+
+def _optional_list(root, key, where) -> list:
+    return _get(root, key, list, where) if key in root else []
+
+
 def load_scene(manifest_path: str) -> Scene:
     """Reads manifest.json and every file it names; raises SceneReadError."""
     try:
@@ -229,5 +383,11 @@ def load_scene(manifest_path: str) -> Scene:
         if "color_grid" in entry:
             volume.color_grid = _get(entry, "color_grid", str, w)
         scene.volumes.append(volume)
+    for i, entry in enumerate(_optional_list(root, "meshes", where)):
+        scene.meshes.append(_read_mesh(folder, entry, f"meshes[{i}]"))
+    for i, entry in enumerate(_optional_list(root, "glyphs", where)):
+        scene.glyphs.append(_read_glyphs(folder, entry, f"glyphs[{i}]"))
+    for i, entry in enumerate(_optional_list(root, "overlays", where)):
+        scene.overlays.append(_read_overlay(folder, entry, f"overlays[{i}]"))
     return scene
 
