@@ -72,7 +72,10 @@ int run(int argc, char** argv) {
   int frames = 0;
   auto* render = app.add_subcommand("render", "Export a scene file and render it with each backend");
   render->add_option("SCENE", scene_file, "Scene file (.toml)")->required();
-  render->add_option("--frames", frames, "Animation frames (not available yet)");
+  render->add_option("--frames", frames,
+                     "Animation frames: sections and arrows with animate = true sweep through the domain; "
+                     "images BACKEND_0001.png ... beside frames/NNNN/")
+      ->check(CLI::Range(1, 100000));
   add_render_options(render, render_args, "flowscene-out");
 
   std::string plan_file;
@@ -145,8 +148,9 @@ int run(int argc, char** argv) {
 
   if (*demo) return run_render(parse_scene(demo_scene_text(), "<demo scene>"), make_request(demo_args));
   if (*render) {
-    if (frames != 0) throw UsageError("--frames: animation is not available yet");
-    return run_render(load_scene_file(scene_file), make_request(render_args));
+    RenderRequest request = make_request(render_args);
+    request.frames = frames;
+    return run_render(load_scene_file(scene_file), request);
   }
   if (*plan) {
     const SceneSpec spec =

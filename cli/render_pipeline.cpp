@@ -44,17 +44,18 @@ void parse_size(const std::string& text, int& width, int& height) {
   height = int(h);
 }
 
-int run_render(SceneSpec spec, const RenderRequest& request) {
-  using nlohmann::ordered_json;
-  if (request.width > 0) spec.render.width = request.width, spec.render.height = request.height;
-  if (request.validation) spec.render.validation = true;
+namespace {
+using nlohmann::ordered_json;
 
+// Exports one scene (one frame) into `out` and renders it with each backend;
+// returns its report and sets exit_code to 1 when a renderer failed.
+ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, const std::filesystem::path& out,
+                          int& exit_code) {
   ProgressCallback progress = terminal_progress();
   BuiltScene built = build_scene(spec, progress);
   finish_progress_line();
 
   auto t_export = std::chrono::steady_clock::now();
-  const std::filesystem::path out = request.out_dir;
   Manifest manifest = export_scene(spec, built, out);
   double export_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_export).count();
 
@@ -98,9 +99,14 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
                                  {"value_range", {v.value_min, v.value_max}},
                                  {"file_bytes", ec ? 0 : (long long)bytes}});
   }
+  report["meshes"] = ordered_json::array();
+  for (const auto& m : built.meshes)
+    report["meshes"].push_back({{"name", m.name}, {"triangles", m.mesh.triangles.size()}, {"vertices", m.mesh.positions.size()}});
+  report["glyphs"] = ordered_json::array();
+  for (const auto& g : built.glyphs)
+    report["glyphs"].push_back({{"name", g.name}, {"instances", g.instances.size()}, {"shape_triangles", g.shape.triangles.size()}});
   report["renderers"] = ordered_json::object();
 
-  int exit_code = 0;
   const std::filesystem::path manifest_file = out / "manifest.json";
   if (!request.export_only) {
     std::optional<Image> reference;
@@ -145,6 +151,39 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
         exit_code = 1;
       }
       report["renderers"][backend] = r;
+    }
+  }
+  return report;
+}
+}  // namespace
+
+int run_render(SceneSpec spec, const RenderRequest& request) {
+  if (request.width > 0) spec.render.width = request.width, spec.render.height = request.height;
+  if (request.validation) spec.render.validation = true;
+  int exit_code = 0;
+  const std::filesystem::path out = request.out_dir;
+  ordered_json report;
+  if (request.frames <= 0) {
+    report = render_scene(spec, request, out, exit_code);
+  } else {
+    // Each frame is a scene of its own (animated planes move), exported into
+    // frames/NNNN; its images are also copied out as BACKEND_NNNN.png.
+    report = {{"scene", spec.name}, {"frames", ordered_json::array()}};
+    spec.frames = request.frames;
+    for (int f = 1; f <= request.frames; ++f) {
+      char number[16];
+      std::snprintf(number, sizeof number, "%04d", f);
+      std::cerr << "frame " << f << " of " << request.frames << "\n";
+      spec.frame = f;
+      const std::filesystem::path dir = out / "frames" / number;
+      ordered_json r = render_scene(spec, request, dir, exit_code);
+      for (const auto& backend : request.export_only ? std::vector<std::string>{} : request.backends)
+        if (std::filesystem::exists(dir / (backend + ".png")))
+          std::filesystem::copy_file(dir / (backend + ".png"), out / (backend + "_" + number + ".png"),
+                                     std::filesystem::copy_options::overwrite_existing);
+      r["frame"] = f;
+      r["folder"] = "frames/" + std::string(number);
+      report["frames"].push_back(r);
     }
   }
   write_file_atomic(out / "report.json", report.dump(2) + "\n");

@@ -17,6 +17,7 @@ struct RenderRequest {
   int width = 0, height = 0;  // 0: the scene's size
   bool validation = false;    // force validation mode (emission-only materials)
   bool export_only = false;
+  int frames = 0;             // > 0: an animation of this many frames (planes with animate = true move)
 };
 
 // Returns the process exit code (0, or 1 if a backend failed; the others still run).

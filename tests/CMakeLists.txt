@@ -45,6 +45,8 @@ add_test(NAME cli.field_io
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/field_io_cli.sh ${FLOWSCENE_BIN} ${TEST_WORK}/field_io)
 add_test(NAME cli.accuracy
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/accuracy.sh ${FLOWSCENE_BIN} ${TEST_WORK}/accuracy ${Python3_EXECUTABLE})
+add_test(NAME cli.frames
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/frames.sh ${FLOWSCENE_BIN} ${TEST_WORK}/frames ${Python3_EXECUTABLE})
 add_test(NAME cli.histogram
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/histogram.sh ${FLOWSCENE_BIN} ${TEST_WORK}/histogram ${Python3_EXECUTABLE})
 add_test(NAME cli.export_only_used
@@ -53,7 +55,7 @@ add_test(NAME cli.export_only_used
 add_test(NAME cli.plan_matches_export
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plan_matches_export.sh ${FLOWSCENE_BIN} ${TEST_WORK}/plan
           ${PROJECT_SOURCE_DIR}/examples)
-set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.export_only_used
+set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.frames cli.export_only_used
                      cli.plan_matches_export PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.

@@ -25,18 +25,23 @@ from ..io import detail
 COLOR_ATTRIBUTE = "flowscene_color"
 
 
+def _geometry_group(name):
+    """A geometry-nodes tree with one geometry in and out: the tree, its nodes and
+    links, and the group input and output nodes."""
+    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    ng.inputs.new("NodeSocketGeometry", "Geometry")
+    ng.outputs.new("NodeSocketGeometry", "Geometry")
+    nodes = ng.nodes
+    return ng, nodes, ng.links, nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+
+
 def _tube_node_group(name, material, sides):
     """Geometry nodes: mesh edges -> curves -> radius from attribute -> tube mesh.
 
     The material is set inside the tree: converting a mesh to curves drops the
     mesh's material slots.
     """
-    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
-    ng.inputs.new("NodeSocketGeometry", "Geometry")
-    ng.outputs.new("NodeSocketGeometry", "Geometry")
-    nodes, links = ng.nodes, ng.links
-    group_in = nodes.new("NodeGroupInput")
-    group_out = nodes.new("NodeGroupOutput")
+    ng, nodes, links, group_in, group_out = _geometry_group(name)
     to_curve = nodes.new("GeometryNodeMeshToCurve")
     radius = nodes.new("GeometryNodeInputNamedAttribute")
     radius.data_type = "FLOAT"
@@ -172,12 +177,7 @@ def _glyph_node_group(name, shape_object, material):
     instances (nothing is copied per glyph); Instance on Points moves the points'
     colour attribute onto the instances, where the material's Attribute node of
     type Instancer reads it."""
-    ng = bpy.data.node_groups.new(name, "GeometryNodeTree")
-    ng.inputs.new("NodeSocketGeometry", "Geometry")
-    ng.outputs.new("NodeSocketGeometry", "Geometry")
-    nodes, links = ng.nodes, ng.links
-    group_in = nodes.new("NodeGroupInput")
-    group_out = nodes.new("NodeGroupOutput")
+    ng, nodes, links, group_in, group_out = _geometry_group(name)
     shape = nodes.new("GeometryNodeObjectInfo")
     shape.transform_space = "ORIGINAL"
     shape.inputs["Object"].default_value = shape_object
