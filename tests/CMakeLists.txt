@@ -107,8 +107,25 @@ foreach(example ${FLOWSCENE_EXAMPLES})
   if(threshold_line)
     string(REGEX REPLACE "^# validation_min_psnr = ([0-9.]+)$" "\\1" min_psnr "${threshold_line}")
   endif()
-  add_test(NAME render.example_${name}
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}
-            ${Python3_EXECUTABLE} ${min_psnr} ${example})
+  # "# requires_data = PATH" (relative to the example): third-party data kept
+  # beside the checkout; without it the test reports itself skipped.
+  file(STRINGS ${example} data_line REGEX "^# requires_data = .+$")
+  set(data_present TRUE)
+  if(data_line)
+    string(REGEX REPLACE "^# requires_data = (.+)$" "\\1" data_path "${data_line}")
+    get_filename_component(example_dir ${example} DIRECTORY)
+    if(NOT EXISTS ${example_dir}/${data_path})
+      set(data_present FALSE)
+    endif()
+  endif()
+  if(data_present)
+    add_test(NAME render.example_${name}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}
+              ${Python3_EXECUTABLE} ${min_psnr} ${example})
+  else()
+    add_test(NAME render.example_${name}
+      COMMAND ${CMAKE_COMMAND} -E echo "skipped: ${data_path} is not beside the checkout")
+    set_tests_properties(render.example_${name} PROPERTIES SKIP_REGULAR_EXPRESSION "skipped:")
+  endif()
   set_tests_properties(render.example_${name} PROPERTIES LABELS render TIMEOUT 900)
 endforeach()

@@ -30,6 +30,13 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 struct CurveGeometry {
   CurvesData data;
   std::vector<std::uint32_t> segment_start;  // first vertex of each Embree segment
+  // A lone point becomes a zero-length segment (a sphere) between two copies of
+  // it appended after the data's vertices: Embree vertex points() + 2m and + 2m + 1
+  // are copies of data vertex lone_points[m].
+  std::vector<std::uint32_t> lone_points;
+  std::size_t points() const { return data.radius.size(); }
+  // The data vertex behind an Embree vertex.
+  std::uint32_t source(std::uint32_t v) const { return v < points() ? v : lone_points[(v - points()) / 2]; }
   Shading shading = Shading::emission;
 };
 
@@ -132,14 +139,15 @@ class EmbreeScene {
   // Adds round linear curves; returns the geometry id.
   unsigned add_curves(const CurveGeometry& c) {
     RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_ROUND_LINEAR_CURVE);
-    const std::size_t n = c.data.radius.size();
+    const std::size_t n = c.points() + 2 * c.lone_points.size();
     auto* v = static_cast<float*>(
         rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), n));
     for (std::size_t i = 0; i < n; ++i) {
-      v[4 * i] = c.data.positions[3 * i];
-      v[4 * i + 1] = c.data.positions[3 * i + 1];
-      v[4 * i + 2] = c.data.positions[3 * i + 2];
-      v[4 * i + 3] = c.data.radius[i];
+      const std::uint32_t k = c.source(std::uint32_t(i));
+      v[4 * i] = c.data.positions[3 * k];
+      v[4 * i + 1] = c.data.positions[3 * k + 1];
+      v[4 * i + 2] = c.data.positions[3 * k + 2];
+      v[4 * i + 3] = c.data.radius[k];
     }
     auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT,
                                                                sizeof(unsigned), c.segment_start.size()));
@@ -290,7 +298,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     g.shading = cd.shading;
     for (std::size_t c = 0; c + 1 < g.data.offsets.size(); ++c) {
       std::uint32_t b = g.data.offsets[c], e = g.data.offsets[c + 1];
-      if (e - b == 1) g.segment_start.push_back(b);  // a lone point: a degenerate segment is a sphere
+      if (e - b == 1) {  // a lone point: a zero-length segment between two copies of it, a sphere
+        g.segment_start.push_back(std::uint32_t(g.points() + 2 * g.lone_points.size()));
+        g.lone_points.push_back(b);
+      }
       for (std::uint32_t k = b; k + 1 < e; ++k) g.segment_start.push_back(k);
     }
     curves.push_back(std::move(g));
@@ -370,8 +381,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       Shading shading;
       if (hit.curve) {
         const CurveGeometry& g = *hit.curve;
-        std::uint32_t v0 = g.segment_start[rh.hit.primID];
-        std::uint32_t v1 = (v0 + 1 < g.data.radius.size()) ? v0 + 1 : v0;
+        const std::uint32_t v0 = g.source(g.segment_start[rh.hit.primID]);
+        const std::uint32_t v1 = g.source(g.segment_start[rh.hit.primID] + 1);
         const double u = std::clamp(double(rh.hit.u), 0.0, 1.0);
         for (int k = 0; k < 3; ++k) albedo[k] = (1 - u) * g.data.color[3 * v0 + k] + u * g.data.color[3 * v1 + k];
         shading = g.shading;

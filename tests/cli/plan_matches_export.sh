@@ -45,6 +45,12 @@ check() {  # check NAME SCENE_ARG EXPORT_COMMAND...
 }
 for scene in "$examples"/*.toml "$work/shared_and_unused.toml"; do
   name=$(basename "$scene" .toml)
+  # Examples on third-party data kept beside the checkout run only where it is.
+  data=$(sed -n 's/^# requires_data = //p' "$scene")
+  if [ -n "$data" ] && [ ! -e "$(dirname "$scene")/$data" ]; then
+    echo "skip $name: $data is not there"
+    continue
+  fi
   check "$name" "$scene" "$flowscene" export "$scene" --out "$work/$name"
 done
 check demo demo "$flowscene" demo --backends reference --size 32x24 --out "$work/demo"
