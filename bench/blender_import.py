@@ -24,6 +24,11 @@ build.build_scene(bpy.context.scene, scene)
 t_data = time.perf_counter()
 bpy.context.view_layer.update()  # evaluates the tube modifiers: what a render or the viewport would do
 t2 = time.perf_counter()
+glyphs = sum(g.instance_count for g in scene.glyphs)
+if glyphs:
+    print(f"flowscene import: {glyphs} glyphs in {len(scene.glyphs)} object(s): parse {t1 - t0:.2f} s, "
+          f"build {t_data - t1:.2f} s, instancing {t2 - t_data:.2f} s, total {t2 - t0:.2f} s")
+    sys.exit(0)
 curves = sum(c.curve_count for c in scene.curves)
 points = sum(c.point_count for c in scene.curves)
 print(f"flowscene import: {curves} curves, {points} points: parse {t1 - t0:.2f} s, build {t_data - t1:.2f} s, "

@@ -25,11 +25,22 @@
 //       color_map from u to the absorption coefficient per unit length (grey);
 //       EmissionMap: color_map from u to rgb radiance per unit length (the
 //       manifest's transfer table, entry for entry, so POV-Ray interpolates it as
-//       the other renderers do); Samples: media samples per ray.//   FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
+//       the other renderers do); Samples: media samples per ray.
+//   FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
 //       A volume whose colour varies per voxel (vector volumes): File holds u as
 //       above, FileR/G/B hold A(t) times the voxel's red, green and blue; the
 //       emission is Emission (rgb per unit length) times those, one medium per
 //       channel; AbsorptionMap as above.
+//   FS_Overlay(File, Across, Upward, Depth, BottomLeft)
+//       An image over the picture (colour bars): File is a PNG (sRGB, straight
+//       alpha); the unit square of the image maps to the parallelogram BottomLeft +
+//       s Across + t Upward on a plane just in front of the camera, Depth gives it a
+//       sliver of thickness. Drawn unlit, nearest texel, casting no shadow.
+//
+// Meshes (sections) need no macro: the exporter writes each as a mesh2 with a
+// texture_list (one texture per colour, FS_TubeFinish), and each glyph shape once
+// as a mesh2 placed per instance by `matrix` (rows: the images of the shape's x, y
+// and z axes, then its origin).
 
 #include "transforms.inc"
 

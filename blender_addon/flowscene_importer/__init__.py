@@ -14,7 +14,7 @@ bl_info = {
     "version": (0, 1, 0),
     "blender": (3, 4, 0),
     "location": "File > Import > flowscene scene (.json)",
-    "description": "Import vector-field scenes exported by flowscene (streamline tubes, VDB volumes, camera)",
+    "description": "Import vector-field scenes exported by flowscene (streamline tubes, VDB volumes, sections, instanced arrows, colour bars, camera)",
     "category": "Import-Export",
 }
 

@@ -422,7 +422,9 @@ def build_lights(scene, collection):
     objs = []
     for i, light in enumerate(scene.lights):
         data = bpy.data.lights.new(f"sun {i}", "SUN")
-        data.energy = light.intensity  # irradiance, W/m^2
+        # The shared diffuse model (docs/manifest.md): radiance = albedo * 0.85 *
+        # intensity * cos; Cycles' diffuse divides irradiance by pi.
+        data.energy = light.intensity * 0.85 * math.pi
         data.color = light.color
         data.angle = math.radians(2.0)
         obj = bpy.data.objects.new(f"sun {i}", data)
@@ -435,11 +437,23 @@ def build_lights(scene, collection):
 
 
 def build_world(bl_scene, scene):
+    """The background colour for camera rays; for every other ray a uniform grey
+    of 0.12, the shared model's ambient term (radiance = 0.12 * albedo)."""
     world = bpy.data.worlds.new(f"{scene.name} background")
     world.use_nodes = True
-    background = world.node_tree.nodes["Background"]
+    nodes, links = world.node_tree.nodes, world.node_tree.links
+    background = nodes["Background"]
     background.inputs["Color"].default_value = (*scene.render.background, 1.0)
     background.inputs["Strength"].default_value = 1.0
+    if not scene.render.validation:
+        ambient = nodes.new("ShaderNodeBackground")
+        ambient.inputs["Color"].default_value = (0.12, 0.12, 0.12, 1.0)
+        path = nodes.new("ShaderNodeLightPath")
+        mix = nodes.new("ShaderNodeMixShader")
+        links.new(path.outputs["Is Camera Ray"], mix.inputs["Fac"])
+        links.new(ambient.outputs["Background"], mix.inputs[1])
+        links.new(background.outputs["Background"], mix.inputs[2])
+        links.new(mix.outputs["Shader"], nodes["World Output"].inputs["Surface"])
     bl_scene.world = world
 
 
