@@ -291,6 +291,26 @@ void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) 
   }
 }
 
+// Curves of a single point (seeds where the flow stands still) have no tube to
+// draw: they are left out of the export.
+void drop_lone_points(BuiltTubes& t) {
+  CurveSet c;
+  std::vector<float> radius;
+  std::vector<Rgb> color;
+  for (std::size_t curve = 0; curve < t.curves.curves(); ++curve) {
+    if (t.curves.end(curve) - t.curves.begin(curve) < 2) continue;
+    for (std::size_t i = t.curves.begin(curve); i < t.curves.end(curve); ++i) {
+      c.positions.push_back(t.curves.positions[i]), c.arc_length.push_back(t.curves.arc_length[i]);
+      c.speed.push_back(t.curves.speed[i]), c.time.push_back(t.curves.time[i]);
+      radius.push_back(t.radius[i]), color.push_back(t.color[i]);
+    }
+    c.offsets.push_back(std::uint32_t(c.positions.size()));
+    c.seeds.push_back(t.curves.seeds[curve]), c.termination.push_back(t.curves.termination[curve]);
+    c.termination_start.push_back(t.curves.termination_start[curve]);
+  }
+  t.curves = std::move(c), t.radius = std::move(radius), t.color = std::move(color);
+}
+
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
   if (s.type == "rake") return seed_rake(s.a, s.b, s.count);
   return seed_random_box(s.box, s.count, s.rng_seed);
@@ -329,6 +349,7 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
       built.color[i] = tube.color_by == "constant"
                            ? tube.color
                            : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
+    drop_lone_points(built);
     if (spec.simplify_pixels > 0) simplify_tubes(built, spec);
     out.tubes.push_back(std::move(built));
   }

@@ -42,6 +42,22 @@ TOML
 cat >"$work/../badfield.toml" <<'TOML'
 field = "builtin:tornadoo"
 TOML
+cat >"$work/../badplane.toml" <<'TOML'
+[[looks]]
+type = "section"
+axis = "z"
+normal = [1, 1, 0]
+TOML
+cat >"$work/../badarrows.toml" <<'TOML'
+[[looks]]
+type = "arrows"
+counts = [1, 8]
+TOML
+cat >"$work/../badlevels.toml" <<'TOML'
+[[looks]]
+type = "section"
+levels = [0.1, 0.3, 0.2]
+TOML
 
 expect_fail 2 "unknown built-in field 'builtin:nope'" "$flowscene" sample builtin:nope 0 0 0
 expect_fail 2 "option 'res' is not key=value" "$flowscene" sample 'builtin:tornado?res' 0 0 0
@@ -57,6 +73,12 @@ expect_fail 1 "missing.toml: cannot open scene file" "$flowscene" render missing
 expect_fail 1 "typo.toml:line 3, key 'camera.fvo': unknown key \(did you mean 'fov'\?\)" \
   "$flowscene" render ../typo.toml --out out
 expect_fail 2 "unknown built-in field 'builtin:tornadoo'" "$flowscene" render ../badfield.toml --out out
+expect_fail 1 "badplane.toml:line 3, key 'looks\[0\].axis': give either axis and position or origin and normal" \
+  "$flowscene" render ../badplane.toml --out out
+expect_fail 1 "badarrows.toml:line 3, key 'looks\[0\].counts': needs 2 to 1000 arrows per direction" \
+  "$flowscene" render ../badarrows.toml --out out
+expect_fail 1 "badlevels.toml:line 3, key 'looks\[0\].levels': values must increase" "$flowscene" render ../badlevels.toml --out out
+expect_fail 2 "--frames" "$flowscene" render ../badlevels.toml --frames 0 --out out
 expect_fail 2 "unknown built-in" "$flowscene" trace builtin:nope --out curves.csv
 expect_fail 2 "--step must be positive" "$flowscene" trace builtin:tornado --step -1 --out curves.csv
 expect_fail 2 "unknown integrator 'rk5'" "$flowscene" trace builtin:tornado --integrator rk5 --out curves.csv
