@@ -18,6 +18,8 @@ packages=(
   libopenvdb-tools openimageio-tools
   # the external production renderers
   blender povray povray-includes
+  # the font colour bars are labelled in (OpenImageIO's render_text finds it by name)
+  fonts-dejavu-core
   # Python for the add-on's pure parsing tests (numpy is what Blender uses too)
   python3 python3-numpy
 )

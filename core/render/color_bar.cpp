@@ -1,5 +1,7 @@
 #include "render/color_bar.h"
 
+#include "util/errors.h"
+
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
@@ -53,6 +55,12 @@ Image make_color_bar(const ColorBarSpec& spec, int width, int height) {
     for (int x = bar_x0; x < bar_x1; ++x) buf.setpixel(x, y, px);
   }
   const float ink[4] = {float(spec.text_color[0]), float(spec.text_color[1]), float(spec.text_color[2]), 1.0f};
+  auto text = [&](int x, int y, const std::string& s) {
+    if (s.empty()) return;
+    if (!OIIO::ImageBufAlgo::render_text(buf, x, y, s, font, "DejaVuSans", ink))
+      throw RunError("colour bar: cannot draw text with the font DejaVu Sans (Debian package fonts-dejavu-core): " +
+                     buf.geterror());
+  };
   // Ticks: at the band edges when banded (every one if few, else the round values).
   std::vector<double> ticks = spec.band_colors.empty() || spec.levels.size() > 6 ? nice_ticks(spec.lo, spec.hi)
                                                                                  : spec.levels;
@@ -64,9 +72,9 @@ Image make_color_bar(const ColorBarSpec& spec, int width, int height) {
     if (t < spec.lo - 1e-9 * std::abs(span) || t > spec.hi + 1e-9 * std::abs(span)) continue;
     const int y = std::clamp(int(std::lround(row_of(t))), top, bottom - 1);
     for (int x = bar_x1; x < std::min(width, bar_x1 + 3); ++x) buf.setpixel(x, y, ink);
-    OIIO::ImageBufAlgo::render_text(buf, bar_x1 + 3 + std::max(2, font / 3), y + font / 3, label(t), font, "DejaVuSans", ink);
+    text(bar_x1 + 3 + std::max(2, font / 3), y + font / 3, label(t));
   }
-  OIIO::ImageBufAlgo::render_text(buf, bar_x0, font + 1, spec.title, font, "DejaVuSans", ink);
+  text(bar_x0, font + 1, spec.title);
   Image out(width, height);
   buf.get_pixels(OIIO::ROI(0, width, 0, height, 0, 1, 0, 4), OIIO::TypeDesc::FLOAT, out.rgba.data());
   // Text is blended over transparent black, which leaves premultiplied colour
