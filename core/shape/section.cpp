@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -128,6 +129,24 @@ TriangleMesh banded_section_mesh(const SectionGrid& grid, const std::vector<doub
   TriangleMesh mesh;
   mesh.face_colors = true;
   std::vector<BandPolygon> polygons;
+  // Band corners on shared edges are computed bit for bit alike (level_crossing),
+  // so equal positions are one vertex: about a third of the vertices otherwise.
+  struct Key {
+    std::uint64_t x, y, z;
+    bool operator==(const Key&) const = default;
+  };
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const {
+      return std::size_t((k.x * 0x9E3779B97F4A7C15ull) ^ (k.y * 0xC2B2AE3D27D4EB4Full) ^ (k.z * 0x165667B19E3779F9ull));
+    }
+  };
+  std::unordered_map<Key, std::uint32_t, KeyHash> vertex_of;
+  auto vertex = [&](const Point3& q) {
+    const Key k{std::bit_cast<std::uint64_t>(q.x), std::bit_cast<std::uint64_t>(q.y), std::bit_cast<std::uint64_t>(q.z)};
+    auto [it, fresh] = vertex_of.emplace(k, std::uint32_t(mesh.positions.size()));
+    if (fresh) mesh.positions.push_back(q);
+    return it->second;
+  };
   for_each_triangle(grid, [&](const std::array<std::size_t, 3>& t) {
     std::array<double, 3> f;
     std::array<Point3, 3> p;
@@ -138,7 +157,14 @@ TriangleMesh banded_section_mesh(const SectionGrid& grid, const std::vector<doub
     }
     polygons.clear();
     split_into_bands(p, f, levels, polygons);
-    for (const BandPolygon& poly : polygons) mesh.add_polygon(poly.corners.data(), poly.count, colors[std::size_t(poly.band)]);
+    for (const BandPolygon& poly : polygons) {
+      std::array<std::uint32_t, 5> v;
+      for (int k = 0; k < poly.count; ++k) v[std::size_t(k)] = vertex(poly.corners[std::size_t(k)]);
+      for (int k = 1; k + 1 < poly.count; ++k) {  // a fan: the polygon is convex
+        mesh.triangles.push_back({v[0], v[std::size_t(k)], v[std::size_t(k + 1)]});
+        mesh.colors.push_back(colors[std::size_t(poly.band)]);
+      }
+    }
   });
   return mesh;
 }
