@@ -242,7 +242,7 @@ BuiltOverlay color_bar_overlay(const std::string& name, ColorBarSpec bar, const 
 
 void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) {
   const SurfaceLookNames names = surface_look_names(spec);
-  int bars = 0;
+  int bars = int(out.overlays.size());
   for (std::size_t i = 0; i < spec.sections.size(); ++i) {
     const SectionLookSpec& look = spec.sections[i];
     const std::string& name = names.sections[i];
@@ -386,6 +386,15 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     v.grid->setSaveFloatAsHalf(look.half_float);
     v.name = names[out.volumes.size()];  // the plan's names (scene/plan.h)
     v.grid->setName(v.name);
+    if (look.color_bar) {
+      ColorBarSpec bar;
+      bar.title = look.title, bar.lo = v.value_min, bar.hi = v.value_max;
+      bar.color_of = [&look, lo = v.value_min, hi = v.value_max](double x) {
+        const double t = (x - lo) / (hi - lo);
+        return look.colors.empty() ? colormap_linear(look.colormap, t) : color_at(look.colors, t);
+      };
+      out.overlays.push_back(color_bar_overlay("colorbar_" + v.name, bar, spec.render, int(out.overlays.size())));
+    }
     out.volumes.push_back(std::move(v));
   }
   for (const auto& look : spec.vector_volumes) {

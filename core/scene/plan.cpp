@@ -113,6 +113,9 @@ Plan plan_scene(const SceneSpec& spec) {
                           d.str(),
                           {"scalar_volume " + look.quantity},
                           {"volumes/" + name + ".vdb", "povray/" + povray_identifier(name) + ".df3"}});
+    if (look.color_bar)
+      plan.steps.push_back({"overlay colorbar_" + name, "colour bar with ticks and the title '" + look.title + "'",
+                            {"scalar_volume " + look.quantity}, {"overlays/colorbar_" + name + ".png"}});
   }
   for (const auto& look : spec.vector_volumes) {
     const std::string& name = names[n++];

@@ -281,7 +281,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
                                          const std::vector<StreamlineSetSpec>& sets) {
   r.check_keys(t, path, {"type", "quantity", "streamlines", "radius", "voxel_size", "colormap", "colors", "range",
                          "opacity", "emission", "absorption", "step_voxels", "half_float", "attenuation", "lic_length",
-                         "lic_kernel", "lic_noise", "lic_mask"});
+                         "lic_kernel", "lic_noise", "lic_mask", "color_bar", "title"});
   ScalarVolumeLookSpec v;
   v.quantity = r.string(t, "quantity", v.quantity, path);
   const bool from_lines = v.quantity == "line_density" || v.quantity == "tube_occupancy";
@@ -336,6 +336,8 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
   v.lic_kernel = r.string(t, "lic_kernel", v.lic_kernel, path, {"box", "hann"});
   v.lic_noise = r.string(t, "lic_noise", v.lic_noise, path, {"white", "sparse", "multi_frequency"});
   v.lic_mask = r.number(t, "lic_mask", v.lic_mask, path, -1, 1);
+  v.color_bar = r.boolean(t, "color_bar", v.color_bar, path);
+  v.title = r.string(t, "title", v.quantity, path);
   return v;
 }
 

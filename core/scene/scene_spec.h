@@ -85,6 +85,9 @@ struct ScalarVolumeLookSpec {
   std::string lic_kernel = "hann";  // box | hann
   std::string lic_noise = "white";  // white | sparse | multi_frequency
   double lic_mask = -1;             // keep voxels with |v| / max|v| >= lic_mask (< 0: all)
+  // A colour bar of C(t) over the range with round ticks, titled (default: the quantity).
+  bool color_bar = false;
+  std::string title;
 };
 
 // A vector field as colour (seed 002): the chosen vector's magnitude through the

@@ -26,7 +26,6 @@ double opacity_at(const std::vector<std::array<double, 2>>& points, double t) {
   return points.back()[1];
 }
 
-namespace {
 Rgb color_at(const ColorPoints& points, double t) {
   if (t <= points.front()[0]) return {points.front()[1], points.front()[2], points.front()[3]};
   for (std::size_t i = 1; i < points.size(); ++i)
@@ -39,7 +38,6 @@ Rgb color_at(const ColorPoints& points, double t) {
     }
   return {points.back()[1], points.back()[2], points.back()[3]};
 }
-}  // namespace
 
 TransferTable make_transfer_table(const std::string& colormap, const std::vector<std::array<double, 2>>& opacity,
                                   const ColorPoints& colors) {

@@ -23,6 +23,8 @@ double opacity_at(const std::vector<std::array<double, 2>>& points, double t);
 
 // Colour points (t, r, g, b), linear RGB: a colormap of the user's own.
 using ColorPoints = std::vector<std::array<double, 4>>;
+// Colour through the points at t, constant beyond the first and last.
+Rgb color_at(const ColorPoints& points, double t);
 
 // The table: entries at every opacity and colour point and at evenly spaced t
 // between them (32 in all at most), holding A = O(t) and E = O(t) * C(t). C is
