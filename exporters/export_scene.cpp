@@ -18,42 +18,24 @@ static_assert(std::endian::native == std::endian::little, "curves files are litt
 
 namespace {
 
+// Packs points, vectors or colours (anything indexed [0..2]) as float32 x3 at `at`.
+template <typename Triple>
+void put_triples(std::string& bytes, std::size_t at, const std::vector<Triple>& items) {
+  std::vector<float> buf(3 * items.size());
+  for (std::size_t i = 0; i < items.size(); ++i)
+    for (int k = 0; k < 3; ++k) buf[3 * i + std::size_t(k)] = float(items[i][k]);
+  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
+}
+
 std::string curves_bytes(const BuiltTubes& t) {
   const CurveSet& c = t.curves;
   CurvesLayout l = curves_layout(c.curves(), c.points());
   std::string bytes(l.total, '\0');
   std::memcpy(&bytes[l.offsets], c.offsets.data(), 4 * c.offsets.size());
-  std::vector<float> buf(3 * c.points());
-  for (std::size_t i = 0; i < c.points(); ++i) {
-    buf[3 * i] = float(c.positions[i].x);
-    buf[3 * i + 1] = float(c.positions[i].y);
-    buf[3 * i + 2] = float(c.positions[i].z);
-  }
-  std::memcpy(&bytes[l.positions], buf.data(), 4 * buf.size());
-  std::memcpy(&bytes[l.radius], t.radius.data(), 4 * t.radius.size());
-  for (std::size_t i = 0; i < c.points(); ++i)
-    for (int k = 0; k < 3; ++k) buf[3 * i + k] = float(t.color[i][k]);
-  std::memcpy(&bytes[l.color], buf.data(), 4 * buf.size());
+  put_triples(bytes, l.positions, c.positions);
+  if (!t.radius.empty()) std::memcpy(&bytes[l.radius], t.radius.data(), 4 * t.radius.size());
+  put_triples(bytes, l.color, t.color);
   return bytes;
-}
-
-void put_points(std::string& bytes, std::size_t at, const std::vector<Point3>& p) {
-  std::vector<float> buf(3 * p.size());
-  for (std::size_t i = 0; i < p.size(); ++i)
-    buf[3 * i] = float(p[i].x), buf[3 * i + 1] = float(p[i].y), buf[3 * i + 2] = float(p[i].z);
-  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
-}
-void put_vectors(std::string& bytes, std::size_t at, const std::vector<Vec3>& v) {
-  std::vector<float> buf(3 * v.size());
-  for (std::size_t i = 0; i < v.size(); ++i)
-    buf[3 * i] = float(v[i].x), buf[3 * i + 1] = float(v[i].y), buf[3 * i + 2] = float(v[i].z);
-  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
-}
-void put_colors(std::string& bytes, std::size_t at, const std::vector<Rgb>& c) {
-  std::vector<float> buf(3 * c.size());
-  for (std::size_t i = 0; i < c.size(); ++i)
-    for (int k = 0; k < 3; ++k) buf[3 * i + std::size_t(k)] = float(c[i][std::size_t(k)]);
-  if (!buf.empty()) std::memcpy(&bytes[at], buf.data(), 4 * buf.size());
 }
 
 // Writes a mesh file (docs/manifest.md, "Meshes") and returns its description.
@@ -68,9 +50,9 @@ MeshDesc write_mesh(const std::filesystem::path& out_dir, const std::string& nam
   d.shading = shading;
   const MeshLayout l = mesh_layout(d);
   std::string bytes(l.total, '\0');
-  put_points(bytes, l.positions, mesh.positions);
+  put_triples(bytes, l.positions, mesh.positions);
   if (!mesh.triangles.empty()) std::memcpy(&bytes[l.triangles], mesh.triangles.data(), 12 * mesh.triangles.size());
-  put_colors(bytes, l.color, mesh.colors);
+  put_triples(bytes, l.color, mesh.colors);
   write_file_atomic(out_dir / d.file, bytes);
   return d;
 }
@@ -138,9 +120,9 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     d.shape = write_mesh(out_dir, g.name + "_shape", "glyphs/" + g.name + "_shape.bin", g.shape, shading);
     const GlyphsLayout l = glyphs_layout(d.instances);
     std::string bytes(l.total, '\0');
-    put_points(bytes, l.position, g.instances.position);
-    put_vectors(bytes, l.vector, g.instances.vector);
-    put_colors(bytes, l.color, g.instances.color);
+    put_triples(bytes, l.position, g.instances.position);
+    put_triples(bytes, l.vector, g.instances.vector);
+    put_triples(bytes, l.color, g.instances.color);
     write_file_atomic(out_dir / d.file, bytes);
     m.glyphs.push_back(d);
   }

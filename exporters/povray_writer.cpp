@@ -1,6 +1,7 @@
 #include "exporters/povray_writer.h"
 
 #include "exporters/povray_template.h"  // generated: the text of povray_templates/flowscene.inc
+#include "render/camera.h"
 #include "render/raycaster.h"  // pixel_grid_side
 #include "scene/plan.h"      // povray_identifier
 #include "util/write_file.h"
@@ -68,6 +69,8 @@ std::string pov_number(double x) {
   std::snprintf(buf, sizeof buf, "%.9g", x);
   return buf;
 }
+// A vector as three entries of a POV-Ray `matrix`, in POV-Ray's axis order.
+std::string pov_matrix_row(Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); }
 
 // A mesh2's vertex_vectors: either in world (converted to POV-Ray's frame) or, for glyph
 // shapes, in the shape's own frame (a matrix places it).
@@ -135,10 +138,9 @@ std::string glyphs_include(const std::string& id, const GlyphsDesc& desc, const 
     frame_around(axis, e1, e2);
     e1 = e1 * scale, e2 = e2 * scale;
     const Vec3 e3 = axis * scale;
-    auto row = [](Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); };
     s << "object { FS_" << id << "_Shape texture { pigment { " << pov_rgb(g.color[3 * i], g.color[3 * i + 1], g.color[3 * i + 2])
-      << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") } matrix <" << row(e1) << ", " << row(e2) << ", "
-      << row(e3) << ", " << row(Vec3{g.position[3 * i], g.position[3 * i + 1], g.position[3 * i + 2]}) << "> }\n";
+      << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") } matrix <" << pov_matrix_row(e1) << ", " << pov_matrix_row(e2)
+      << ", " << pov_matrix_row(e3) << ", " << pov_matrix_row(Vec3{g.position[3 * i], g.position[3 * i + 1], g.position[3 * i + 2]}) << "> }\n";
   }
   return s.str();
 }
@@ -305,19 +307,16 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     pov << "#include \"" << inc << "\"\n";
   }
   if (!m.overlays.empty()) {
-    // Overlays lie on a plane just in front of the camera, covering their rect of
-    // the picture (the camera is FS_Camera's: horizontal field of view, square pixels).
-    const Vec3 f = normalize(c.look_at - c.position);
-    const Vec3 r = normalize(cross(f, c.up)), u = cross(r, f);
-    const double d = 1e-3 * distance(c.look_at, c.position);
-    const double hw = d * std::tan(0.5 * c.fov_deg * M_PI / 180), hh = hw * m.render.height / m.render.width;
+    // Overlays lie on a plane just in front of the camera (the shared pinhole,
+    // which FS_Camera reproduces), covering their rect of the picture.
+    const PinholeCamera camera(c, m.render.width, m.render.height);
+    const double depth = 1e-3 * distance(c.look_at, c.position), W = m.render.width, H = m.render.height;
     for (const auto& o : m.overlays) {
-      auto at = [&](double fx, double fy) { return c.position + f * d + r * ((2 * fx - 1) * hw) - u * ((2 * fy - 1) * hh); };
-      const Point3 bottom_left = at(o.rect[0], o.rect[3]);
-      const Vec3 across = at(o.rect[2], o.rect[3]) - bottom_left, upward = at(o.rect[0], o.rect[1]) - bottom_left;
-      auto row = [](Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); };
-      pov << "FS_Overlay(\"../" << o.file << "\", <" << row(across) << ">, <" << row(upward) << ">, <" << row(f * (1e-3 * d))
-          << ">, " << pov_vec(bottom_left) << ")\n";
+      const Point3 bottom_left = camera.image_plane_point(o.rect[0] * W, o.rect[3] * H, depth);
+      const Vec3 across = camera.image_plane_point(o.rect[2] * W, o.rect[3] * H, depth) - bottom_left;
+      const Vec3 upward = camera.image_plane_point(o.rect[0] * W, o.rect[1] * H, depth) - bottom_left;
+      pov << "FS_Overlay(\"../" << o.file << "\", " << pov_vec(across) << ", " << pov_vec(upward) << ", "
+          << pov_vec(camera.forward() * (1e-3 * depth)) << ", " << pov_vec(bottom_left) << ")\n";
     }
   }
 

@@ -31,6 +31,15 @@ class PinholeCamera {
     return normalize(forward_ + right_ * sx + up_ * sy);
   }
 
+  // The world point at distance `depth` along the view axis that image position
+  // (px, py) shows: where a plane just in front of the camera must put a texel.
+  Point3 image_plane_point(double px, double py, double depth) const {
+    double sx = (2.0 * px / width_ - 1.0) * tan_half_;
+    double sy = (1.0 - 2.0 * py / height_) * tan_half_ * double(height_) / double(width_);
+    return origin_ + (forward_ + right_ * sx + up_ * sy) * depth;
+  }
+  Vec3 forward() const { return forward_; }
+
   // Image position of world point p (pixels from the top-left); false behind the camera.
   bool project(Point3 p, double& px, double& py) const {
     Vec3 d = p - origin_;

@@ -172,26 +172,31 @@ BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& 
   return out;
 }
 
-// Drops the points the image cannot show (shape/simplify.h), with their radius
-// and colour; the tubes interpolate between the points that remain.
-void simplify_tubes(BuiltTubes& t, const SceneSpec& spec) {
-  const auto kept = simplify_for_image(t.curves, spec.camera, spec.render.width, spec.simplify_pixels, t.simplified);
+// Keeps the listed points (increasing indices) with their radius and colour, and
+// the curves left with two or more of them: a single point (a seed where the flow
+// stands still) has no tube to draw.
+void keep_points(BuiltTubes& t, const std::vector<std::uint32_t>& kept) {
   CurveSet c;
-  c.seeds = t.curves.seeds, c.termination = t.curves.termination, c.termination_start = t.curves.termination_start;
   std::vector<float> radius;
   std::vector<Rgb> color;
   std::size_t k = 0;
   for (std::size_t curve = 0; curve < t.curves.curves(); ++curve) {
-    for (; k < kept.size() && kept[k] < t.curves.end(curve); ++k) {
-      const std::uint32_t i = kept[k];
+    const std::size_t first = k;
+    while (k < kept.size() && kept[k] < t.curves.end(curve)) ++k;
+    if (k - first < 2) continue;
+    for (std::size_t n = first; n < k; ++n) {
+      const std::uint32_t i = kept[n];
       c.positions.push_back(t.curves.positions[i]), c.arc_length.push_back(t.curves.arc_length[i]);
       c.speed.push_back(t.curves.speed[i]), c.time.push_back(t.curves.time[i]);
       radius.push_back(t.radius[i]), color.push_back(t.color[i]);
     }
     c.offsets.push_back(std::uint32_t(c.positions.size()));
+    c.seeds.push_back(t.curves.seeds[curve]), c.termination.push_back(t.curves.termination[curve]);
+    c.termination_start.push_back(t.curves.termination_start[curve]);
   }
   t.curves = std::move(c), t.radius = std::move(radius), t.color = std::move(color);
 }
+
 
 // Where a plane look sits: its axis position (default the domain's centre) or
 // origin, moved through the domain along its normal when animated.
@@ -203,9 +208,7 @@ SectionPlane resolve_plane(const PlaneSpec& p, const Bounds3& domain, int frame,
     // The box's extent along the normal, from its corners.
     double lo = 1e300, hi = -1e300;
     for (int c = 0; c < 8; ++c) {
-      const Point3 q{c & 1 ? domain.max.x : domain.min.x, c & 2 ? domain.max.y : domain.min.y,
-                     c & 4 ? domain.max.z : domain.min.z};
-      const double d = dot(q - Point3{0, 0, 0}, plane.normal);
+      const double d = dot(domain.corner(c) - Point3{0, 0, 0}, plane.normal);
       lo = std::min(lo, d), hi = std::max(hi, d);
     }
     const double target = lo + (hi - lo) * (frame - 0.5) / frames;
@@ -279,36 +282,13 @@ void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) 
   for (std::size_t i = 0; i < spec.arrows.size(); ++i) {
     const ArrowsLookSpec& look = spec.arrows[i];
     const SectionPlane plane = resolve_plane(look.plane, field.bounds(), spec.frame, spec.frames);
-    // The colours need the largest magnitude first: sample once without colour.
-    double vmax = 0;
-    section_arrows(field, plane, {look.nu, look.nv, look.scale, look.max_length}, [](double) { return Rgb{}; }, &vmax);
-    auto color_of = [&](double m) {
+    auto color_of = [&](double m, double vmax) {
       return look.color_by == "constant" ? look.color : colormap_linear(look.colormap, vmax > 0 ? m / vmax : 0.0);
     };
     BuiltGlyphs g{names.arrows[i], arrow_shape(look.sides),
                   section_arrows(field, plane, {look.nu, look.nv, look.scale, look.max_length}, color_of)};
     out.glyphs.push_back(std::move(g));
   }
-}
-
-// Curves of a single point (seeds where the flow stands still) have no tube to
-// draw: they are left out of the export.
-void drop_lone_points(BuiltTubes& t) {
-  CurveSet c;
-  std::vector<float> radius;
-  std::vector<Rgb> color;
-  for (std::size_t curve = 0; curve < t.curves.curves(); ++curve) {
-    if (t.curves.end(curve) - t.curves.begin(curve) < 2) continue;
-    for (std::size_t i = t.curves.begin(curve); i < t.curves.end(curve); ++i) {
-      c.positions.push_back(t.curves.positions[i]), c.arc_length.push_back(t.curves.arc_length[i]);
-      c.speed.push_back(t.curves.speed[i]), c.time.push_back(t.curves.time[i]);
-      radius.push_back(t.radius[i]), color.push_back(t.color[i]);
-    }
-    c.offsets.push_back(std::uint32_t(c.positions.size()));
-    c.seeds.push_back(t.curves.seeds[curve]), c.termination.push_back(t.curves.termination[curve]);
-    c.termination_start.push_back(t.curves.termination_start[curve]);
-  }
-  t.curves = std::move(c), t.radius = std::move(radius), t.color = std::move(color);
 }
 
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
@@ -349,8 +329,15 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
       built.color[i] = tube.color_by == "constant"
                            ? tube.color
                            : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
-    drop_lone_points(built);
-    if (spec.simplify_pixels > 0) simplify_tubes(built, spec);
+    // Only the points the image needs (shape/simplify.h), or all of them.
+    std::vector<std::uint32_t> kept;
+    if (spec.simplify_pixels > 0) {
+      kept = simplify_for_image(built.curves, spec.camera, spec.render.width, spec.simplify_pixels, built.simplified);
+    } else {
+      kept.resize(c.points());
+      for (std::size_t k = 0; k < kept.size(); ++k) kept[k] = std::uint32_t(k);
+    }
+    keep_points(built, kept);
     out.tubes.push_back(std::move(built));
   }
   for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest

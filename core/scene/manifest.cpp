@@ -432,24 +432,13 @@ GlyphsData read_glyphs_file(const std::filesystem::path& file, std::size_t insta
 }
 
 CurvesData read_curves_file(const std::filesystem::path& file, std::size_t curves, std::size_t points) {
-  CurvesLayout l = curves_layout(curves, points);
-  std::error_code ec;
-  auto size = std::filesystem::file_size(file, ec);
-  if (ec) throw InputError(file.string(), "", "cannot read curves file");
-  if (size != l.total)
-    throw InputError(file.string(), "byte " + std::to_string(size),
-                     "size does not match the manifest (" + std::to_string(l.total) + " bytes expected)");
-  std::ifstream in(file, std::ios::binary);
+  const CurvesLayout l = curves_layout(curves, points);
+  const std::string bytes = read_sized_file(file, l.total, "curves");
   CurvesData d;
-  d.offsets.resize(curves + 1);
-  d.positions.resize(3 * points);
-  d.radius.resize(points);
-  d.color.resize(3 * points);
-  in.read(reinterpret_cast<char*>(d.offsets.data()), std::streamsize(4 * d.offsets.size()));
-  in.read(reinterpret_cast<char*>(d.positions.data()), std::streamsize(4 * d.positions.size()));
-  in.read(reinterpret_cast<char*>(d.radius.data()), std::streamsize(4 * d.radius.size()));
-  in.read(reinterpret_cast<char*>(d.color.data()), std::streamsize(4 * d.color.size()));
-  if (!in) throw InputError(file.string(), "", "short read");
+  d.offsets = slice<std::uint32_t>(bytes, l.offsets, curves + 1);
+  d.positions = slice<float>(bytes, l.positions, 3 * points);
+  d.radius = slice<float>(bytes, l.radius, points);
+  d.color = slice<float>(bytes, l.color, 3 * points);
   if (d.offsets.front() != 0 || d.offsets.back() != points)
     throw InputError(file.string(), "byte 0", "curve offsets do not span the points");
   for (std::size_t c = 0; c < curves; ++c)

@@ -36,20 +36,16 @@ std::vector<Point3> plane_box_polygon(const SectionPlane& plane, const Bounds3& 
   const Vec3 n = normalize(plane.normal);
   auto side = [&](Point3 q) { return dot(q - plane.origin, n); };
   std::vector<Point3> hits;
-  const Point3 lo = box.min, hi = box.max;
-  auto corner = [&](int c) { return Point3{c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z}; };
-  for (int c = 0; c < 8; ++c)
+  for (int c = 0; c < 8; ++c) {
+    if (side(box.corner(c)) == 0) hits.push_back(box.corner(c));  // a corner on the plane
     for (int bit = 1; bit < 8; bit <<= 1) {
-      if (c & bit) continue;  // each edge once: from the corner with the bit clear
-      const Point3 a = corner(c), b = corner(c | bit);
+      if (c & bit) continue;  // each edge once, from its corner with the bit clear
+      const Point3 a = box.corner(c), b = box.corner(c | bit);
       const double sa = side(a), sb = side(b);
-      if (sa == 0) hits.push_back(a);
       if ((sa < 0 && sb > 0) || (sa > 0 && sb < 0)) hits.push_back(a + (b - a) * (sa / (sa - sb)));
     }
-  // The far corners of edges (corner(c | bit) with sb == 0) are some other edge's
-  // near corner, except corner 7, which is never a near corner.
-  if (side(corner(7)) == 0) hits.push_back(corner(7));
-  // Remove duplicates (a corner on the plane is met by up to three edges).
+  }
+  // Crossings computed on different edges can coincide within rounding.
   std::vector<Point3> unique;
   for (const Point3& h : hits)
     if (std::none_of(unique.begin(), unique.end(), [&](const Point3& q) { return distance(q, h) <= 1e-12 * length(box.extent()); }))
@@ -66,6 +62,25 @@ std::vector<Point3> plane_box_polygon(const SectionPlane& plane, const Bounds3& 
   return unique;
 }
 
+namespace {
+// The plane's in-plane axes and the rectangle [ulo, uhi] x [vlo, vhi] (offsets
+// from plane.origin along them) that covers its polygon in the domain.
+struct PlaneRectangle {
+  Vec3 u, v;
+  double ulo = 1e300, uhi = -1e300, vlo = 1e300, vhi = -1e300;
+};
+PlaneRectangle covering_rectangle(const SectionPlane& plane, const std::vector<Point3>& polygon) {
+  PlaneRectangle r;
+  plane_axes(plane, r.u, r.v);
+  for (const Point3& q : polygon) {
+    const Vec3 d = q - plane.origin;
+    r.ulo = std::min(r.ulo, dot(d, r.u)), r.uhi = std::max(r.uhi, dot(d, r.u));
+    r.vlo = std::min(r.vlo, dot(d, r.v)), r.vhi = std::max(r.vhi, dot(d, r.v));
+  }
+  return r;
+}
+}  // namespace
+
 void SectionGrid::range(double& lo, double& hi) const {
   lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (double x : values)
@@ -77,14 +92,7 @@ SectionGrid sample_section(const Field& field, Quantity quantity, const SectionP
   SectionGrid g;
   g.outline = plane_box_polygon(plane, field.bounds());
   if (g.outline.empty()) return g;
-  Vec3 u, v;
-  plane_axes(plane, u, v);
-  double ulo = 1e300, uhi = -1e300, vlo = 1e300, vhi = -1e300;
-  for (const Point3& q : g.outline) {
-    const Vec3 r = q - plane.origin;
-    ulo = std::min(ulo, dot(r, u)), uhi = std::max(uhi, dot(r, u));
-    vlo = std::min(vlo, dot(r, v)), vhi = std::max(vhi, dot(r, v));
-  }
+  const auto [u, v, ulo, uhi, vlo, vhi] = covering_rectangle(plane, g.outline);
   const double lu = uhi - ulo, lv = vhi - vlo, longer = std::max(lu, lv);
   resolution = std::max(resolution, 1);
   g.nu = std::max(2, int(std::lround(resolution * lu / longer)) + 1);
@@ -253,42 +261,31 @@ CurveSet contour_lines(const SectionGrid& grid, const std::vector<double>& level
 }
 
 GlyphInstances section_arrows(const Field& field, const SectionPlane& plane, const ArrowPlotSpec& spec,
-                              const std::function<Rgb(double)>& color_of_magnitude, double* max_magnitude) {
+                              const std::function<Rgb(double, double)>& color_of) {
   GlyphInstances out;
   const std::vector<Point3> polygon = plane_box_polygon(plane, field.bounds());
   if (polygon.empty()) return out;
-  Vec3 u, v;
-  plane_axes(plane, u, v);
-  double ulo = 1e300, uhi = -1e300, vlo = 1e300, vhi = -1e300;
-  for (const Point3& q : polygon) {
-    const Vec3 r = q - plane.origin;
-    ulo = std::min(ulo, dot(r, u)), uhi = std::max(uhi, dot(r, u));
-    vlo = std::min(vlo, dot(r, v)), vhi = std::max(vhi, dot(r, v));
-  }
+  const auto [u, v, ulo, uhi, vlo, vhi] = covering_rectangle(plane, polygon);
   const int nu = std::max(spec.nu, 2), nv = std::max(spec.nv, 2);
   const double hu = (uhi - ulo) / nu, hv = (vhi - vlo) / nv;
-  std::vector<Point3> tails;
-  std::vector<Vec3> vectors;
   double vmax = 0;
   for (int j = 0; j < nv; ++j)
     for (int i = 0; i < nu; ++i) {
       const Point3 tail = plane.origin + u * (ulo + (i + 0.5) * hu) + v * (vlo + (j + 0.5) * hv);
       const Sample s = field.sample(tail);
       if (s.status != SampleStatus::ok || !(length(s.v) > 0)) continue;
-      tails.push_back(tail);
-      vectors.push_back(s.v);
+      out.position.push_back(tail);
+      out.vector.push_back(s.v);
       vmax = std::max(vmax, length(s.v));
     }
-  if (max_magnitude) *max_magnitude = vmax;
+  // The vectors are the field's so far; now their lengths and colours.
   const double scale = spec.scale > 0 ? spec.scale : (vmax > 0 ? 0.9 * std::min(hu, hv) / vmax : 0);
-  for (std::size_t a = 0; a < tails.size(); ++a) {
-    const double m = length(vectors[a]);
+  for (Vec3& w : out.vector) {
+    const double m = length(w);
     double len = scale * m;
     if (spec.max_length > 0) len = std::min(len, spec.max_length);
-    if (!(len > 0)) continue;
-    out.position.push_back(tails[a]);
-    out.vector.push_back(vectors[a] * (len / m));
-    out.color.push_back(color_of_magnitude(m));
+    out.color.push_back(color_of(m, vmax));
+    w = w * (len / m);
   }
   return out;
 }
@@ -397,12 +394,9 @@ void add_polyline(CurveSet& out, const std::vector<Point3>& points) {
 
 CurveSet box_edges(const Bounds3& box) {
   CurveSet out;
-  auto corner = [&](int c) {
-    return Point3{c & 1 ? box.max.x : box.min.x, c & 2 ? box.max.y : box.min.y, c & 4 ? box.max.z : box.min.z};
-  };
   for (int c = 0; c < 8; ++c)
     for (int bit = 1; bit < 8; bit <<= 1)
-      if (!(c & bit)) add_polyline(out, {corner(c), corner(c | bit)});
+      if (!(c & bit)) add_polyline(out, {box.corner(c), box.corner(c | bit)});
   return out;
 }
 

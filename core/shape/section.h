@@ -69,14 +69,15 @@ CurveSet contour_lines(const SectionGrid& grid, const std::vector<double>& level
 // Arrow plot on the plane (seed 001, sec. 3.4 c): tails at the centres of an
 // nu x nv grid of cells over the polygon's rectangle (at least 2 per direction),
 // vectors interpolated from the field, glyph length = min(scale |v|, max_length).
-// Tails outside the domain or where |v| = 0 or v is invalid get no arrow.
+// Tails outside the domain or where |v| = 0 or v is invalid get no arrow; each
+// arrow's colour is color_of(|v|, the largest |v| of the plot).
 struct ArrowPlotSpec {
   int nu = 12, nv = 12;
   double scale = 0;       // world length per unit |v|; 0: the longest arrow fills 0.9 of a cell
   double max_length = 0;  // world units; 0: no cap
 };
 GlyphInstances section_arrows(const Field& field, const SectionPlane& plane, const ArrowPlotSpec& spec,
-                              const std::function<Rgb(double)>& color_of_magnitude, double* max_magnitude = nullptr);
+                              const std::function<Rgb(double magnitude, double max_magnitude)>& color_of);
 
 // Cones along curves (direction cues): one every `spacing` world units of arc
 // length, the first half a spacing from the start, each `length` long and centred

@@ -72,6 +72,10 @@ struct Bounds3 {
   constexpr Point3 center() const {
     return {(min.x + max.x) * 0.5, (min.y + max.y) * 0.5, (min.z + max.z) * 0.5};
   }
+  // Corner c of 8: bit 0, 1, 2 set takes max instead of min on x, y, z.
+  constexpr Point3 corner(int c) const {
+    return {c & 1 ? max.x : min.x, c & 2 ? max.y : min.y, c & 4 ? max.z : min.z};
+  }
 };
 
 }  // namespace flowscene

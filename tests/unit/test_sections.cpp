@@ -142,7 +142,7 @@ TEST(Sections, OblicPlaneCutsTheCubeInAHexagon) {
 TEST(Arrows, UniformFieldGivesParallelEqualArrows) {
   const AnalyticField field = uniform_flow({1, 2, 0.5});
   const GlyphInstances g = section_arrows(field, axis_plane(field.bounds(), 1, 0.4), {5, 3, 0, 0},
-                                          [](double) { return Rgb{1, 1, 1}; });
+                                          [](double, double) { return Rgb{1, 1, 1}; });
   ASSERT_EQ(g.size(), 15u);
   const Vec3 expected = normalize(Vec3{1, 2, 0.5}) * (0.9 * (1.0 / 5));  // the longest fills 0.9 of the narrower cell side
   for (std::size_t i = 0; i < g.size(); ++i) {
@@ -151,7 +151,7 @@ TEST(Arrows, UniformFieldGivesParallelEqualArrows) {
   }
   // A cap shortens every arrow to it, the direction unchanged.
   const GlyphInstances capped = section_arrows(field, axis_plane(field.bounds(), 1, 0.4), {5, 3, 1.0, 0.05},
-                                               [](double) { return Rgb{1, 1, 1}; });
+                                               [](double, double) { return Rgb{1, 1, 1}; });
   for (const Vec3& v : capped.vector) EXPECT_NEAR(length(v - normalize(Vec3{1, 2, 0.5}) * 0.05), 0.0, 1e-12);
 }
 
