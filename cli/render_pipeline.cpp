@@ -98,6 +98,16 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
                                  {"active_fraction", v.lattice_voxels ? double(v.active_voxels) / v.lattice_voxels : 0.0},
                                  {"value_range", {v.value_min, v.value_max}},
                                  {"file_bytes", ec ? 0 : (long long)bytes}});
+    if (v.resampling) {
+      const ResamplingError& r = *v.resampling;
+      const double range = r.value_range > 0 ? r.value_range : 1.0;
+      report["volumes"].back()["resampling_error"] = {{"test_points", r.points},
+                                                      {"max_abs", r.max_abs},
+                                                      {"rms", r.rms},
+                                                      {"value_range", r.value_range},
+                                                      {"max_relative", r.max_abs / range},
+                                                      {"rms_relative", r.rms / range}};
+    }
   }
   report["meshes"] = ordered_json::array();
   for (const auto& m : built.meshes)

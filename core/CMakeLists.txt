@@ -4,6 +4,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   util/write_file.cpp
   field/uniform_grid.cpp
   field/rectilinear_grid.cpp
+  field/curvilinear_grid.cpp
   field/builtin_fields.cpp
   field/field_spec.cpp
   field/derived_quantities.cpp
@@ -14,6 +15,8 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   io/text_grid_reader.cpp
   io/vtk_legacy_reader.cpp
   io/vtk_xml_reader.cpp
+  io/plot3d.cpp
+  io/plot3d_field.cpp
   io/raw_sidecar_reader.cpp
   io/vdb_field_reader.cpp
   io/vdb_writer.cpp
@@ -34,6 +37,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   volume/lic.cpp
   volume/speed_density.cpp
   volume/quantity_volume.cpp
+  volume/resampling_error.cpp
   volume/streamline_density.cpp
   scene/manifest.cpp
   scene/scene_spec.cpp
@@ -42,6 +46,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   render/image.cpp
   render/compare.cpp
   render/raycaster.cpp
+  render/curvilinear_volume.cpp
   render/color_bar.cpp
 )
 add_library(flowscene::core ALIAS flowscene_core)

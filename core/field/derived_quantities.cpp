@@ -24,7 +24,14 @@ constexpr QuantityName names[] = {
     {Quantity::q_criterion, "q_criterion"},
     {Quantity::lambda2, "lambda2"},
     {Quantity::perturbation_speed, "perturbation_speed"},
+    {Quantity::density, "density"},
+    {Quantity::pressure, "pressure"},
+    {Quantity::mach_number, "mach_number"},
 };
+
+bool is_field_scalar(Quantity q) {
+  return q == Quantity::density || q == Quantity::pressure || q == Quantity::mach_number;
+}
 
 // Eigenvalues of a symmetric 3x3 matrix in ascending order, by the trigonometric
 // solution of the characteristic cubic (Smith 1961).
@@ -70,7 +77,21 @@ Quantity parse_quantity(const std::string& text) {
 }
 
 bool needs_gradient(Quantity q) {
-  return q != Quantity::speed && q != Quantity::perturbation_speed;
+  return q != Quantity::speed && q != Quantity::perturbation_speed && !is_field_scalar(q);
+}
+
+int field_scalar_index(const Field& field, Quantity q) {
+  if (!is_field_scalar(q)) return -1;
+  const auto& names = field.scalar_names();
+  for (std::size_t n = 0; n < names.size(); ++n)
+    if (names[n] == to_string(q)) return int(n);
+  return -1;
+}
+
+void require_quantity(const Field& field, Quantity q) {
+  if (is_field_scalar(q) && field_scalar_index(field, q) < 0)
+    throw UsageError(std::string("quantity '") + to_string(q) + "' needs a field that carries it (a PLOT3D grid with its "
+                     "solution, ?q=FILE); " + field.describe() + " has only vectors");
 }
 
 std::optional<Matrix> velocity_gradient(const Field& field, Point3 p) {
@@ -117,6 +138,7 @@ double lambda2(const Matrix& J) {
 }
 
 Vec3 estimate_free_stream(const Field& field, int n) {
+  if (const auto stated = field.free_stream()) return *stated;
   const Bounds3 b = field.bounds();
   Vec3 sum;
   long long count = 0;
@@ -136,6 +158,7 @@ Vec3 estimate_free_stream(const Field& field, int n) {
 }
 
 std::optional<double> evaluate_quantity(const Field& field, Quantity q, Point3 p, const Vec3& free_stream) {
+  if (is_field_scalar(q)) return field.sample_scalar(field_scalar_index(field, q), p);
   const Sample s = field.sample(p);
   if (s.status != SampleStatus::ok) return std::nullopt;
   switch (q) {

@@ -10,7 +10,9 @@
 #include "util/vec3.h"
 
 #include <cmath>
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace flowscene {
 
@@ -50,6 +52,19 @@ class Field {
 
   // One line for `flowscene info` and reports, e.g. "uniform 96x96x96 over [0,1]^3".
   virtual std::string describe() const = 0;
+
+  // Named scalars the field carries besides its vectors (a PLOT3D solution's
+  // density, pressure, Mach number), interpolated like the vectors; nullopt where
+  // p is outside or the value is not finite.
+  virtual const std::vector<std::string>& scalar_names() const {
+    static const std::vector<std::string> none;
+    return none;
+  }
+  virtual std::optional<double> sample_scalar(int /*index*/, Point3 /*p*/) const { return std::nullopt; }
+
+  // The free-stream velocity when the data states it (a PLOT3D header's Mach number
+  // and angle of attack); nullopt lets estimate_free_stream() measure it.
+  virtual std::optional<Vec3> free_stream() const { return std::nullopt; }
 };
 
 inline Bounds3 Field::cell_at(Point3 p, Vec3 dir) const {

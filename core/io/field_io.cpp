@@ -1,9 +1,11 @@
 // read_field_file() and describe_field_file(): pick the reader, then report.
 #include "io/field_io.h"
 
+#include "field/curvilinear_grid.h"
 #include "field/rectilinear_grid.h"
 #include "field/uniform_grid.h"
 #include "io/field_readers.h"
+#include "io/plot3d.h"
 #include "util/errors.h"
 
 #include <algorithm>
@@ -28,6 +30,9 @@ FieldFileContents read_contents(const std::string& path, const std::map<std::str
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
   if (ext == ".raw") return io::read_raw_sidecar(path, options);  // no header to sniff
+  // PLOT3D has no magic bytes: its extensions, a solution option, or sizes that add up.
+  if (ext == ".xyz" || ext == ".x" || ext == ".g" || ext == ".grd" || ext == ".p3d" || options.count("q"))
+    return io::read_plot3d_field(path, options);
 
   std::string head(64, '\0');
   {
@@ -45,11 +50,13 @@ FieldFileContents read_contents(const std::string& path, const std::map<std::str
   if (text.rfind("<?xml", 0) == 0 || text.rfind("<VTKFile", 0) == 0) return io::read_vtk_xml(path, options);
   if (head.compare(0, 4, " BDV") == 0) return io::read_vdb_field(path, options);  // OpenVDB's magic, little-endian
   if (ext == ".vtk") return io::read_vtk_legacy(path, options);  // it will say what is wrong
-  if (ext == ".vti" || ext == ".vtr") return io::read_vtk_xml(path, options);
+  if (ext == ".vti" || ext == ".vtr" || ext == ".vts") return io::read_vtk_xml(path, options);
   if (ext == ".vdb") return io::read_vdb_field(path, options);
   if (ext == ".txt" || ext == ".dat" || (!text.empty() && std::isdigit(static_cast<unsigned char>(text[0]))))
     return io::read_text_grid(path, options);
-  throw InputError(path, "", "unknown field file format (readable: .txt/.dat text grids, .vtk, .vti, .vtr, .raw, .vdb)");
+  if (io::looks_like_plot3d_grid(path)) return io::read_plot3d_field(path, options);
+  throw InputError(path, "", "unknown field file format (readable: .txt/.dat text grids, .vtk, .vti, .vtr, .vts, .raw, "
+                             ".vdb, PLOT3D grids with ?q=SOLUTION)");
 }
 
 std::string g6(double v) {
@@ -102,6 +109,24 @@ std::string describe_field_file(const std::string& path, const std::map<std::str
     s << "spacing  " << g6(u->spacing().x) << " x " << g6(u->spacing().y) << " x " << g6(u->spacing().z) << "\n";
     s << "storage  float32\n";
     magnitude_range(u->data(), lo, hi, holes);
+  } else if (const auto* cg = dynamic_cast<const CurvilinearGrid*>(c.field.get())) {
+    std::size_t nodes = 0;
+    for (const auto& blk : cg->blocks()) nodes += blk.dims.count();
+    s << "grid     " << cg->describe() << " (" << nodes << " nodes, " << cg->cell_count() << " cells)\n";
+    s << "bounds   [" << g6(b.min.x) << ", " << g6(b.max.x) << "] x [" << g6(b.min.y) << ", " << g6(b.max.y)
+      << "] x [" << g6(b.min.z) << ", " << g6(b.max.z) << "]\n";
+    s << "storage  positions float64, vectors float32\n";
+    for (const auto& blk : cg->blocks()) magnitude_range(blk.vectors, lo, hi, holes);
+    for (std::size_t n = 0; n < cg->scalar_names().size(); ++n) {
+      double slo = std::numeric_limits<double>::infinity(), shi = -slo;
+      for (const auto& blk : cg->blocks())
+        for (float v : blk.scalars[n])
+          if (std::isfinite(v)) slo = std::min(slo, double(v)), shi = std::max(shi, double(v));
+      s << (n == 0 ? "scalars  " : "         ") << cg->scalar_names()[n] << " "
+        << (slo <= shi ? g6(slo) + " .. " + g6(shi) : std::string("no finite values")) << "\n";
+    }
+    if (const auto fs = cg->free_stream())
+      s << "v_inf    (" << g6(fs->x) << ", " << g6(fs->y) << ", " << g6(fs->z) << "), from the solution header\n";
   } else {
     const auto* rf = dynamic_cast<const RectilinearGridT<float>*>(c.field.get());
     const auto* rd = dynamic_cast<const RectilinearGridT<double>*>(c.field.get());

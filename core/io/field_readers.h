@@ -33,6 +33,10 @@ FieldFileContents read_vtk_xml(const std::string& path, const FieldOptions& opti
 // Raw binary with a JSON sidecar (.raw). No options.
 FieldFileContents read_raw_sidecar(const std::string& path, const FieldOptions& options);
 
+// PLOT3D grid + solution (io/plot3d.h) as a CurvilinearGrid. Options: q=FILE
+// (required) and the variant overrides.
+FieldFileContents read_plot3d_field(const std::string& path, const FieldOptions& options);
+
 // OpenVDB (.vdb). Options: grid=NAME.
 FieldFileContents read_vdb_field(const std::string& path, const FieldOptions& options);
 

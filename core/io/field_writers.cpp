@@ -1,10 +1,11 @@
 // write_field_file(): uniform and rectilinear grids to .vti, .vtr, .vtk, .vdb and
-// .raw (+ sidecar). Formats as in the readers beside this file; every writer builds
+// .raw (+ sidecar); one-block curvilinear grids to .vts and .vtk (STRUCTURED_GRID). Formats as in the readers beside this file; every writer builds
 // the whole file in memory (or lets OpenVDB write a temporary) and renames it into
 // place, so a failed write leaves nothing behind.
 #include "io/field_io.h"
 #include "io/vdb_writer.h"
 
+#include "field/curvilinear_grid.h"
 #include "field/rectilinear_grid.h"
 #include "field/uniform_grid.h"
 #include "util/errors.h"
@@ -241,12 +242,49 @@ void write_vdb_field(const Field& field, const std::string& path) {
   write_vdb(path, {grid});
 }
 
+// A one-block curvilinear grid: XML StructuredGrid (appended raw, positions as
+// Float64) or legacy STRUCTURED_GRID (big-endian binary).
+void write_structured_grid(const CurvilinearGrid& grid, const std::string& path, const std::string& ext) {
+  if (grid.blocks().size() != 1)
+    throw UsageError(path + ": " + grid.describe() + " has several blocks; VTK structured grids hold one");
+  const CurvilinearBlock& b = grid.blocks()[0];
+  const std::size_t n = b.dims.count();
+  if (ext == ".vtk") {
+    std::string v = "# vtk DataFile Version 3.0\nflowscene field\nBINARY\nDATASET STRUCTURED_GRID\nDIMENSIONS " +
+                    std::to_string(b.dims.nx) + " " + std::to_string(b.dims.ny) + " " + std::to_string(b.dims.nz) +
+                    "\nPOINTS " + std::to_string(n) + " double\n";
+    append_scalars(v, b.xyz.data(), b.xyz.size(), true);
+    v += "\nPOINT_DATA " + std::to_string(n) + "\nVECTORS velocity float\n";
+    append_scalars(v, b.vectors.data(), b.vectors.size(), true);
+    v += "\n";
+    return write_file_atomic(path, v);
+  }
+  if (ext != ".vts") throw UsageError(path + ": a curvilinear grid can be written as .vts or .vtk");
+  const std::uint64_t vector_bytes = 4 * b.vectors.size(), point_bytes = 8 * b.xyz.size();
+  std::string x = "<?xml version=\"1.0\"?>\n<VTKFile type=\"StructuredGrid\" version=\"1.0\" "
+                  "byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <StructuredGrid WholeExtent=\"" +
+                  extent(b.dims) + "\">\n    <Piece Extent=\"" + extent(b.dims) +
+                  "\">\n      <PointData Vectors=\"velocity\">\n        <DataArray type=\"Float32\" Name=\"velocity\" "
+                  "NumberOfComponents=\"3\" format=\"appended\" offset=\"0\"/>\n      </PointData>\n      <Points>\n"
+                  "        <DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"appended\" "
+                  "offset=\"" + std::to_string(8 + vector_bytes) + "\"/>\n      </Points>\n    </Piece>\n  </StructuredGrid>\n"
+                  "  <AppendedData encoding=\"raw\">\n   _";
+  append_scalars(x, &vector_bytes, 1, false);
+  append_scalars(x, b.vectors.data(), b.vectors.size(), false);
+  append_scalars(x, &point_bytes, 1, false);
+  append_scalars(x, b.xyz.data(), b.xyz.size(), false);
+  x += "\n  </AppendedData>\n</VTKFile>\n";
+  write_file_atomic(path, x);
+}
+
 }  // namespace
 
 void write_field_file(const Field& field, const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (const auto* c = dynamic_cast<const CurvilinearGrid*>(&field)) return write_structured_grid(*c, path, ext);
   if (ext == ".vdb") return write_vdb_field(field, path);
+  if (ext == ".vts") throw UsageError(path + ": StructuredGrid (.vts) holds curvilinear grids; write this field as .vti or .vtr");
   if (ext != ".vti" && ext != ".vtr" && ext != ".vtk" && ext != ".raw")
     throw UsageError(path + ": cannot tell the format from the extension '" + ext +
                      "' (known: .vti, .vtr, .vtk, .vdb, .raw)");

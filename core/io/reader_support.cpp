@@ -1,5 +1,6 @@
 #include "io/reader_support.h"
 
+#include "field/curvilinear_grid.h"
 #include "field/rectilinear_grid.h"
 #include "util/errors.h"
 
@@ -274,6 +275,29 @@ std::unique_ptr<Field> make_grid_field(const GridGeometry& geometry, VectorValue
   }
   if (values.is_double) return make_rectilinear<double>(coords, std::move(values.d));
   return make_rectilinear<float>(coords, std::move(values.f));
+}
+
+std::unique_ptr<Field> make_curvilinear_field(const std::string& path, const std::string& place, GridDims dims,
+                                              std::vector<double>&& xyz, VectorValues&& values) {
+  if (dims.nx < 2 || dims.ny < 2 || dims.nz < 2)
+    throw InputError(path, place,
+                     "a structured grid of " + std::to_string(dims.nx) + " x " + std::to_string(dims.ny) + " x " +
+                         std::to_string(dims.nz) + " nodes has no volume cells (every axis needs 2 or more nodes)");
+  for (std::size_t n = 0; n < xyz.size(); ++n)
+    if (!std::isfinite(xyz[n]))
+      throw InputError(path, place, "node " + std::to_string(n / 3) + " has a non-finite coordinate");
+  CurvilinearBlock block;
+  block.dims = dims;
+  block.xyz = std::move(xyz);
+  if (values.is_double) {
+    block.vectors.resize(values.d.size());
+    for (std::size_t n = 0; n < values.d.size(); ++n) block.vectors[n] = float(values.d[n]);
+  } else {
+    block.vectors = std::move(values.f);
+  }
+  std::vector<CurvilinearBlock> blocks;
+  blocks.push_back(std::move(block));
+  return std::make_unique<CurvilinearGrid>(std::move(blocks));
 }
 
 }  // namespace flowscene::io

@@ -97,4 +97,11 @@ void check_uniform_geometry(const std::string& path, const std::string& place, G
 // uniform grid with float values, RectilinearGridT<float|double> otherwise.
 std::unique_ptr<Field> make_grid_field(const GridGeometry& geometry, VectorValues&& values);
 
+// A one-block CurvilinearGrid (VTK STRUCTURED_GRID, StructuredGrid .vts) from node
+// positions (3 per node, i fastest) and vectors (stored as float). Throws
+// InputError(path, place, ...) unless every axis has at least 2 nodes and every
+// position is finite.
+std::unique_ptr<Field> make_curvilinear_field(const std::string& path, const std::string& place, GridDims dims,
+                                              std::vector<double>&& xyz, VectorValues&& values);
+
 }  // namespace flowscene::io

@@ -13,7 +13,8 @@
 //   VECTORS name float|double / 3n values
 //
 // RECTILINEAR_GRID replaces ORIGIN/SPACING with X_COORDINATES nx type / values
-// (likewise Y, Z). Every attribute is walked over by its count, so SCALARS,
+// (likewise Y, Z); STRUCTURED_GRID with POINTS n type / 3n values, one position per
+// node, i fastest (a curvilinear grid). Every attribute is walked over by its count, so SCALARS,
 // LOOKUP_TABLE, COLOR_SCALARS, NORMALS, TEXTURE_COORDINATES, TENSORS, FIELD arrays,
 // CELL_DATA and 5.x METADATA blocks (ASCII lines up to a blank line) are skipped
 // correctly in either encoding. Keywords are case-insensitive, as VTK reads them.
@@ -108,11 +109,10 @@ class LegacyVtkReader {
     }
     if (upper(tok) != "DATASET") fail(place(), "expected DATASET, found " + describe_token(tok));
     dataset_ = upper(require_token("the dataset type"));
-    if (dataset_ != "STRUCTURED_POINTS" && dataset_ != "RECTILINEAR_GRID") {
-      const bool known = dataset_ == "STRUCTURED_GRID" || dataset_ == "UNSTRUCTURED_GRID" || dataset_ == "POLYDATA" ||
-                         dataset_ == "FIELD";
+    if (dataset_ != "STRUCTURED_POINTS" && dataset_ != "RECTILINEAR_GRID" && dataset_ != "STRUCTURED_GRID") {
+      const bool known = dataset_ == "UNSTRUCTURED_GRID" || dataset_ == "POLYDATA" || dataset_ == "FIELD";
       fail(place(), "DATASET " + dataset_ + (known ? " is not supported yet" : " is not a legacy VTK dataset type") +
-                        " (readable: STRUCTURED_POINTS, RECTILINEAR_GRID)");
+                        " (readable: STRUCTURED_POINTS, RECTILINEAR_GRID, STRUCTURED_GRID)");
     }
     read_geometry();
     read_attributes();
@@ -298,6 +298,16 @@ class LegacyVtkReader {
         LegacyType type = require_type(key);
         geometry_.coords[axis] = read_doubles(std::size_t(n), type, key);
         check_coordinates(path_, where, char('x' + axis), geometry_.coords[axis]);
+      } else if (key == "POINTS" && dataset_ == "STRUCTURED_GRID") {
+        if (!have_dims_) fail(where, "POINTS before DIMENSIONS");
+        const std::int64_t n = require_int("POINTS count", 0, INT64_MAX);
+        if (std::size_t(n) != geometry_.dims.count())
+          fail(where, "POINTS " + std::to_string(n) + " does not match DIMENSIONS (" +
+                          std::to_string(geometry_.dims.count()) + " nodes)");
+        check_memory(path_, where, 3.0 * double(n) * sizeof(double), "the node positions");
+        LegacyType type = require_type("POINTS");
+        points_ = read_doubles(3 * std::size_t(n), type, "POINTS");
+        points_place_ = where;
       } else if (key == "FIELD") {
         skip_field_block();
       } else if (key == "METADATA") {
@@ -456,6 +466,8 @@ class LegacyVtkReader {
       for (int a = 0; a < 3; ++a)
         if (geometry_.coords[a].empty()) fail(place(), std::string(1, char('X' + a)) + "_COORDINATES missing");
       geometry_.uniform = false;
+    } else if (dataset_ == "STRUCTURED_GRID") {
+      if (points_.empty()) fail(place(), "STRUCTURED_GRID without POINTS");
     } else {
       check_uniform_geometry(path_, spacing_place_.empty() ? line_place(5) : spacing_place_, geometry_);
     }
@@ -502,7 +514,9 @@ class LegacyVtkReader {
     arrays_[chosen_row] += " (read)";
 
     FieldFileContents out;
-    out.field = make_grid_field(geometry_, std::move(values));
+    out.field = dataset_ == "STRUCTURED_GRID"
+                    ? make_curvilinear_field(path_, points_place_, geometry_.dims, std::move(points_), std::move(values))
+                    : make_grid_field(geometry_, std::move(values));
     out.format = "legacy VTK " + version_ + (binary_ ? " BINARY" : " ASCII") + ", " + dataset_;
     out.arrays = std::move(arrays_);
     return out;
@@ -514,7 +528,8 @@ class LegacyVtkReader {
   std::size_t pos_ = 0, line_ = 0;          // cursor; line_ counts newlines passed
   std::size_t tok_pos_ = 0, tok_line_ = 0;  // start of the last token
   bool binary_ = false, binary_seen_ = false;
-  std::string version_, dataset_, pending_, spacing_place_;
+  std::string version_, dataset_, pending_, spacing_place_, points_place_;
+  std::vector<double> points_;  // STRUCTURED_GRID node positions
   GridGeometry geometry_;
   bool have_dims_ = false, have_point_data_ = false;
   std::vector<std::string> arrays_;

@@ -1,4 +1,5 @@
-// VTK XML files: ImageData (.vti) and RectilinearGrid (.vtr), as specified in "VTK
+// VTK XML files: ImageData (.vti), RectilinearGrid (.vtr) and StructuredGrid (.vts:
+// node positions in <Points>, a curvilinear grid), as specified in "VTK
 // File Formats" (VTK User's Guide, Kitware, ch. 19, "XML File Formats") and VTK's
 // vtkXMLDataParser conventions for binary data:
 //
@@ -28,6 +29,7 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <limits>
 #include <cctype>
 #include <cmath>
 #include <optional>
@@ -307,9 +309,10 @@ class VtkXmlReader {
   void read_root(const XmlTag& tag) {
     const std::string* type = tag.attribute("type");
     if (!type) fail(line_at(tag.begin), "<VTKFile> has no type attribute");
-    if (*type != "ImageData" && *type != "RectilinearGrid")
+    if (*type != "ImageData" && *type != "RectilinearGrid" && *type != "StructuredGrid")
       fail(line_at(tag.begin), "VTK XML type " + *type +
-                                   " is not supported yet (readable: ImageData .vti, RectilinearGrid .vtr)");
+                                   " is not supported yet (readable: ImageData .vti, RectilinearGrid .vtr, "
+                                   "StructuredGrid .vts)");
     dataset_ = *type;
     if (const std::string* v = tag.attribute("version")) version_ = *v;
     if (const std::string* v = tag.attribute("byte_order")) {
@@ -567,7 +570,7 @@ class VtkXmlReader {
     std::string candidates;
     const ArrayDesc* first3 = nullptr;
     for (const ArrayDesc& a : arrays_) {
-      if (a.piece != 0 || a.parent == "Coordinates") continue;
+      if (a.piece != 0 || a.parent == "Coordinates" || a.parent == "Points") continue;
       const std::string where = a.parent == "PointData" ? "point" : a.parent == "CellData" ? "cell" : "field data";
       rows.push_back(a.name + ": " + where + " " + a.type_name +
                      (a.components > 1 ? ", " + std::to_string(a.components) + " components" : ""));
@@ -584,6 +587,8 @@ class VtkXmlReader {
     std::vector<bool> covered;
     std::vector<double> coords[3];
     std::vector<bool> coord_set[3];
+    std::vector<double> points;  // StructuredGrid node positions
+    std::string points_place;
     std::string read_type;
     for (std::size_t p = 0; p < pieces_.size(); ++p) {
       const Piece& piece = pieces_[p];
@@ -592,7 +597,7 @@ class VtkXmlReader {
       for (const ArrayDesc& a : arrays_) {
         if (a.piece != int(p)) continue;
         if (a.parent == "PointData" && a.name == name && !vec) vec = &a;
-        if (a.parent == "Coordinates") coord_arrays.push_back(&a);
+        if (a.parent == "Coordinates" || a.parent == "Points") coord_arrays.push_back(&a);
       }
       if (!vec) {
         if (!wanted_.empty())
@@ -627,6 +632,24 @@ class VtkXmlReader {
             coord_set[axis][g] = true;
           }
         }
+      }
+
+      if (dataset_ == "StructuredGrid") {
+        if (coord_arrays.size() != 1 || coord_arrays[0]->components != 3)
+          fail(line_at(piece.tag_begin), "<Piece> needs one 3-component DataArray in <Points>");
+        const std::vector<double> local = decode_doubles(*coord_arrays[0], 3 * piece.count());
+        if (points.empty()) points.assign(3 * geometry_.dims.count(), std::numeric_limits<double>::quiet_NaN());
+        const std::int64_t ox = piece.extent[0] - whole_[0], oy = piece.extent[2] - whole_[2],
+                           oz = piece.extent[4] - whole_[4];
+        std::size_t src = 0;
+        for (std::int64_t k = 0; k < piece.n(2); ++k)
+          for (std::int64_t j = 0; j < piece.n(1); ++j, src += std::size_t(piece.n(0))) {
+            const std::size_t node = std::size_t(ox) + std::size_t(geometry_.dims.nx) *
+                                                           (std::size_t(oy + j) + std::size_t(geometry_.dims.ny) * std::size_t(oz + k));
+            std::copy_n(local.begin() + std::ptrdiff_t(3 * src), 3 * std::size_t(piece.n(0)),
+                        points.begin() + std::ptrdiff_t(3 * node));
+          }
+        points_place = line_at(coord_arrays[0]->tag_begin);
       }
 
       if (single) {
@@ -686,7 +709,9 @@ class VtkXmlReader {
       encoding += std::string(", header UInt") + (header_size_ == 8 ? "64" : "32");
     }
     FieldFileContents out;
-    out.field = make_grid_field(geometry_, std::move(whole));
+    out.field = dataset_ == "StructuredGrid"
+                    ? make_curvilinear_field(path_, points_place, geometry_.dims, std::move(points), std::move(whole))
+                    : make_grid_field(geometry_, std::move(whole));
     out.format = "VTK XML " + dataset_ + (version_.empty() ? "" : " " + version_) + " (" + encoding + ", " +
                  (big_endian_ ? "BigEndian" : "LittleEndian") + ", " + std::to_string(pieces_.size()) +
                  (pieces_.size() == 1 ? " piece)" : " pieces)");

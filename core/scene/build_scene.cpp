@@ -11,6 +11,7 @@
 #include "shape/vector_color.h"
 #include "volume/lic.h"
 #include "volume/quantity_volume.h"
+#include "field/curvilinear_grid.h"
 #include "volume/speed_density.h"
 #include "volume/streamline_density.h"
 
@@ -71,6 +72,10 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   } else {
     QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt,
                                               progress);
+    if (const auto* curvilinear = dynamic_cast<const CurvilinearGrid*>(&field))
+      out.resampling = measure_resampling_error(*curvilinear, q.lattice, q.value, q.valid, [&](Point3 p) {
+        return evaluate_quantity(field, q.quantity, p, q.free_stream);
+      });
     lattice = q.lattice, value = std::move(q.value), keep = std::move(q.valid);
   }
   bool any = false;

@@ -12,10 +12,12 @@
 #include "shape/simplify.h"
 #include "trace/curve_set.h"
 #include "util/progress.h"
+#include "volume/resampling_error.h"
 
 #include <openvdb/openvdb.h>
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +45,8 @@ struct BuiltVolume {
   TransferTable transfer;
   double emission = 1, absorption = 1, step_voxels = 0.5;
   long long active_voxels = 0, lattice_voxels = 0;
+  // A field quantity from a curvilinear grid: what resampling onto the lattice cost.
+  std::optional<ResamplingError> resampling;
 };
 
 // A surface look's triangles (a section's bands).

@@ -89,6 +89,7 @@ void SectionGrid::range(double& lo, double& hi) const {
 
 SectionGrid sample_section(const Field& field, Quantity quantity, const SectionPlane& plane, int resolution,
                            const Vec3& free_stream) {
+  require_quantity(field, quantity);
   SectionGrid g;
   g.outline = plane_box_polygon(plane, field.bounds());
   if (g.outline.empty()) return g;

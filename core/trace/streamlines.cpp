@@ -1,5 +1,6 @@
 #include "trace/streamlines.h"
 
+#include "field/curvilinear_grid.h"
 #include "field/uniform_grid.h"
 #include "trace/dopri5.h"
 #include "util/errors.h"
@@ -627,6 +628,10 @@ TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& 
   auto run = [&](double sign) {
     if (const auto* grid = dynamic_cast<const UniformGrid*>(&field))
       return DirectionTracer<UniformGrid>(*grid, params, sign, stats, too_close).run(seed);
+    if (const auto* grid = dynamic_cast<const CurvilinearGrid*>(&field)) {
+      const CurvilinearCursor cursor(*grid);  // this curve's own cell walk
+      return DirectionTracer<CurvilinearCursor>(cursor, params, sign, stats, too_close).run(seed);
+    }
     return DirectionTracer<Field>(field, params, sign, stats, too_close).run(seed);
   };
   if (go_forward) forward = run(+1.0);

@@ -13,6 +13,7 @@ namespace flowscene {
 
 QuantityVolume sample_quantity_volume(const Field& field, Quantity q, double voxel_size, std::optional<Vec3> free_stream,
                                       const ProgressCallback& progress) {
+  require_quantity(field, q);
   QuantityVolume vol;
   vol.quantity = q;
   vol.lattice = VoxelLattice::covering(field.bounds(), voxel_size, std::string(to_string(q)) + " volume");

@@ -271,9 +271,8 @@ TEST_F(FieldIo, RectGrid2LegacyAsciiRectilinear) {
 }
 
 TEST_F(FieldIo, UnsupportedRealDatasetTypesSaySo) {
-  const std::string office = shared_data("vtkdata/office.binary.vtk"), fire = shared_data("mayavi/fire_ug.vtu");
-  if (!fs::exists(office) || !fs::exists(fire)) GTEST_SKIP() << "shared data not present";
-  expect_input_error([&] { read(office); }, {"office.binary.vtk", "line 4", "STRUCTURED_GRID is not supported yet"});
+  const std::string fire = shared_data("mayavi/fire_ug.vtu");
+  if (!fs::exists(fire)) GTEST_SKIP() << "shared data not present";
   expect_input_error([&] { read(fire); }, {"fire_ug.vtu", "UnstructuredGrid is not supported yet"});
 }
 
