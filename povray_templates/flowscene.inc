@@ -103,9 +103,17 @@
   }
 #end
 
+// Media containers whose faces coincide (two volumes over the same domain) make
+// POV-Ray count the shared face twice or not at all; each container is inset by a
+// little more than the one before. The df3 files pad the data with a background
+// voxel on every side, so an inset below one voxel changes no sample.
+#declare FS_VolumeCount = 0;
+
 #macro FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
+  #declare FS_VolumeCount = FS_VolumeCount + 1;
+  #local Inset = 1e-5 * FS_VolumeCount;
   box {
-    <0, 0, 0>, <1, 1, 1>
+    <Inset, Inset, Inset>, <1 - Inset, 1 - Inset, 1 - Inset>
     texture { pigment { rgbt 1 } }
     hollow
     interior {
@@ -151,8 +159,10 @@
 #end
 
 #macro FS_ColorVolume(File, FileR, FileG, FileB, BoxMin, BoxMax, AbsorptionMap, Emission, Samples)
+  #declare FS_VolumeCount = FS_VolumeCount + 1;
+  #local Inset = 1e-5 * FS_VolumeCount;
   box {
-    <0, 0, 0>, <1, 1, 1>
+    <Inset, Inset, Inset>, <1 - Inset, 1 - Inset, 1 - Inset>
     texture { pigment { rgbt 1 } }
     hollow
     interior {

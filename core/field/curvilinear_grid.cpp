@@ -169,11 +169,13 @@ Point3 CurvilinearGrid::position(int block, int i, int j, int k, double r, doubl
 // J d = -F by Cramer's rule and backtracks (halving) until |F| decreases, so a
 // strongly warped cell cannot throw the iterate far away; the iterate is also kept
 // within [-1, 2]^3, enough to tell a walk which neighbour to try.
-bool CurvilinearGrid::cell_coordinates(int block, int i, int j, int k, Point3 p, double& r, double& s, double& t) const {
+bool CurvilinearGrid::cell_coordinates(int block, int i, int j, int k, Point3 p, double& r, double& s, double& t,
+                                       bool from_guess) const {
   const TrilinearMap m(corners(block, i, j, k));
   const Vec3 target = p - Point3{0, 0, 0};
   const double scale = length(m.a1) + length(m.a2) + length(m.a3);
-  r = s = t = 0.5;
+  if (from_guess) r = std::clamp(r, -1.0, 2.0), s = std::clamp(s, -1.0, 2.0), t = std::clamp(t, -1.0, 2.0);
+  else r = s = t = 0.5;
   Vec3 F = m.at(r, s, t) - target;
   double f = length(F);
   const double tol = 1e-13 * (scale + std::fabs(target.x) + std::fabs(target.y) + std::fabs(target.z));
@@ -193,12 +195,13 @@ bool CurvilinearGrid::cell_coordinates(int block, int i, int j, int k, Point3 p,
       const Vec3 Fn = m.at(rn, sn, tn) - target;
       const double fn = length(Fn);
       if (fn < f) {
+        const double moved = std::max({std::fabs(rn - r), std::fabs(sn - s), std::fabs(tn - t)});
         r = rn, s = sn, t = tn, F = Fn, f = fn;
-        improved = true;
+        improved = moved > 1e-12;  // quadratic convergence: the next step would be ~1e-24
         break;
       }
     }
-    if (!improved) break;  // as close as rounding allows
+    if (!improved) break;  // converged, or as close as rounding allows
   }
   return f <= 1e-7 * scale && inside_unit(r, s, t);
 }
@@ -207,9 +210,11 @@ bool CurvilinearGrid::locate(Point3 p, CellLocation& hint) const {
   if (hint.block >= 0) {
     CellLocation c = hint;
     const GridDims d = blocks_[std::size_t(c.block)].dims;
+    // Newton starts from the previous answer: along a curve the next point is close,
+    // so one or two iterations suffice.
+    double r = c.r, s = c.s, t = c.t;
     for (int step = 0; step < walk_steps; ++step) {
-      double r, s, t;
-      const bool inside = cell_coordinates(c.block, c.i, c.j, c.k, p, r, s, t);
+      const bool inside = cell_coordinates(c.block, c.i, c.j, c.k, p, r, s, t, true);
       if (inside) {
         if (cell_class(c.block, c.i, c.j, c.k) != 2) break;  // a hole or fringe: let the search decide
         c.r = r, c.s = s, c.t = t;
@@ -226,6 +231,8 @@ bool CurvilinearGrid::locate(Point3 p, CellLocation& hint) const {
       const int next = *idx[axis] + (u > 1 ? 1 : -1);
       if (next < 0 || next > limit[axis]) break;  // off the block: maybe another block
       *idx[axis] = next;
+      double* coord[3] = {&r, &s, &t};
+      *coord[axis] += u > 1 ? -1.0 : 1.0;  // the same point in the neighbour's coordinates, roughly
     }
   }
   hint.block = -1;

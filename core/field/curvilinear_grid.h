@@ -80,8 +80,10 @@ class CurvilinearGrid final : public Field {
   Point3 position(int block, int i, int j, int k, double r, double s, double t) const;
   // Newton inversion of that map in one cell; true when p lies in the cell (r, s, t
   // within [0, 1] up to 1e-9). On false (r, s, t) is the last iterate, clamped to
-  // [-1, 2]^3, pointing at the neighbour to try.
-  bool cell_coordinates(int block, int i, int j, int k, Point3 p, double& r, double& s, double& t) const;
+  // [-1, 2]^3, pointing at the neighbour to try. from_guess: start from the given
+  // (r, s, t) instead of the cell centre.
+  bool cell_coordinates(int block, int i, int j, int k, Point3 p, double& r, double& s, double& t,
+                        bool from_guess = false) const;
   // 0: a hole (some node has iblank 0), 1: fringe (some node < 0), 2: field cell.
   std::uint8_t cell_class(int block, int i, int j, int k) const;
   // The eight corners, bit 0 of the index stepping i, bit 1 j, bit 2 k.
