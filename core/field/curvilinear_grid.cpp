@@ -404,6 +404,100 @@ Bounds3 CurvilinearGrid::cell_at(Point3 p, Vec3 /*dir*/) const {
   return box;
 }
 
+namespace {
+
+// Where the ray o + t d crosses the bilinear patch
+//   x(u, v) = (1-u)(1-v) q00 + u(1-v) q10 + (1-u)v q01 + uv q11,   u, v in [0, 1].
+// Projected onto two directions perpendicular to d the two coordinates of
+// x(u, v) - o must vanish: two bilinear equations in (u, v); eliminating u leaves a
+// quadratic in v (as in Ramsey, Potter & Hansen 2004, "Ray bilinear patch
+// intersections"). Writes up to 2 ray parameters into t; returns the count.
+int hit_bilinear(Point3 o, Vec3 d, Point3 q00, Point3 q10, Point3 q01, Point3 q11, double t[2]) {
+  const Vec3 n = normalize(d);
+  const Vec3 helper = std::fabs(n.x) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  const Vec3 e1 = normalize(cross(n, helper)), e2 = cross(n, e1);
+  auto proj = [&](Point3 q) { return std::array<double, 2>{dot(q - o, e1), dot(q - o, e2)}; };
+  const auto a = proj(q00), p10 = proj(q10), p01 = proj(q01), p11 = proj(q11);
+  double b[2], c[2], e[2];
+  for (int m = 0; m < 2; ++m) b[m] = p10[m] - a[m], c[m] = p01[m] - a[m], e[m] = p11[m] - p10[m] - p01[m] + a[m];
+  // (a1 + v c1)(b0 + v e0) - (b1 + v e1)(a0 + v c0) = 0
+  const double A = c[1] * e[0] - e[1] * c[0];
+  const double B = a[1] * e[0] + c[1] * b[0] - b[1] * c[0] - e[1] * a[0];
+  const double C = a[1] * b[0] - b[1] * a[0];
+  double roots[2];
+  int nroots = 0;
+  const double size = std::fabs(A) + std::fabs(B) + std::fabs(C);
+  if (!(size > 0)) return 0;
+  if (std::fabs(A) <= 1e-12 * size) {
+    if (std::fabs(B) > 1e-300) roots[nroots++] = -C / B;
+  } else {
+    const double disc = B * B - 4 * A * C;
+    if (disc < -1e-12 * B * B) return 0;
+    const double sq = std::sqrt(std::max(disc, 0.0));
+    const double qv = -0.5 * (B + (B >= 0 ? sq : -sq));  // the stable pair of roots
+    roots[nroots++] = qv / A;
+    if (std::fabs(qv) > 1e-300) roots[nroots++] = C / qv;
+  }
+  constexpr double tol = 1e-9;
+  int count = 0;
+  for (int r = 0; r < nroots; ++r) {
+    const double v = roots[r];
+    if (!(v >= -tol && v <= 1 + tol)) continue;
+    // u from whichever equation is better conditioned.
+    const double d0 = b[0] + v * e[0], d1 = b[1] + v * e[1];
+    const double u = std::fabs(d0) >= std::fabs(d1) ? -(a[0] + v * c[0]) / d0 : -(a[1] + v * c[1]) / d1;
+    if (!(u >= -tol && u <= 1 + tol)) continue;
+    const Vec3 x = (q00 - o) * ((1 - u) * (1 - v)) + (q10 - o) * (u * (1 - v)) + (q01 - o) * ((1 - u) * v) +
+                   (q11 - o) * (u * v);
+    t[count++] = dot(x, d) / dot(d, d);
+  }
+  return count;
+}
+
+}  // namespace
+
+int CurvilinearGrid::face_hits(int block, int i, int j, int k, int face, Point3 o, Vec3 d, double t[2]) const {
+  const auto c = corners(block, i, j, k);
+  // Cyclic corners q0 q1 q2 q3 are the patch's (0,0), (1,0), (1,1), (0,1).
+  const int* q = face_corners[face];
+  return hit_bilinear(o, d, c[std::size_t(q[0])], c[std::size_t(q[1])], c[std::size_t(q[3])], c[std::size_t(q[2])], t);
+}
+
+double CurvilinearGrid::cell_exit(int block, int i, int j, int k, Point3 o, Vec3 d, double t_min, int skip_face,
+                                  int& exit_face) const {
+  double best = std::numeric_limits<double>::infinity();
+  exit_face = -1;
+  for (int f = 0; f < 6; ++f) {
+    if (f == skip_face) continue;
+    double t[2];
+    const int n = face_hits(block, i, j, k, f, o, d, t);
+    for (int m = 0; m < n; ++m)
+      if (t[m] > t_min && t[m] < best) best = t[m], exit_face = f;
+  }
+  return best;
+}
+
+double CurvilinearGrid::distance_to_face(CellLocation& loc, Point3 p, Vec3 u) const {
+  const auto c = corners(loc.block, loc.i, loc.j, loc.k);
+  const double eps = 1e-9 * distance(c[0], c[7]);
+  int face = -1;
+  const double ahead = cell_exit(loc.block, loc.i, loc.j, loc.k, p, u, eps, -1, face);
+  if (ahead < std::numeric_limits<double>::infinity()) return ahead;
+  // p sits on the face it leaves by: the one crossed within +-eps.
+  cell_exit(loc.block, loc.i, loc.j, loc.k, p, u, -eps, -1, face);
+  if (face < 0) return std::numeric_limits<double>::infinity();
+  const GridDims d = blocks_[std::size_t(loc.block)].dims;
+  int idx[3] = {loc.i, loc.j, loc.k};
+  const int limit[3] = {d.nx - 2, d.ny - 2, d.nz - 2}, axis = face / 2;
+  idx[axis] += face % 2 ? 1 : -1;
+  if (idx[axis] < 0 || idx[axis] > limit[axis] || cell_class(loc.block, idx[0], idx[1], idx[2]) == 0)
+    return std::numeric_limits<double>::infinity();
+  loc.i = idx[0], loc.j = idx[1], loc.k = idx[2];
+  double* coord[3] = {&loc.r, &loc.s, &loc.t};
+  *coord[axis] = face % 2 ? 0.0 : 1.0;  // on the shared face, seen from the neighbour
+  return cell_exit(loc.block, loc.i, loc.j, loc.k, p, u, eps, face ^ 1, face);
+}
+
 std::string CurvilinearGrid::describe() const {
   std::string s = "curvilinear, " + std::to_string(blocks_.size()) + (blocks_.size() == 1 ? " block " : " blocks ");
   for (std::size_t b = 0; b < blocks_.size() && b < 8; ++b) {

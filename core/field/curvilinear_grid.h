@@ -89,6 +89,23 @@ class CurvilinearGrid final : public Field {
   // The eight corners, bit 0 of the index stepping i, bit 1 j, bit 2 k.
   std::array<Point3, 8> corners(int block, int i, int j, int k) const;
 
+  // Cell faces: 0 and 1 face -i and +i, 2 and 3 -j and +j, 4 and 5 -k and +k. Each
+  // is the bilinear patch the trilinear map gives it, intersected exactly, so the
+  // two cells sharing a face see the same surface and a ray or a step never slips
+  // through a crack between them.
+  // Face f's corners in cyclic order (corner bits: 1 = i+1, 2 = j+1, 4 = k+1).
+  static constexpr int face_corners[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                                             {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+  // The ray parameters (up to 2) at which o + t d crosses face f; returns the count.
+  int face_hits(int block, int i, int j, int k, int face, Point3 o, Vec3 d, double t[2]) const;
+  // The nearest crossing beyond t_min of any face other than skip_face (-1: none
+  // skipped), with its face in exit_face; +inf and exit_face -1 when there is none.
+  double cell_exit(int block, int i, int j, int k, Point3 o, Vec3 d, double t_min, int skip_face, int& exit_face) const;
+  // How far p (located in loc) travels along unit u to the next face ahead. A point
+  // on the face it leaves by continues in the neighbour across it (loc moves
+  // there); +inf when that face is the block's boundary.
+  double distance_to_face(CellLocation& loc, Point3 p, Vec3 u) const;
+
   const std::vector<CurvilinearBlock>& blocks() const { return blocks_; }
   std::size_t cell_count() const;
   // Ratio of the longest to the shortest cell edge over the grid.
@@ -131,6 +148,13 @@ class CurvilinearCursor {
   double cell_size(Point3 p) const { return grid_.cell_size(p); }
   Bounds3 cell_at(Point3 p, Vec3 dir) const { return grid_.cell_at(p, dir); }
   GridKind kind() const { return GridKind::curvilinear; }
+  // Cell-face stepping (seed 000) on warped cells: how far p travels along unit u to
+  // the next face of its hexahedron; nullopt outside, +inf when no face lies ahead
+  // (p on the face it is leaving by).
+  std::optional<double> distance_to_cell_face(Point3 p, Vec3 u) const {
+    if (!grid_.locate(p, last_)) return std::nullopt;
+    return grid_.distance_to_face(last_, p, u);
+  }
 
  private:
   const CurvilinearGrid& grid_;

@@ -15,34 +15,10 @@ namespace flowscene {
 
 namespace {
 
-// Face f of a cell: its four corners in cyclic order (corner bits: 1 = i+1, 2 = j+1,
-// 4 = k+1), the index direction it faces and the side.
-struct FaceDef {
-  int corner[4];
-  int axis, side;
-};
-constexpr FaceDef faces[6] = {
-    {{0, 2, 6, 4}, 0, 0}, {{1, 3, 7, 5}, 0, 1}, {{0, 1, 5, 4}, 1, 0},
-    {{2, 3, 7, 6}, 1, 1}, {{0, 1, 3, 2}, 2, 0}, {{4, 5, 7, 6}, 2, 1},
-};
+// The index direction and side of face f (CurvilinearGrid's face numbering).
+int face_axis(int f) { return f / 2; }
+int face_side(int f) { return f % 2; }
 int opposite(int f) { return f ^ 1; }
-
-// Moller-Trumbore in double; t of the hit, or +inf. Edges count as hits (a small
-// tolerance), so a ray along a shared edge still finds a face.
-double hit_triangle(Point3 o, Vec3 d, Point3 a, Point3 b, Point3 c) {
-  const Vec3 e1 = b - a, e2 = c - a, pv = cross(d, e2);
-  const double det = dot(e1, pv);
-  if (std::fabs(det) < 1e-300) return std::numeric_limits<double>::infinity();
-  const double inv = 1.0 / det;
-  const Vec3 tv = o - a;
-  const double u = dot(tv, pv) * inv;
-  constexpr double tol = 1e-9;
-  if (u < -tol || u > 1 + tol) return std::numeric_limits<double>::infinity();
-  const Vec3 qv = cross(tv, e1);
-  const double v = dot(d, qv) * inv;
-  if (v < -tol || u + v > 1 + tol) return std::numeric_limits<double>::infinity();
-  return dot(e2, qv) * inv;
-}
 
 struct CellId {
   int block = -1, i = 0, j = 0, k = 0;
@@ -95,9 +71,9 @@ class Walker {
         // Across that face: the neighbour in the block, or out of the block.
         int idx[3] = {cell.i, cell.j, cell.k};
         const int limit[3] = {B.dims.nx - 2, B.dims.ny - 2, B.dims.nz - 2};
-        const FaceDef& f = faces[exit_face];
-        idx[f.axis] += f.side ? 1 : -1;
-        if (idx[f.axis] < 0 || idx[f.axis] > limit[f.axis]) break;
+        const int axis = face_axis(exit_face);
+        idx[axis] += face_side(exit_face) ? 1 : -1;
+        if (idx[axis] < 0 || idx[axis] > limit[axis]) break;
         cell = {cell.block, idx[0], idx[1], idx[2]};
         entry = opposite(exit_face);
       }
@@ -124,43 +100,17 @@ class Walker {
     cell = bf.cell;
     entry = bf.face;
     // Refine t in double on the face itself (Embree's is float).
-    double best = std::numeric_limits<double>::infinity();
-    face_hits(cell, bf.face, o, d, [&](double th) {
-      if (std::fabs(th - rh.ray.tfar) < std::fabs(best - rh.ray.tfar)) best = th;
-    });
+    double best = std::numeric_limits<double>::infinity(), hits[2];
+    const int n = grid_.face_hits(cell.block, cell.i, cell.j, cell.k, bf.face, o, d, hits);
+    for (int m = 0; m < n; ++m)
+      if (std::fabs(hits[m] - rh.ray.tfar) < std::fabs(best - rh.ray.tfar)) best = hits[m];
     t = std::isfinite(best) ? best : double(rh.ray.tfar);
     return true;
   }
 
-  template <typename Take>
-  void face_hits(const CellId& c, int f, Point3 o, Vec3 d, Take take) const {
-    const auto corner = grid_.corners(c.block, c.i, c.j, c.k);
-    const CurvilinearBlock& B = grid_.blocks()[std::size_t(c.block)];
-    std::size_t global[4];
-    int lowest = 0;
-    for (int q = 0; q < 4; ++q) {
-      const int n = faces[f].corner[q];
-      global[q] = B.index(c.i + (n & 1), c.j + ((n >> 1) & 1), c.k + ((n >> 2) & 1));
-      if (global[q] < global[lowest]) lowest = q;
-    }
-    const Point3 q0 = corner[std::size_t(faces[f].corner[lowest])], q1 = corner[std::size_t(faces[f].corner[(lowest + 1) % 4])],
-                 q2 = corner[std::size_t(faces[f].corner[(lowest + 2) % 4])],
-                 q3 = corner[std::size_t(faces[f].corner[(lowest + 3) % 4])];
-    for (double th : {hit_triangle(o, d, q0, q1, q2), hit_triangle(o, d, q0, q2, q3)})
-      if (std::isfinite(th)) take(th);
-  }
-
   // Seed 002: the exit is the nearest hit among the faces other than the entry face.
   double exit_of(const CellId& c, Point3 o, Vec3 d, double t_in, int entry, int& exit_face) const {
-    double best = std::numeric_limits<double>::infinity();
-    const double eps = 1e-12 * scale_;
-    for (int f = 0; f < 6; ++f) {
-      if (f == entry) continue;
-      face_hits(c, f, o, d, [&](double th) {
-        if (th > t_in + eps && th < best) best = th, exit_face = f;
-      });
-    }
-    return best;
+    return grid_.cell_exit(c.block, c.i, c.j, c.k, o, d, t_in + 1e-12 * scale_, entry, exit_face);
   }
 
   // Emission-absorption over [t0, t1] inside one cell, midpoint samples.
@@ -214,13 +164,13 @@ class Walker {
           for (int i = 0; i < cells[0]; ++i) {
             const int idx[3] = {i, j, k};
             for (int f = 0; f < 6; ++f) {
-              const FaceDef& fd = faces[f];
-              if (idx[fd.axis] != (fd.side ? cells[fd.axis] - 1 : 0)) continue;
+              if (idx[face_axis(f)] != (face_side(f) ? cells[face_axis(f)] - 1 : 0)) continue;
               const CellId c{int(b), i, j, k};
               const auto corner = grid_.corners(c.block, i, j, k);
               const auto base = unsigned(vertices.size() / 3);
+              // Float copies: Embree only finds the cell, the walk is exact.
               for (int q = 0; q < 4; ++q) {
-                const Point3 p = corner[std::size_t(fd.corner[q])];
+                const Point3 p = corner[std::size_t(CurvilinearGrid::face_corners[f][q])];
                 vertices.insert(vertices.end(), {float(p.x), float(p.y), float(p.z)});
               }
               triangles.insert(triangles.end(), {base, base + 1, base + 2, base, base + 2, base + 3});

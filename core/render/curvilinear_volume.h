@@ -4,9 +4,9 @@
 // faces of the cell it is in; on a grid-boundary face it has left the grid, and a
 // second search checks whether it re-enters (a concave grid, or another block).
 //
-// Faces are bilinear quads, each split into two triangles along the diagonal through
-// its lowest-numbered node, so the two cells sharing a face split it the same way and
-// a ray never falls through a crack. Inside a cell the value is the trilinear blend of
+// Faces are the cells' bilinear patches, intersected exactly (CurvilinearGrid::
+// face_hits), so the two cells sharing a face see the same surface and a ray never
+// falls through a crack. Inside a cell the value is the trilinear blend of
 // its nodes at the parametric point of each sample (Newton, CurvilinearGrid).
 //
 // Two attenuation models (seed 002, "Additional Implementation Details"):

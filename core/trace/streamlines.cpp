@@ -490,14 +490,22 @@ class DirectionTracer {
   std::optional<Termination> cellface_step(Path& path, Derivative& k1) {
     const Point3 p = path.points.back();
     const Vec3 u = normalize(k1.d);
-    const Bounds3 cell = field_.cell_at(p, u);
     double exit = 1e300;
     int exit_axis = -1;
-    for (int a = 0; a < 3; ++a) {
-      if (u[a] == 0 || cell.max[a] == cell.min[a]) continue;
-      double face = u[a] > 0 ? cell.max[a] : cell.min[a];
-      double t = (face - p[a]) / u[a];
-      if (t < exit) exit = std::max(t, 0.0), exit_axis = a;
+    Bounds3 cell;
+    if constexpr (requires { field_.distance_to_cell_face(p, u); }) {
+      // Warped cells: the nearest face of the hexahedron ahead (exit_axis 3: landed
+      // by the distance alone, no axis to snap).
+      const auto d = field_.distance_to_cell_face(p, u);
+      if (d) exit = *d < 1e300 ? *d : 0.0, exit_axis = 3;  // none ahead: nudged below
+    } else {
+      cell = field_.cell_at(p, u);
+      for (int a = 0; a < 3; ++a) {
+        if (u[a] == 0 || cell.max[a] == cell.min[a]) continue;
+        double face = u[a] > 0 ? cell.max[a] : cell.min[a];
+        double t = (face - p[a]) / u[a];
+        if (t < exit) exit = std::max(t, 0.0), exit_axis = a;
+      }
     }
     const double tiny = 1e-9 * cell_;
     if (exit_axis < 0 || exit <= tiny) {
@@ -507,7 +515,7 @@ class DirectionTracer {
       exit = exit_axis < 0 ? cell_ : tiny;
     }
     Point3 next = p + u * exit;
-    if (exit_axis >= 0 && exit > tiny) {  // land exactly on the face
+    if (exit_axis >= 0 && exit_axis < 3 && exit > tiny) {  // land exactly on the face
       double c[3] = {next.x, next.y, next.z};
       c[exit_axis] = u[exit_axis] > 0 ? cell.max[exit_axis] : cell.min[exit_axis];
       next = {c[0], c[1], c[2]};

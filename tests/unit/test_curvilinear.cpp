@@ -166,6 +166,29 @@ TEST(CurvilinearGrid, WarpedGridReproducesUniformStreamlines) {
   }
 }
 
+// Seed 000's cell-face stepping on warped hexahedra: every step ends on a face of
+// the cell it crossed, so each interior point has a parametric coordinate of 0 or 1,
+// and no step is a nudge (the walk continues in the neighbour across the face).
+TEST(CurvilinearGrid, CellFaceSteppingLandsOnWarpedFaces) {
+  const CurvilinearGrid grid = one_block({9, 9, 9}, warp_cube, affine);
+  TraceParams params;
+  params.integrator = Integrator::cellface;
+  params.max_steps = 10000;
+  const CurveSet c = trace_streamlines(grid, {{0.31, 0.52, 0.07}, {0.62, 0.38, 0.11}}, params);
+  for (std::size_t n = 0; n < c.curves(); ++n) {
+    EXPECT_EQ(c.termination[n], Termination::left_domain);
+    ASSERT_GT(c.end(n) - c.begin(n), 8u);
+    for (std::size_t i = c.begin(n) + 1; i + 1 < c.end(n); ++i) {
+      CellLocation loc;
+      ASSERT_TRUE(grid.locate(c.positions[i], loc));
+      const double on_face = std::min({std::fabs(loc.r), std::fabs(1 - loc.r), std::fabs(loc.s), std::fabs(1 - loc.s),
+                                       std::fabs(loc.t), std::fabs(1 - loc.t)});
+      EXPECT_LT(on_face, 1e-7) << "point " << i;
+      EXPECT_GT(distance(c.positions[i], c.positions[i - 1]), 1e-6) << "a nudge, not a step, at point " << i;
+    }
+  }
+}
+
 TEST(CurvilinearGrid, TracingIsTheSameForAnyThreadCount) {
   auto swirl = [](Point3 p) {
     return Vec3{-(p.y - 0.5) + 0.3 * std::sin(3 * p.z), (p.x - 0.5), 0.2 + 0.1 * std::cos(4 * p.x)};
@@ -337,6 +360,60 @@ TEST(StructuredGridData, OfficeLegacyBinary) {
   EXPECT_LT(length(s.v - mean), 1e-6);
 }
 
+
+// mayavi's tiny.xyz + tiny.q: five 2x2x2 blocks side by side along x (unit cubes
+// from x = 1 to 6), every node with density 0.9, momentum (1.17, 1.08, 0.99) and
+// energy 7.703, free-stream Mach 0.5 at alpha 0.
+TEST(Plot3dField, MayaviTinyFiveBlocks) {
+  const fs::path xyz = fs::path(FLOWSCENE_SHARED_DATA_DIR) / "mayavi" / "tiny.xyz";
+  if (!fs::exists(xyz)) GTEST_SKIP() << "shared data not present";
+  auto field = read_field_file(xyz.string(), {{"q", "tiny.q"}});
+  const auto* c = dynamic_cast<const CurvilinearGrid*>(field.get());
+  ASSERT_NE(c, nullptr);
+  ASSERT_EQ(c->blocks().size(), 5u);
+  const Vec3 u{1.3, 1.2, 1.1};  // momentum / density
+  const Sample s = c->sample({4.5, 1.5, 1.5});
+  ASSERT_EQ(s.status, SampleStatus::ok);
+  EXPECT_LT(length(s.v - u), 1e-6);
+  // Ideal gas: p = 0.4 (7.703 - 0.9 |u|^2 / 2) = 2.3, Mach = |u| / sqrt(1.4 p / rho).
+  EXPECT_NEAR(*evaluate_quantity(*c, Quantity::density, {2.5, 1.5, 1.5}, {}), 0.9, 1e-6);
+  EXPECT_NEAR(*evaluate_quantity(*c, Quantity::pressure, {2.5, 1.5, 1.5}, {}), 2.3, 1e-5);
+  EXPECT_NEAR(*evaluate_quantity(*c, Quantity::mach_number, {2.5, 1.5, 1.5}, {}),
+              std::sqrt(4.34) / std::sqrt(1.4 * 2.3 / 0.9), 1e-5);
+  ASSERT_TRUE(c->free_stream().has_value());
+  EXPECT_NEAR(c->free_stream()->x, 0.5, 1e-12);
+  EXPECT_NEAR(length(*c->free_stream() - Vec3{0.5, 0, 0}), 0.0, 1e-12);
+  EXPECT_NEAR(estimate_free_stream(*c).x, 0.5, 1e-12);  // stated, not estimated
+  // A straight streamline from block 1 crosses into block 2 and leaves through y = 2:
+  // from (1.05, 1.05, 1.05) along u it reaches y = 2 at parameter 0.95 / 1.2.
+  TraceParams params;
+  params.integrator = Integrator::rk4;
+  params.step = 0.01;
+  const CurveSet curve = trace_streamlines(*c, {{1.05, 1.05, 1.05}}, params);
+  ASSERT_EQ(curve.termination[0], Termination::left_domain);
+  const Point3 end = curve.positions.back(), expected = Point3{1.05, 1.05, 1.05} + u * (0.95 / 1.2);
+  EXPECT_LT(distance(end, expected), 1e-6);  // the stored vectors are float32
+  EXPECT_GT(end.x, 2.0);  // in the second block
+}
+
+TEST(Plot3dField, CombustorSolution) {
+  const fs::path xyz = fs::path(FLOWSCENE_SHARED_DATA_DIR) / "vtkdata" / "combxyz.bin";
+  if (!fs::exists(xyz)) GTEST_SKIP() << "shared data not present";
+  auto field = read_field_file(xyz.string(), {{"q", "combq.bin"}});
+  const auto* c = dynamic_cast<const CurvilinearGrid*>(field.get());
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->cell_count(), 56u * 32u * 24u);
+  EXPECT_FALSE(c->free_stream().has_value());  // Mach 0 in the header: estimated instead
+  // At a cell centre density is the mean of its eight nodes (trilinear).
+  const CurvilinearBlock& b = c->blocks()[0];
+  double mean = 0;
+  for (int n = 0; n < 8; ++n) mean += 0.125 * b.scalars[0][b.index(20 + (n & 1), 10 + ((n >> 1) & 1), 12 + ((n >> 2) & 1))];
+  const auto rho = evaluate_quantity(*c, Quantity::density, c->position(0, 20, 10, 12, 0.5, 0.5, 0.5), {});
+  ASSERT_TRUE(rho.has_value());
+  EXPECT_NEAR(*rho, mean, 1e-6);
+  EXPECT_THROW(read_field_file(xyz.string(), {}), UsageError);  // no ?q=: no vectors
+  EXPECT_THROW(read_field_file(xyz.string(), {{"q", "combq.bin"}, {"endian", "little"}}), InputError);
+}
 
 // ---- volume rendering on the warped cells ------------------------------------------
 
