@@ -1,8 +1,10 @@
 #include "render_pipeline.h"
+#include "resampling_check.h"
 
 #include "backends.h"
 #include "exporters/export_scene.h"
 #include "progress_bar.h"
+#include "resampling_check.h"
 #include "render/compare.h"
 #include "render/raycaster.h"
 #include "scene/build_scene.h"
@@ -134,6 +136,9 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
           r["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           r["bvh_build_seconds"] = st.build_seconds;
           r["rays"] = st.rays;
+          // Curvilinear fields: each exported volume against the cells it came from.
+          if (const auto check = check_resampling_in_images(built, manifest, out); !check.empty())
+            report["resampling_images"] = check;
         } else if (backend == "blender") {
           std::cerr << "blender: rendering " << png.string() << "\n";
           r["seconds"] = render_with_blender(manifest_file, png).seconds;

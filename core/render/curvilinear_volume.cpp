@@ -61,9 +61,15 @@ class Walker {
         int exit_face = -1;
         const double t_out = exit_of(cell, o, d, t, entry, exit_face);
         if (exit_face < 0) {
+          // A numerical graze along an edge or a corner: go on from the cell that
+          // holds a point just beyond, or search the boundary again from there.
           ++stats.lost;
-          t += 1e-7 * scale_;  // a numerical graze: search again just beyond
-          break;
+          t += 1e-7 * scale_;
+          CellLocation loc{cell.block, cell.i, cell.j, cell.k};
+          if (!grid_.locate(o + d * t, loc) || loc.block != cell.block) break;
+          cell = {loc.block, loc.i, loc.j, loc.k};
+          entry = -1;
+          continue;
         }
         ++stats.cells_crossed;
         integrate(cell, o, d, t, t_out, transmittance, radiance);
@@ -84,29 +90,38 @@ class Walker {
 
  private:
   // The first boundary face hit beyond t (Embree over the blocks' outer faces).
+  // The Embree scene holds the faces as float triangle pairs, which can lie a little
+  // off the bilinear patches; each hit is refined on the patch itself, and a hit
+  // whose patch crossing is not beyond t (the face the walk just left) is skipped.
   bool enter(Point3 o, Vec3 d, double& t, CellId& cell, int& entry) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    RTCRayHit rh{};
-    rh.ray.org_x = float(o.x), rh.ray.org_y = float(o.y), rh.ray.org_z = float(o.z);
-    rh.ray.dir_x = float(d.x), rh.ray.dir_y = float(d.y), rh.ray.dir_z = float(d.z);
-    rh.ray.tnear = float(t + 1e-6 * scale_);
-    rh.ray.tfar = std::numeric_limits<float>::infinity();
-    rh.ray.mask = 0xFFFFFFFF;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(scene_, &ctx, &rh);
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-    const BoundaryFace& bf = boundary_[rh.hit.primID / 2];
-    cell = bf.cell;
-    entry = bf.face;
-    // Refine t in double on the face itself (Embree's is float).
-    double best = std::numeric_limits<double>::infinity(), hits[2];
-    const int n = grid_.face_hits(cell.block, cell.i, cell.j, cell.k, bf.face, o, d, hits);
-    for (int m = 0; m < n; ++m)
-      if (std::fabs(hits[m] - rh.ray.tfar) < std::fabs(best - rh.ray.tfar)) best = hits[m];
-    t = std::isfinite(best) ? best : double(rh.ray.tfar);
-    return true;
+    float from = float(t + 1e-6 * scale_);
+    for (int tries = 0; tries < 16; ++tries) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      RTCRayHit rh{};
+      rh.ray.org_x = float(o.x), rh.ray.org_y = float(o.y), rh.ray.org_z = float(o.z);
+      rh.ray.dir_x = float(d.x), rh.ray.dir_y = float(d.y), rh.ray.dir_z = float(d.z);
+      rh.ray.tnear = from;
+      rh.ray.tfar = std::numeric_limits<float>::infinity();
+      rh.ray.mask = 0xFFFFFFFF;
+      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      rtcIntersect1(scene_, &ctx, &rh);
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+      const BoundaryFace& bf = boundary_[rh.hit.primID / 2];
+      double best = std::numeric_limits<double>::infinity(), hits[2];
+      const int n = grid_.face_hits(bf.cell.block, bf.cell.i, bf.cell.j, bf.cell.k, bf.face, o, d, hits);
+      for (int m = 0; m < n; ++m)
+        if (std::fabs(hits[m] - rh.ray.tfar) < std::fabs(best - rh.ray.tfar)) best = hits[m];
+      if (!std::isfinite(best)) best = double(rh.ray.tfar);
+      if (best > t + 1e-9 * scale_) {
+        cell = bf.cell, entry = bf.face, t = best;
+        return true;
+      }
+      from = std::nextafter(rh.ray.tfar, std::numeric_limits<float>::infinity());
+    }
+    return false;
   }
+
 
   // Seed 002: the exit is the nearest hit among the faces other than the entry face.
   double exit_of(const CellId& c, Point3 o, Vec3 d, double t_in, int entry, int& exit_face) const {

@@ -72,10 +72,13 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   } else {
     QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt,
                                               progress);
-    if (const auto* curvilinear = dynamic_cast<const CurvilinearGrid*>(&field))
+    if (const auto* curvilinear = dynamic_cast<const CurvilinearGrid*>(&field)) {
       out.resampling = measure_resampling_error(*curvilinear, q.lattice, q.value, q.valid, [&](Point3 p) {
         return evaluate_quantity(field, q.quantity, p, q.free_stream);
       });
+      out.cell_quantity = q.quantity, out.free_stream = q.free_stream;
+      out.per_cell = look.attenuation == "per_cell", out.voxel = q.lattice.voxel;
+    }
     lattice = q.lattice, value = std::move(q.value), keep = std::move(q.valid);
   }
   bool any = false;
@@ -305,7 +308,8 @@ std::vector<Point3> make_seeds(const SeedingSpec& s) {
 BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) {
   BuiltScene out;
   StageTimer timer(out.stage_seconds);
-  auto field = load_field(parse_field_spec(spec.field));
+  std::shared_ptr<const Field> field = load_field(parse_field_spec(spec.field));
+  out.field = field;
   out.bounds = field->bounds();
   timer.done("field");
 

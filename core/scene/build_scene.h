@@ -6,6 +6,7 @@
 // LIC grid unless a look shows it).
 #pragma once
 
+#include "field/derived_quantities.h"
 #include "render/image.h"
 #include "scene/scene_spec.h"
 #include "shape/mesh.h"
@@ -17,6 +18,7 @@
 #include <openvdb/openvdb.h>
 
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,8 +47,13 @@ struct BuiltVolume {
   TransferTable transfer;
   double emission = 1, absorption = 1, step_voxels = 0.5;
   long long active_voxels = 0, lattice_voxels = 0;
-  // A field quantity from a curvilinear grid: what resampling onto the lattice cost.
+  // A field quantity from a curvilinear grid: what resampling onto the lattice cost,
+  // and the quantity itself, so the reference can also render it on the cells.
   std::optional<ResamplingError> resampling;
+  std::optional<Quantity> cell_quantity;
+  Vec3 free_stream;
+  bool per_cell = false;  // attenuation = "per_cell"
+  double voxel = 0;       // lattice spacing, world units
 };
 
 // A surface look's triangles (a section's bands).
@@ -71,6 +78,7 @@ struct BuiltOverlay {
 };
 
 struct BuiltScene {
+  std::shared_ptr<const Field> field;  // the scene's field, for checks after export
   Bounds3 bounds;
   std::vector<BuiltTubes> tubes;
   openvdb::FloatGrid::Ptr density;  // null when no density look
