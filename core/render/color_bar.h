@@ -25,6 +25,11 @@ struct ColorBarSpec {
 // around the bar and the text). Labels use DejaVu Sans through OpenImageIO.
 Image make_color_bar(const ColorBarSpec& spec, int width, int height);
 
+// The power of ten a bar over [lo, hi] factors out of its labels (0 for ranges
+// whose largest magnitude lies in [0.01, 10^4)): the ticks then show mantissas and
+// the title ends in "(x10^e)", as plots label large and tiny ranges.
+int color_bar_exponent(double lo, double hi);
+
 // Tick values for [lo, hi]: multiples of a 1-2-5 step near a fifth of the range
 // (about five ticks).
 std::vector<double> nice_ticks(double lo, double hi);

@@ -205,5 +205,29 @@ TEST(ColorBar, TicksAreRoundNumbersInsideTheRange) {
   EXPECT_DOUBLE_EQ(t.back(), 6);
 }
 
+// Large and tiny ranges factor out a power of ten, so labels stay short and fit: no
+// ink may reach the bar image's right edge (a clipped label would).
+TEST(ColorBar, LargeRangesShowMantissasAndFit) {
+  EXPECT_EQ(color_bar_exponent(-1.4e6, 1.4e6), 6);
+  EXPECT_EQ(color_bar_exponent(0, 3e-5), -5);
+  EXPECT_EQ(color_bar_exponent(0, 0.27), 0);
+  EXPECT_EQ(color_bar_exponent(0, 9999), 0);
+  EXPECT_EQ(color_bar_exponent(-12000, 0), 4);
+  for (double hi : {1.4e6, 123.456, 0.5}) {
+    ColorBarSpec spec;
+    spec.title = "helicity";
+    spec.lo = -hi, spec.hi = hi;
+    spec.color_of = [](double) { return Rgb{0.5, 0.5, 0.5}; };
+    const Image bar = make_color_bar(spec, 56, 180);
+    float edge = 0, inked = 0;
+    for (int y = 0; y < bar.height; ++y) {
+      edge = std::max(edge, bar.pixel(bar.width - 1, y)[3]);
+      for (int x = bar.width / 2; x < bar.width; ++x) inked = std::max(inked, bar.pixel(x, y)[3]);
+    }
+    EXPECT_EQ(edge, 0.0f) << "range +-" << hi;
+    EXPECT_GT(inked, 0.5f) << "labels drawn, range +-" << hi;
+  }
+}
+
 }  // namespace
 }  // namespace flowscene
