@@ -127,7 +127,8 @@ int run(int argc, char** argv) {
   info->add_option("FIELD", info_field, "Field spec")->required();
 
   std::string convert_field, convert_out;
-  auto* convert = app.add_subcommand("convert", "Write FIELD to a file: .vti, .vtr, .vtk, .vdb or .raw (+ .raw.json)");
+  auto* convert = app.add_subcommand(
+      "convert", "Write FIELD to a file: .vti, .vtr, .vtk, .vdb or .raw (+ .raw.json); curvilinear grids: .vts or .vtk");
   convert->add_option("FIELD", convert_field, "Field spec: a built-in or a file")->required();
   convert->add_option("OUT", convert_out, "Output file; the extension picks the format")->required();
 

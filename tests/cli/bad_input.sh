@@ -90,6 +90,13 @@ expect_fail 2 "excludes" "$flowscene" trace builtin:tornado --grid 3,3,3 --rando
 printf 'x,y,z\n0.1,0.2,0.3\n0.5,oops,0.5\n' >"$work/../seeds.csv"
 expect_fail 1 "seeds.csv:line 3: expected three numbers" "$flowscene" trace builtin:tornado --seeds ../seeds.csv --out c.csv
 expect_fail 1 "missing.csv: cannot open seed file" "$flowscene" trace builtin:tornado --seeds missing.csv --out c.csv
+# PLOT3D: a grid without its solution, a truncated grid (the byte it ends at), a bad override.
+printf '\x00\x00\x00\x03\x00\x00\x00\x03\x00\x00\x00\x03' >"$work/../grid.xyz"
+expect_fail 2 "holds no vectors; name its solution file with \?q=FILE" "$flowscene" info ../grid.xyz
+printf 'x' >"$work/../sol.q"
+expect_fail 1 "grid.xyz:byte 12: file ends at byte 12" "$flowscene" info '../grid.xyz?q=sol.q'
+expect_fail 2 "endian" "$flowscene" info '../grid.xyz?q=sol.q&endian=middle'
+expect_fail 1 "missing.q: no such file" "$flowscene" info '../grid.xyz?q=missing.q'
 expect_fail 1 "missing.png: cannot read image" "$flowscene" compare missing.png missing2.png
 expect_fail 1 "manifest.json: cannot open manifest" "$flowscene" reference manifest.json --out x.png
 
