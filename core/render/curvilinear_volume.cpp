@@ -1,6 +1,7 @@
 #include "render/curvilinear_volume.h"
 
 #include "render/camera.h"
+#include "render/emission_absorption.h"
 #include "util/errors.h"
 
 #include <embree3/rtcore.h>
@@ -150,12 +151,7 @@ class Walker {
       double opacity;
       Rgb emitted;
       opt_.desc.transfer.evaluate(opt_.desc.normalized(value), opacity, emitted);
-      const double sa = opt_.desc.absorption * opacity;
-      const double step_t = std::exp(-sa * path);
-      const double weight = sa > 0 ? (1.0 - step_t) / sa : path;
-      for (int k = 0; k < 3; ++k)
-        radiance[k] += transmittance * opt_.desc.emission * emitted[k] * opt_.desc.emission_color[k] * weight;
-      transmittance *= step_t;
+      emit_and_absorb(opt_.desc, opacity, emitted, path, transmittance, radiance);
     }
   }
 

@@ -1,6 +1,7 @@
 #include "render/raycaster.h"
 
 #include "render/camera.h"
+#include "render/emission_absorption.h"
 #include "scene/manifest.h"
 #include "shape/colormap.h"
 #include "shape/mesh.h"
@@ -474,12 +475,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
           emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
         }
         if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;
-        const double sa = vol.desc.absorption * opacity;
-        const double step_transmittance = std::exp(-sa * dt);
-        const double weight = sa > 0 ? (1.0 - step_transmittance) / sa : dt;
-        for (int k = 0; k < 3; ++k)
-          radiance[k] += transmittance * vol.desc.emission * emitted[k] * vol.desc.emission_color[k] * weight;
-        transmittance *= step_transmittance;
+        emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
       }
     }
     for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];

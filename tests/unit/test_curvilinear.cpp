@@ -16,6 +16,8 @@
 #include "trace/streamlines.h"
 #include "util/errors.h"
 
+#include "temp_dir_test.h"
+
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
@@ -299,15 +301,7 @@ TEST(CurvilinearGrid, RejectsMalformedBlocks) {
   EXPECT_THROW(CurvilinearGrid(std::move(nan)), UsageError);
 }
 
-class StructuredGridFiles : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("flowscene_curvilinear_" + std::to_string(getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
-};
+class StructuredGridFiles : public testing::TempDirTest {};
 
 TEST_F(StructuredGridFiles, VtsAndLegacyRoundTrips) {
   const CurvilinearGrid grid = one_block({7, 6, 5}, warp_cube, affine);

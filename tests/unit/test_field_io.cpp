@@ -8,6 +8,8 @@
 #include "io/field_io.h"
 #include "util/errors.h"
 
+#include "temp_dir_test.h"
+
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
@@ -31,29 +33,7 @@ namespace fs = std::filesystem;
 
 // ---- helpers ---------------------------------------------------------------------
 
-// A fresh folder under the system's temporary directory, removed afterwards.
-class FieldIo : public ::testing::Test {
- protected:
-  void SetUp() override {
-    static int counter = 0;
-    dir_ = fs::temp_directory_path() /
-           ("flowscene_field_io_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string p = file(name);
-    std::ofstream out(p, std::ios::binary);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
-    return p;
-  }
-  fs::path dir_;
-};
+class FieldIo : public testing::TempDirTest {};
 
 std::string shared_data(const std::string& relative) {
   return std::string(FLOWSCENE_SHARED_DATA_DIR) + "/" + relative;

@@ -5,6 +5,8 @@
 
 #include "util/errors.h"
 
+#include "temp_dir_test.h"
+
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -32,29 +34,7 @@ using io::Plot3DOverrides;
 
 // ---- helpers ---------------------------------------------------------------------
 
-// A fresh folder under the system's temporary directory, removed afterwards.
-class Plot3D : public ::testing::Test {
- protected:
-  void SetUp() override {
-    static int counter = 0;
-    dir_ = fs::temp_directory_path() /
-           ("flowscene_plot3d_" + std::to_string(getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write(const std::string& name, const std::string& bytes) const {
-    const std::string p = file(name);
-    std::ofstream out(p, std::ios::binary);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
-    return p;
-  }
-  fs::path dir_;
-};
+class Plot3D : public testing::TempDirTest {};
 
 std::string read_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
