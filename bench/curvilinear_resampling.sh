@@ -21,10 +21,10 @@ rm -rf "$work"
 mkdir -p "$work"
 for voxel in 0.4 0.2 0.1 0.05; do
   # The example with its voxel size replaced, and its field path made absolute.
-  sed -e "s|^voxel_size = .*|voxel_size = $voxel|" -e "s|^field = \"../|field = \"$here/../../|" "$example" \
+  sed -e "s|^voxel_size = .*|voxel_size = $voxel|" -e "s|^field = \"|field = \"$here/../examples/|" "$example" \
     > "$work/combustor_$voxel.toml"
   "$flowscene" render "$work/combustor_$voxel.toml" --backends reference --size 240x180 \
-    --out "$work/out_$voxel" >/dev/null 2>&1
+    --out "$work/out_$voxel" >"$work/log_$voxel.txt" 2>&1 || { cat "$work/log_$voxel.txt" >&2; exit 1; }
 done
 python3 - "$work" <<'PY'
 import json, os, sys

@@ -26,6 +26,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <iostream>
 #include <numbers>
 #include <random>
 
@@ -497,6 +498,7 @@ TEST(CurvilinearVolume, WarpedGridRendersLikeTheUniformGrid) {
   const Image b = render_curvilinear_volume(straight, o, cube_camera(), 96, 72);
   const ImageMetrics m = compare_images(a, b);
   EXPECT_GE(m.psnr, 35.0) << "rmse " << m.rmse;
+  std::cout << "warped vs uniform grid: " << m.psnr << " dB\n";
 }
 
 // Seed 002's equal weight per cell: a ray along x through a grid whose x cells grow
