@@ -11,6 +11,7 @@
 #include "scene/plan.h"
 #include "scene/scene_spec.h"
 #include "accuracy_command.h"
+#include "render_accuracy.h"
 #include "histogram_command.h"
 #include "trace_command.h"
 #include "util/errors.h"
@@ -118,6 +119,12 @@ int run(int argc, char** argv) {
   auto* accuracy = app.add_subcommand("accuracy", "Error against run time: every integrator on fields with known answers");
   accuracy->add_option("--out", accuracy_out, "Folder for accuracy.json and accuracy.svg")->capture_default_str();
   accuracy->add_option("--seeds", accuracy_seeds, "Curves per field")->capture_default_str();
+  std::string accuracy_scene, accuracy_backends = "reference", accuracy_size;
+  accuracy->add_option("--render", accuracy_scene,
+                       "Instead of tracing: sweep the rendering settings of this scene (the ray-march step; Blender's "
+                       "samples) against each renderer's converged image");
+  accuracy->add_option("--backends", accuracy_backends, "With --render: reference, blender, povray")->capture_default_str();
+  accuracy->add_option("--size", accuracy_size, "With --render: image size WxH (default: the scene's)");
 
   HistogramArgs histogram_args;
   auto* histogram = add_histogram_command(app, histogram_args);
@@ -197,7 +204,14 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (*trace) return run_trace(trace_args);
-  if (*accuracy) return run_accuracy(accuracy_out, accuracy_seeds);
+  if (*accuracy) {
+    if (accuracy_scene.empty()) return run_accuracy(accuracy_out, accuracy_seeds);
+    RenderAccuracyRequest r;
+    r.out_dir = accuracy_out;
+    r.backends = parse_backends(accuracy_backends);
+    if (!accuracy_size.empty()) parse_size(accuracy_size, r.width, r.height);
+    return run_render_accuracy(load_scene_file(accuracy_scene), r);
+  }
   if (*histogram) return run_histogram(histogram_args);
   if (*reference) {
     ReferenceOptions options;
