@@ -97,6 +97,7 @@ int run_render_accuracy(SceneSpec spec, const RenderAccuracyRequest& request) {
   for (const auto& backend : request.backends) {
     const bool by_samples = backend == "blender";
     const std::filesystem::path dir = out / backend;
+    std::filesystem::create_directories(dir);  // the external renderers write their image and log there
     std::cerr << "accuracy: " << backend << " converged image\n";
     const std::filesystem::path converged_png = dir / "converged.png";
     const double converged_seconds =

@@ -197,8 +197,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
       << "#include \"flowscene.inc\"\n\n";
   const CameraDesc& c = m.camera;
-  pov << "FS_Camera(" << pov_vec(c.position) << ", " << pov_vec(c.look_at) << ", " << pov_vec(c.up) << ", "
-      << c.fov_deg << ", " << double(m.render.width) / m.render.height << ")\n";
+  pov << (c.orthographic ? "FS_OrthoCamera(" : "FS_Camera(") << pov_vec(c.position) << ", " << pov_vec(c.look_at)
+      << ", " << pov_vec(c.up) << ", " << (c.orthographic ? c.ortho_width : c.fov_deg) << ", "
+      << double(m.render.width) / m.render.height << ")\n";
   pov << "background { " << pov_rgb(m.render.background) << " }\n";
   if (!emissive)
     for (const auto& l : m.lights) {
@@ -307,9 +308,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     pov << "#include \"" << inc << "\"\n";
   }
   if (!m.overlays.empty()) {
-    // Overlays lie on a plane just in front of the camera (the shared pinhole,
-    // which FS_Camera reproduces), covering their rect of the picture.
-    const PinholeCamera camera(c, m.render.width, m.render.height);
+    // Overlays lie on a plane just in front of the camera (the shared camera, which
+    // FS_Camera and FS_OrthoCamera reproduce), covering their rect of the picture.
+    const Camera camera(c, m.render.width, m.render.height);
     const double depth = 1e-3 * distance(c.look_at, c.position), W = m.render.width, H = m.render.height;
     for (const auto& o : m.overlays) {
       const Point3 bottom_left = camera.image_plane_point(o.rect[0] * W, o.rect[3] * H, depth);

@@ -10,6 +10,9 @@
 //   FS_Camera(Location, LookAt, Sky, FovDeg, Aspect)
 //       Location, LookAt: points; Sky: up vector; FovDeg: full horizontal field of
 //       view in degrees; Aspect: image width / height.
+//   FS_OrthoCamera(Location, LookAt, Sky, Width, Aspect)
+//       An orthographic camera: parallel rays from the plane through Location,
+//       the picture Width world units across; Aspect: image width / height.
 //   FS_Tubes(P, R, C, Offsets, NCurves, Emissive)
 //       P: array of points; R: array of radii (world units); C: array of rgb
 //       colours; Offsets: array of NCurves+1 indices, curve i owns points
@@ -52,6 +55,19 @@
     up y
     sky Sky
     angle FovDeg
+    look_at LookAt
+  }
+#end
+
+// Parallel rays along the view from the plane through Location; the picture spans
+// Width world units across and Width / Aspect up (the lengths of right and up).
+#macro FS_OrthoCamera(Location, LookAt, Sky, Width, Aspect)
+  camera {
+    orthographic
+    location Location
+    right x * Width
+    up y * Width / Aspect
+    sky Sky
     look_at LookAt
   }
 #end

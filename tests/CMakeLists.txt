@@ -105,6 +105,12 @@ add_test(NAME render.demo_validation
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/demo_validation
           ${Python3_EXECUTABLE} 42)
 set_tests_properties(render.demo_validation PROPERTIES LABELS render TIMEOUT 900)
+# Known points: small tubes land within half a pixel of their projection in every
+# renderer, for a perspective and an orthographic camera.
+add_test(NAME render.known_points
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/known_points.sh ${FLOWSCENE_BIN} ${TEST_WORK}/known_points
+          ${Python3_EXECUTABLE})
+set_tests_properties(render.known_points PROPERTIES LABELS render TIMEOUT 900)
 # Every example scene, the same way. Each example states its own threshold in a
 # comment line "# validation_min_psnr = N" (30 dB when it does not), raised as the
 # match improves.

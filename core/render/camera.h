@@ -1,9 +1,12 @@
-// The pinhole camera shared by all three renderers.
+// The camera shared by all three renderers: perspective or orthographic.
 //
-// Conventions, matched by the Blender add-on (sensor_fit HORIZONTAL, angle = fov)
-// and the POV-Ray template (angle = fov, right = x * aspect): fov is the full
-// horizontal field of view; pixel (i, j) with j = 0 at the top row is sampled over
-// the square [i, i+1] x [j, j+1], its centre at (i + 1/2, j + 1/2).
+// Conventions, matched by the Blender add-on (sensor_fit HORIZONTAL; angle = fov,
+// or ortho_scale = ortho_width) and the POV-Ray template (angle = fov and right =
+// x * aspect, or an orthographic camera whose right vector is ortho_width long):
+// fov and ortho_width span the picture horizontally; pixel (i, j) with j = 0 at the
+// top row is sampled over the square [i, i+1] x [j, j+1], its centre at
+// (i + 1/2, j + 1/2). An orthographic camera's rays start on the plane through
+// `position` normal to the view and run parallel to it.
 #pragma once
 
 #include "scene/manifest.h"
@@ -13,50 +16,61 @@
 
 namespace flowscene {
 
-class PinholeCamera {
+struct CameraRay {
+  Point3 origin;
+  Vec3 direction;  // unit length
+};
+
+class Camera {
  public:
-  PinholeCamera(const CameraDesc& desc, int width, int height) : origin_(desc.position), width_(width), height_(height) {
+  Camera(const CameraDesc& desc, int width, int height)
+      : origin_(desc.position), width_(width), height_(height), orthographic_(desc.orthographic) {
     forward_ = normalize(desc.look_at - desc.position);
     right_ = normalize(cross(forward_, desc.up));
     up_ = cross(right_, forward_);
-    tan_half_ = std::tan(desc.fov_deg * std::numbers::pi / 360.0);
+    // Half the picture's width: at unit distance (perspective) or in world units.
+    half_width_ = orthographic_ ? 0.5 * desc.ortho_width : std::tan(desc.fov_deg * std::numbers::pi / 360.0);
   }
 
-  Point3 origin() const { return origin_; }
+  bool orthographic() const { return orthographic_; }
 
-  // Unit ray direction through image position (px, py) in pixels from the top-left.
-  Vec3 direction(double px, double py) const {
-    double sx = (2.0 * px / width_ - 1.0) * tan_half_;
-    double sy = (1.0 - 2.0 * py / height_) * tan_half_ * double(height_) / double(width_);
-    return normalize(forward_ + right_ * sx + up_ * sy);
+  // The ray through image position (px, py) in pixels from the top-left.
+  CameraRay ray(double px, double py) const {
+    const double sx = screen_x(px), sy = screen_y(py);
+    if (orthographic_) return {origin_ + right_ * sx + up_ * sy, forward_};
+    return {origin_, normalize(forward_ + right_ * sx + up_ * sy)};
   }
 
   // The world point at distance `depth` along the view axis that image position
   // (px, py) shows: where a plane just in front of the camera must put a texel.
   Point3 image_plane_point(double px, double py, double depth) const {
-    double sx = (2.0 * px / width_ - 1.0) * tan_half_;
-    double sy = (1.0 - 2.0 * py / height_) * tan_half_ * double(height_) / double(width_);
-    return origin_ + (forward_ + right_ * sx + up_ * sy) * depth;
+    const double scale = orthographic_ ? 1.0 : depth;
+    return origin_ + forward_ * depth + (right_ * screen_x(px) + up_ * screen_y(py)) * scale;
   }
   Vec3 forward() const { return forward_; }
 
   // Image position of world point p (pixels from the top-left); false behind the camera.
   bool project(Point3 p, double& px, double& py) const {
-    Vec3 d = p - origin_;
-    double z = dot(d, forward_);
+    const Vec3 d = p - origin_;
+    const double z = dot(d, forward_);
     if (z <= 0) return false;
-    double sx = dot(d, right_) / z / tan_half_;
-    double sy = dot(d, up_) / z / (tan_half_ * double(height_) / double(width_));
+    const double scale = orthographic_ ? 1.0 : z;
+    const double sx = dot(d, right_) / scale / half_width_;
+    const double sy = dot(d, up_) / scale / (half_width_ * double(height_) / double(width_));
     px = (sx + 1.0) * 0.5 * width_;
     py = (1.0 - sy) * 0.5 * height_;
     return true;
   }
 
  private:
+  double screen_x(double px) const { return (2.0 * px / width_ - 1.0) * half_width_; }
+  double screen_y(double py) const { return (1.0 - 2.0 * py / height_) * half_width_ * double(height_) / double(width_); }
+
   Point3 origin_;
   Vec3 forward_, right_, up_;
-  double tan_half_ = 1;
+  double half_width_ = 1;
   int width_, height_;
+  bool orthographic_ = false;
 };
 
 }  // namespace flowscene

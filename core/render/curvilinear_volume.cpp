@@ -216,7 +216,7 @@ Image render_curvilinear_volume(const CurvilinearGrid& grid, const CurvilinearVo
                                 const CameraDesc& camera_desc, int width, int height, CurvilinearVolumeStats* stats) {
   if (width < 1 || height < 1) throw UsageError("curvilinear volume: the image needs at least one pixel");
   const Walker walker(grid, options);
-  const PinholeCamera camera(camera_desc, width, height);
+  const Camera camera(camera_desc, width, height);
   const int aa = std::max(1, int(std::floor(std::sqrt(double(std::max(options.samples, 1))))));
   Image image(width, height);
   std::vector<CurvilinearVolumeStats> row_stats(static_cast<std::size_t>(height));
@@ -226,7 +226,8 @@ Image render_curvilinear_volume(const CurvilinearGrid& grid, const CurvilinearVo
       Rgb sum{0, 0, 0};
       for (int sy = 0; sy < aa; ++sy)
         for (int sx = 0; sx < aa; ++sx) {
-          const Rgb c = walker.trace(camera.origin(), camera.direction(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa), s);
+          const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
+          const Rgb c = walker.trace(ray.origin, ray.direction, s);
           ++s.rays;
           for (int k = 0; k < 3; ++k) sum[k] += c[k];
         }

@@ -353,7 +353,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   const double build_seconds = seconds_since(t_build);
 
   auto t_render = Clock::now();
-  PinholeCamera camera(m.camera, width, height);
+  Camera camera(m.camera, width, height);
   const Rgb bg = m.render.background;
   const int aa = pixel_grid_side(m.render.samples, options.aa_max);
   std::vector<Vec3> light_dirs;
@@ -490,8 +490,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       Rgb sum{0, 0, 0};
       for (int sy = 0; sy < aa; ++sy)
         for (int sx = 0; sx < aa; ++sx) {
-          Vec3 d = camera.direction(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
-          Rgb c = trace(camera.origin(), d);
+          const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
+          Rgb c = trace(ray.origin, ray.direction);
           for (int k = 0; k < 3; ++k) sum[k] += c[k];
         }
       float* px = image.pixel(x, y);

@@ -169,11 +169,12 @@ std::string manifest_to_json(const Manifest& m) {
   j["scene_name"] = m.scene_name;
   j["coordinate_system"] = "right-handed, z up, world units";
   j["bounds"] = {{"min", to_json(m.bounds.min)}, {"max", to_json(m.bounds.max)}};
-  j["camera"] = {{"type", "perspective"},
+  j["camera"] = {{"type", m.camera.orthographic ? "orthographic" : "perspective"},
                  {"position", to_json(m.camera.position)},
                  {"look_at", to_json(m.camera.look_at)},
                  {"up", to_json(m.camera.up)},
                  {"fov_horizontal_deg", m.camera.fov_deg}};
+  if (m.camera.orthographic) j["camera"]["ortho_width"] = m.camera.ortho_width;
   j["lights"] = ordered_json::array();
   for (const auto& l : m.lights)
     j["lights"].push_back({{"type", "sun"},
@@ -286,6 +287,15 @@ Manifest read_manifest(const std::filesystem::path& file) {
   m.camera.up = r.vec(c, "up", "camera.");
   m.camera.fov_deg = r.number(c, "fov_horizontal_deg", "camera.");
   if (!(m.camera.fov_deg > 0 && m.camera.fov_deg < 180)) r.fail("camera.fov_horizontal_deg", "must be in (0, 180)");
+  if (c.contains("type")) {
+    const std::string type = r.string(c, "type", "camera.");
+    if (type != "perspective" && type != "orthographic") r.fail("camera.type", "must be perspective or orthographic");
+    m.camera.orthographic = type == "orthographic";
+  }
+  if (m.camera.orthographic) {
+    m.camera.ortho_width = r.number(c, "ortho_width", "camera.");
+    if (!(m.camera.ortho_width > 0)) r.fail("camera.ortho_width", "must be positive");
+  }
 
   for (const auto& l : r.at(j, "lights", ""))
     m.lights.push_back({r.vec(l, "direction", "lights[]."), r.triple(l, "color", "lights[]."),

@@ -24,7 +24,11 @@ struct CameraDesc {
   Point3 position{2, -2, 1.5};
   Point3 look_at{0.5, 0.5, 0.5};
   Vec3 up{0, 0, 1};
-  double fov_deg = 40;  // full horizontal field of view, degrees
+  double fov_deg = 40;  // full horizontal field of view, degrees (perspective)
+  // Orthographic: parallel rays along the view; the picture spans ortho_width world
+  // units across (and ortho_width * height / width up), centred on the view axis.
+  bool orthographic = false;
+  double ortho_width = 1;
 };
 
 struct LightDesc {

@@ -7,7 +7,9 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <numbers>
 #include <set>
 #include <sstream>
 
@@ -473,12 +475,17 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
 
   if (const toml::node* n = root.get("camera")) {
     const auto& t = r.table(*n, "camera");
-    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov"});
+    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "projection", "ortho_width"});
     s.camera.position = r.point(t, "position", s.camera.position, "camera.");
     s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
     auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
     s.camera.up = {up[0], up[1], up[2]};
     s.camera.fov_deg = r.number(t, "fov", s.camera.fov_deg, "camera.", 1, 170);
+    s.camera.orthographic =
+        r.string(t, "projection", "perspective", "camera.", {"perspective", "orthographic"}) == "orthographic";
+    // Orthographic width: given, or what the perspective view shows at look_at.
+    const double fit = 2.0 * distance(s.camera.position, s.camera.look_at) * std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
+    s.camera.ortho_width = r.number(t, "ortho_width", fit, "camera.", 1e-12, 1e30);
     if (distance(s.camera.position, s.camera.look_at) == 0 ||
         length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)
       r.fail(t, "camera", "position, look_at and up must span a view (distinct points, up not along the view)");

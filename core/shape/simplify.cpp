@@ -8,6 +8,7 @@
 namespace flowscene {
 
 double pixel_footprint(const CameraDesc& camera, int width, Point3 p) {
+  if (camera.orthographic) return camera.ortho_width / width;
   const Vec3 forward = normalize(camera.look_at - camera.position);
   const double depth = std::max(dot(p - camera.position, forward), 1e-9);
   return 2.0 * depth * std::tan(camera.fov_deg * std::numbers::pi / 360.0) / width;

@@ -204,6 +204,19 @@ class ReadMeshesGlyphsOverlays(unittest.TestCase):
         for fragment in fragments:
             self.assertIn(fragment, str(caught.exception))
 
+    def test_orthographic_camera(self):
+        m = self.manifest()
+        m["camera"].update({"type": "orthographic", "ortho_width": 1.5})
+        scene = self.load(m)
+        self.assertTrue(scene.camera.orthographic)
+        self.assertEqual(scene.camera.ortho_width, 1.5)
+        # One pixel is ortho_width / width anywhere, which sizes the tube profiles.
+        self.assertAlmostEqual(detail.pixel_footprint(scene.camera, 300), 0.005)
+        del m["camera"]["ortho_width"]
+        self.assert_refused(m, "ortho_width")
+        m["camera"].update({"type": "fisheye", "ortho_width": 1})
+        self.assert_refused(m, "camera.type", "fisheye")
+
     def test_good_scene(self):
         scene = self.load(self.manifest())
         self.assertEqual(len(scene.meshes), 1)

@@ -458,22 +458,27 @@ TEST(CurvilinearVolume, HomogeneousMediumMatchesTheChordLength) {
   o.desc.transfer.emission = {Rgb{1, 1, 1}, Rgb{1, 1, 1}};
   o.desc.absorption = 1.3, o.desc.emission = 0.9;
   const int w = 48, h = 36;
-  CurvilinearVolumeStats stats;
-  const Image img = render_curvilinear_volume(grid, o, cube_camera(), w, h, &stats);
-  const PinholeCamera cam(cube_camera(), w, h);
-  double worst = 0;
-  int inside = 0;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const double L = chord_in_unit_cube(cam.origin(), cam.direction(x + 0.5, y + 0.5));
-      const double expected = 0.9 * (1 - std::exp(-1.3 * L)) / 1.3;
-      worst = std::max(worst, std::fabs(img.pixel(x, y)[0] - expected));
-      inside += L > 0;
-    }
-  EXPECT_GT(inside, w * h / 4);
-  EXPECT_LT(worst, 1e-5);
-  EXPECT_EQ(stats.lost, 0);
-  EXPECT_GT(stats.cells_crossed, 0);
+  for (bool ortho : {false, true}) {  // a pinhole, and parallel rays
+    CameraDesc view = cube_camera();
+    view.orthographic = ortho, view.ortho_width = 1.9;
+    CurvilinearVolumeStats stats;
+    const Image img = render_curvilinear_volume(grid, o, view, w, h, &stats);
+    const Camera cam(view, w, h);
+    double worst = 0;
+    int inside = 0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const CameraRay ray = cam.ray(x + 0.5, y + 0.5);
+        const double L = chord_in_unit_cube(ray.origin, ray.direction);
+        const double expected = 0.9 * (1 - std::exp(-1.3 * L)) / 1.3;
+        worst = std::max(worst, std::fabs(img.pixel(x, y)[0] - expected));
+        inside += L > 0;
+      }
+    EXPECT_GT(inside, w * h / 4) << (ortho ? "orthographic" : "perspective");
+    EXPECT_LT(worst, 1e-5) << (ortho ? "orthographic" : "perspective");
+    EXPECT_EQ(stats.lost, 0);
+    EXPECT_GT(stats.cells_crossed, 0);
+  }
 }
 
 // Issue 8: a warped grid carrying a smooth scalar renders like the unwarped

@@ -73,7 +73,7 @@ TEST(Reference, EmissiveTubeColourAndWidth) {
 
   // Projected half-width of a cylinder of radius R at distance D: the silhouette
   // ray is tangent, at angle asin(R/D) from the axis.
-  PinholeCamera cam(m.camera, size, size);
+  Camera cam(m.camera, size, size);
   double px, py;
   cam.project(m.camera.look_at, px, py);
   const double D = 3.5, angle = std::asin(radius / D);

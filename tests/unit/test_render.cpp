@@ -9,27 +9,43 @@
 namespace flowscene {
 namespace {
 
-TEST(PinholeCamera, ProjectInvertsDirection) {
+TEST(Camera, ProjectInvertsDirection) {
   CameraDesc d;
   d.position = {2, -3, 1};
   d.look_at = {0.5, 0.5, 0.4};
   d.fov_deg = 37;
-  PinholeCamera cam(d, 160, 120);
-  for (double px : {0.5, 40.25, 80.0, 159.5})
-    for (double py : {0.5, 60.0, 119.5}) {
-      Point3 p = cam.origin() + cam.direction(px, py) * 2.7;
-      double qx, qy;
-      ASSERT_TRUE(cam.project(p, qx, qy));
-      EXPECT_NEAR(qx, px, 1e-9);
-      EXPECT_NEAR(qy, py, 1e-9);
+  for (bool ortho : {false, true}) {
+    d.orthographic = ortho;
+    d.ortho_width = 1.7;
+    Camera cam(d, 160, 120);
+    for (double px : {0.5, 40.25, 80.0, 159.5})
+      for (double py : {0.5, 60.0, 119.5}) {
+        const CameraRay ray = cam.ray(px, py);
+        Point3 p = ray.origin + ray.direction * 2.7;
+        double qx, qy;
+        ASSERT_TRUE(cam.project(p, qx, qy));
+        EXPECT_NEAR(qx, px, 1e-9);
+        EXPECT_NEAR(qy, py, 1e-9);
+        // The overlay plane's points project back onto their pixel too.
+        ASSERT_TRUE(cam.project(cam.image_plane_point(px, py, 0.01), qx, qy));
+        EXPECT_NEAR(qx, px, 1e-9);
+        EXPECT_NEAR(qy, py, 1e-9);
+      }
+    // The look-at point is the image centre.
+    double cx, cy;
+    cam.project(d.look_at, cx, cy);
+    EXPECT_NEAR(cx, 80, 1e-9);
+    EXPECT_NEAR(cy, 60, 1e-9);
+    const CameraRay left = cam.ray(0, 60), right = cam.ray(160, 60);
+    if (ortho) {
+      // Parallel rays, ortho_width apart across the picture.
+      EXPECT_NEAR(dot(left.direction, right.direction), 1.0, 1e-12);
+      EXPECT_NEAR(distance(left.origin, right.origin), 1.7, 1e-12);
+    } else {
+      // fov is the horizontal field of view.
+      EXPECT_NEAR(std::acos(dot(left.direction, right.direction)) * 180 / std::numbers::pi, 37, 1e-9);
     }
-  // The look-at point is the image centre; fov is the horizontal field of view.
-  double cx, cy;
-  cam.project(d.look_at, cx, cy);
-  EXPECT_NEAR(cx, 80, 1e-9);
-  EXPECT_NEAR(cy, 60, 1e-9);
-  Vec3 left = cam.direction(0, 60), right = cam.direction(160, 60);
-  EXPECT_NEAR(std::acos(dot(left, right)) * 180 / std::numbers::pi, 37, 1e-9);
+  }
 }
 
 TEST(Compare, KnownMetrics) {

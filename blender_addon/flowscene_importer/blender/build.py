@@ -246,9 +246,9 @@ def build_overlay(overlay, camera_object, scene, distance=None):
         # float32 world coordinates place its edges well within a pixel.
         target = (Vector(scene.camera.position) - Vector(scene.camera.look_at)).length
         distance = max(0.02 * target, 20.0 * cam.clip_start)
-    # Sensor fit Horizontal: the picture spans 2 d tan(fov/2) across at distance d,
-    # height / width as much upwards.
-    half_w = distance * math.tan(cam.angle_x / 2.0)
+    # Sensor fit Horizontal: the picture spans 2 d tan(fov/2) across at distance d
+    # (orthographic: ortho_scale at any distance), height / width as much upwards.
+    half_w = 0.5 * cam.ortho_scale if cam.type == "ORTHO" else distance * math.tan(cam.angle_x / 2.0)
     half_h = half_w * scene.render.height / scene.render.width
     x0, y0, x1, y1 = overlay.rect
     left, right = -half_w + 2.0 * half_w * x0, -half_w + 2.0 * half_w * x1
@@ -409,6 +409,9 @@ def build_camera(scene, camera, collection):
     data.lens_unit = "FOV"
     data.sensor_fit = "HORIZONTAL"
     data.angle = math.radians(camera.fov_horizontal_deg)
+    if camera.orthographic:
+        data.type = "ORTHO"
+        data.ortho_scale = camera.ortho_width  # across the picture, as sensor fit Horizontal
     extent = (Vector(scene.bounds_max) - Vector(scene.bounds_min)).length
     data.clip_start = 1e-4 * extent
     data.clip_end = 1e3 * extent + (Vector(camera.position) - Vector(camera.look_at)).length

@@ -10,7 +10,9 @@ import math
 
 
 def pixel_footprint(camera, width: int) -> float:
-    """World size of one pixel at the camera's look-at point."""
+    """World size of one pixel at the camera's look-at point (anywhere, orthographic)."""
+    if getattr(camera, "orthographic", False):
+        return camera.ortho_width / width
     d = math.dist(camera.position, camera.look_at)
     return 2.0 * d * math.tan(math.radians(camera.fov_horizontal_deg) / 2.0) / width
 

@@ -27,6 +27,8 @@ class Camera:
     look_at: tuple
     up: tuple
     fov_horizontal_deg: float
+    orthographic: bool = False
+    ortho_width: float = 1.0  # world units across the picture (orthographic)
 
 
 @dataclass
@@ -352,6 +354,14 @@ def load_scene(manifest_path: str) -> Scene:
     cam = _get(root, "camera", dict, where)
     camera = Camera(_triple(cam, "position", "camera"), _triple(cam, "look_at", "camera"),
                     _triple(cam, "up", "camera"), _get(cam, "fov_horizontal_deg", float, "camera"))
+    projection = cam.get("type", "perspective")
+    if projection not in ("perspective", "orthographic"):
+        raise SceneReadError(f"{where}: camera.type: {projection!r} is neither perspective nor orthographic")
+    if projection == "orthographic":
+        camera.orthographic = True
+        camera.ortho_width = _get(cam, "ortho_width", float, "camera")
+        if not camera.ortho_width > 0:
+            raise SceneReadError(f"{where}: camera.ortho_width: must be positive")
     rd = _get(root, "render", dict, where)
     render = RenderSettings(_get(rd, "width", int, "render"), _get(rd, "height", int, "render"),
                             _triple(rd, "background", "render"), _get(rd, "samples", int, "render"),
