@@ -197,9 +197,22 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
       << "#include \"flowscene.inc\"\n\n";
   const CameraDesc& c = m.camera;
-  pov << (c.orthographic ? "FS_OrthoCamera(" : "FS_Camera(") << pov_vec(c.position) << ", " << pov_vec(c.look_at)
-      << ", " << pov_vec(c.up) << ", " << (c.orthographic ? c.ortho_width : c.fov_deg) << ", "
-      << double(m.render.width) / m.render.height << ")\n";
+  if (c.shift_x == 0 && c.shift_y == 0) {
+    pov << (c.orthographic ? "FS_OrthoCamera(" : "FS_Camera(") << pov_vec(c.position) << ", " << pov_vec(c.look_at)
+        << ", " << pov_vec(c.up) << ", " << (c.orthographic ? c.ortho_width : c.fov_deg) << ", "
+        << double(m.render.width) / m.render.height << ")\n";
+  } else {
+    // A shifted lens: the camera's own vectors, the direction pointing at the
+    // shifted picture's centre (POV-Ray's ray = direction + u right + v up).
+    const Camera camera(c, m.render.width, m.render.height);
+    const double W = m.render.width, H = m.render.height;
+    const Point3 centre = camera.image_plane_point(0.5 * W, 0.5 * H, 1.0);
+    const Vec3 right = camera.image_plane_point(W, 0.5 * H, 1.0) - camera.image_plane_point(0, 0.5 * H, 1.0);
+    const Vec3 up = camera.image_plane_point(0.5 * W, 0, 1.0) - camera.image_plane_point(0.5 * W, H, 1.0);
+    const Point3 location = c.orthographic ? camera.image_plane_point(0.5 * W, 0.5 * H, 0.0) : c.position;
+    pov << "FS_CameraVectors(" << pov_vec(location) << ", " << pov_vec(centre - location) << ", " << pov_vec(right)
+        << ", " << pov_vec(up) << ", " << (c.orthographic ? "true" : "false") << ")\n";
+  }
   pov << "background { " << pov_rgb(m.render.background) << " }\n";
   if (!emissive)
     for (const auto& l : m.lights) {

@@ -13,6 +13,9 @@
 //   FS_OrthoCamera(Location, LookAt, Sky, Width, Aspect)
 //       An orthographic camera: parallel rays from the plane through Location,
 //       the picture Width world units across; Aspect: image width / height.
+//   FS_CameraVectors(Location, Direction, Right, Up, Orthographic)
+//       A camera given by its vectors (written for a shifted lens): Direction to
+//       the picture's centre, Right and Up spanning the picture.
 //   FS_Tubes(P, R, C, Offsets, NCurves, Emissive)
 //       P: array of points; R: array of radii (world units); C: array of rgb
 //       colours; Offsets: array of NCurves+1 indices, curve i owns points
@@ -69,6 +72,18 @@
     up y * Width / Aspect
     sky Sky
     look_at LookAt
+  }
+#end
+
+// A camera from its own vectors (a shifted lens): rays through Location +
+// Direction + u Right + v Up for u, v in [-1/2, 1/2]; Right, Up span the picture.
+#macro FS_CameraVectors(Location, Direction, Right, Up, Orthographic)
+  camera {
+    #if (Orthographic) orthographic #else perspective #end
+    location Location
+    direction Direction
+    right Right
+    up Up
   }
 #end
 

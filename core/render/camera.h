@@ -6,11 +6,14 @@
 // fov and ortho_width span the picture horizontally; pixel (i, j) with j = 0 at the
 // top row is sampled over the square [i, i+1] x [j, j+1], its centre at
 // (i + 1/2, j + 1/2). An orthographic camera's rays start on the plane through
-// `position` normal to the view and run parallel to it.
+// `position` normal to the view and run parallel to it. A lens shift moves the
+// picture across the image plane (Blender's shift_x, shift_y: fractions of the
+// picture's larger side); look_at then lies off the picture's centre.
 #pragma once
 
 #include "scene/manifest.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -30,6 +33,9 @@ class Camera {
     up_ = cross(right_, forward_);
     // Half the picture's width: at unit distance (perspective) or in world units.
     half_width_ = orthographic_ ? 0.5 * desc.ortho_width : std::tan(desc.fov_deg * std::numbers::pi / 360.0);
+    // Lens shift in fractions of the larger side, as Blender measures it.
+    const double larger = 2.0 * half_width_ * double(std::max(width, height)) / double(width);
+    offset_x_ = desc.shift_x * larger, offset_y_ = desc.shift_y * larger;
   }
 
   bool orthographic() const { return orthographic_; }
@@ -55,20 +61,22 @@ class Camera {
     const double z = dot(d, forward_);
     if (z <= 0) return false;
     const double scale = orthographic_ ? 1.0 : z;
-    const double sx = dot(d, right_) / scale / half_width_;
-    const double sy = dot(d, up_) / scale / (half_width_ * double(height_) / double(width_));
+    const double sx = (dot(d, right_) / scale - offset_x_) / half_width_;
+    const double sy = (dot(d, up_) / scale - offset_y_) / (half_width_ * double(height_) / double(width_));
     px = (sx + 1.0) * 0.5 * width_;
     py = (1.0 - sy) * 0.5 * height_;
     return true;
   }
 
  private:
-  double screen_x(double px) const { return (2.0 * px / width_ - 1.0) * half_width_; }
-  double screen_y(double py) const { return (1.0 - 2.0 * py / height_) * half_width_ * double(height_) / double(width_); }
+  double screen_x(double px) const { return (2.0 * px / width_ - 1.0) * half_width_ + offset_x_; }
+  double screen_y(double py) const {
+    return (1.0 - 2.0 * py / height_) * half_width_ * double(height_) / double(width_) + offset_y_;
+  }
 
   Point3 origin_;
   Vec3 forward_, right_, up_;
-  double half_width_ = 1;
+  double half_width_ = 1, offset_x_ = 0, offset_y_ = 0;
   int width_, height_;
   bool orthographic_ = false;
 };

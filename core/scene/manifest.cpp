@@ -175,6 +175,7 @@ std::string manifest_to_json(const Manifest& m) {
                  {"up", to_json(m.camera.up)},
                  {"fov_horizontal_deg", m.camera.fov_deg}};
   if (m.camera.orthographic) j["camera"]["ortho_width"] = m.camera.ortho_width;
+  if (m.camera.shift_x != 0 || m.camera.shift_y != 0) j["camera"]["shift"] = {m.camera.shift_x, m.camera.shift_y};
   j["lights"] = ordered_json::array();
   for (const auto& l : m.lights)
     j["lights"].push_back({{"type", "sun"},
@@ -291,6 +292,12 @@ Manifest read_manifest(const std::filesystem::path& file) {
     const std::string type = r.string(c, "type", "camera.");
     if (type != "perspective" && type != "orthographic") r.fail("camera.type", "must be perspective or orthographic");
     m.camera.orthographic = type == "orthographic";
+  }
+  if (c.contains("shift")) {
+    const auto& sh = c.at("shift");
+    if (!sh.is_array() || sh.size() != 2 || !sh[0].is_number() || !sh[1].is_number())
+      r.fail("camera.shift", "expected 2 numbers");
+    m.camera.shift_x = sh[0].get<double>(), m.camera.shift_y = sh[1].get<double>();
   }
   if (m.camera.orthographic) {
     m.camera.ortho_width = r.number(c, "ortho_width", "camera.");

@@ -29,6 +29,9 @@ struct CameraDesc {
   // units across (and ortho_width * height / width up), centred on the view axis.
   bool orthographic = false;
   double ortho_width = 1;
+  // Lens shift (Blender's shift_x, shift_y): the picture moves across the image
+  // plane by these fractions of its larger side, the view axis staying put.
+  double shift_x = 0, shift_y = 0;
 };
 
 struct LightDesc {

@@ -475,7 +475,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
 
   if (const toml::node* n = root.get("camera")) {
     const auto& t = r.table(*n, "camera");
-    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "projection", "ortho_width"});
+    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "projection", "ortho_width", "shift"});
     s.camera.position = r.point(t, "position", s.camera.position, "camera.");
     s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
     auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
@@ -486,6 +486,14 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     // Orthographic width: given, or what the perspective view shows at look_at.
     const double fit = 2.0 * distance(s.camera.position, s.camera.look_at) * std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
     s.camera.ortho_width = r.number(t, "ortho_width", fit, "camera.", 1e-12, 1e30);
+    if (const toml::node* n = t.get("shift")) {
+      const auto* a = n->as_array();
+      if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
+        r.fail(*n, "camera.shift", "expected 2 numbers (fractions of the picture's larger side)");
+      s.camera.shift_x = (*a)[0].value<double>().value(), s.camera.shift_y = (*a)[1].value<double>().value();
+      if (!(std::fabs(s.camera.shift_x) <= 10 && std::fabs(s.camera.shift_y) <= 10))
+        r.fail(*n, "camera.shift", "values must lie within [-10, 10]");
+    }
     if (distance(s.camera.position, s.camera.look_at) == 0 ||
         length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)
       r.fail(t, "camera", "position, look_at and up must span a view (distinct points, up not along the view)");

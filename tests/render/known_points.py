@@ -1,10 +1,10 @@
 """Known points in all three renderers (issue 7): small tubes at chosen places,
 rendered in validation mode by the reference, Blender and POV-Ray, for a
-perspective and an orthographic camera. Each blob's intensity-weighted centre must
+perspective, an orthographic and a lens-shifted camera. Each blob's intensity-weighted centre must
 lie within half a pixel of the point's projection, computed here from the camera
 conventions of docs/manifest.md, independently of the renderers.
 
-Usage: known_points.py scenes WORKDIR   (writes WORKDIR/{perspective,orthographic}.toml)
+Usage: known_points.py scenes WORKDIR   (writes WORKDIR/{perspective,orthographic,shifted}.toml)
        known_points.py check WORKDIR    (after `flowscene render` of each into WORKDIR/NAME)
 The renders run from known_points.sh, not from here, so the renderers start from
 the shell's environment rather than this interpreter's.
@@ -77,8 +77,10 @@ def project(camera, width, height, p):
         half_w, scale = camera["ortho_width"] / 2, 1.0
     else:
         half_w, scale = math.tan(math.radians(camera["fov"]) / 2), z
-    sx = dot(d, r) / scale / half_w
-    sy = dot(d, u) / scale / (half_w * height / width)
+    # Lens shift: fractions of the picture's larger side (Blender's convention).
+    larger = 2 * half_w * max(width, height) / width
+    sx = (dot(d, r) / scale - camera["shift"][0] * larger) / half_w
+    sy = (dot(d, u) / scale - camera["shift"][1] * larger) / (half_w * height / width)
     return (sx + 1) * 0.5 * width, (1 - sy) * 0.5 * height
 
 
@@ -109,9 +111,14 @@ SEEDS = [(0.2, 0.3, 0.25), (0.8, 0.25, 0.7), (0.35, 0.75, 0.85), (0.7, 0.7, 0.15
 WIDTH, HEIGHT = 160, 120
 
 
-def camera_of(projection):
+CASES = ("perspective", "orthographic", "shifted")
+
+
+def camera_of(case):
+    """The shifted case: a perspective lens shifted by (0.12, -0.08) of the picture's width."""
     return {"position": [2.1, -1.6, 1.4], "look_at": [0.5, 0.5, 0.5], "up": [0, 0, 1], "fov": 38,
-            "projection": projection, "ortho_width": 1.6}
+            "projection": "orthographic" if case == "orthographic" else "perspective", "ortho_width": 1.6,
+            "shift": [0.12, -0.08] if case == "shifted" else [0, 0]}
 
 
 def write_scenes(work):
@@ -119,7 +126,7 @@ def write_scenes(work):
     traced 0.006 forward, so each is a small round blob whose centre is 0.003 along
     the flow from its seed."""
     os.makedirs(work, exist_ok=True)
-    for projection in ("perspective", "orthographic"):
+    for projection in CASES:
         camera = camera_of(projection)
         sets = "".join(
             f"""
@@ -142,14 +149,14 @@ color = [1, 1, 1]
         with open(os.path.join(work, projection + ".toml"), "w") as f:
             f.write(f'name = "known_points_{projection}"\nfield = "builtin:rotation?res=16"\n{sets}\n'
                     f'[camera]\nposition = {camera["position"]}\nlook_at = {camera["look_at"]}\n'
-                    f'up = {camera["up"]}\nfov = {camera["fov"]}\nprojection = "{projection}"\n'
-                    f'ortho_width = {camera["ortho_width"]}\n'
+                    f'up = {camera["up"]}\nfov = {camera["fov"]}\nprojection = "{camera["projection"]}"\n'
+                    f'ortho_width = {camera["ortho_width"]}\nshift = {camera["shift"]}\n'
                     f'[render]\nwidth = {WIDTH}\nheight = {HEIGHT}\nsamples = 16\nbackground = [0, 0, 0]\n')
 
 
 def check(work):
     failures = []
-    for projection in ("perspective", "orthographic"):
+    for projection in CASES:
         camera = camera_of(projection)
         out = os.path.join(work, projection)
         # The blob centre: the seed moved 0.003 along the rotation's unit tangent.

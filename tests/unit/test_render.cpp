@@ -14,8 +14,11 @@ TEST(Camera, ProjectInvertsDirection) {
   d.position = {2, -3, 1};
   d.look_at = {0.5, 0.5, 0.4};
   d.fov_deg = 37;
-  for (bool ortho : {false, true}) {
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool ortho = variant == 1;
     d.orthographic = ortho;
+    // Variant 2: a perspective lens shifted by (0.1, -0.05) of the picture's width.
+    d.shift_x = variant == 2 ? 0.1 : 0.0, d.shift_y = variant == 2 ? -0.05 : 0.0;
     d.ortho_width = 1.7;
     Camera cam(d, 160, 120);
     for (double px : {0.5, 40.25, 80.0, 159.5})
@@ -31,17 +34,17 @@ TEST(Camera, ProjectInvertsDirection) {
         EXPECT_NEAR(qx, px, 1e-9);
         EXPECT_NEAR(qy, py, 1e-9);
       }
-    // The look-at point is the image centre.
+    // The look-at point is the image centre, moved against a lens shift.
     double cx, cy;
     cam.project(d.look_at, cx, cy);
-    EXPECT_NEAR(cx, 80, 1e-9);
-    EXPECT_NEAR(cy, 60, 1e-9);
+    EXPECT_NEAR(cx, 80 - d.shift_x * 160, 1e-9);
+    EXPECT_NEAR(cy, 60 + d.shift_y * 160, 1e-9);
     const CameraRay left = cam.ray(0, 60), right = cam.ray(160, 60);
     if (ortho) {
       // Parallel rays, ortho_width apart across the picture.
       EXPECT_NEAR(dot(left.direction, right.direction), 1.0, 1e-12);
       EXPECT_NEAR(distance(left.origin, right.origin), 1.7, 1e-12);
-    } else {
+    } else if (variant == 0) {
       // fov is the horizontal field of view.
       EXPECT_NEAR(std::acos(dot(left.direction, right.direction)) * 180 / std::numbers::pi, 37, 1e-9);
     }

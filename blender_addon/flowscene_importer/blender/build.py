@@ -250,9 +250,12 @@ def build_overlay(overlay, camera_object, scene, distance=None):
     # (orthographic: ortho_scale at any distance), height / width as much upwards.
     half_w = 0.5 * cam.ortho_scale if cam.type == "ORTHO" else distance * math.tan(cam.angle_x / 2.0)
     half_h = half_w * scene.render.height / scene.render.width
+    # A lens shift moves the picture by its fractions of the larger side.
+    larger = 2.0 * max(half_w, half_h)
+    dx, dy = cam.shift_x * larger, cam.shift_y * larger
     x0, y0, x1, y1 = overlay.rect
-    left, right = -half_w + 2.0 * half_w * x0, -half_w + 2.0 * half_w * x1
-    top, bottom = half_h - 2.0 * half_h * y0, half_h - 2.0 * half_h * y1
+    left, right = dx - half_w + 2.0 * half_w * x0, dx - half_w + 2.0 * half_w * x1
+    top, bottom = dy + half_h - 2.0 * half_h * y0, dy + half_h - 2.0 * half_h * y1
     data = bpy.data.meshes.new(overlay.name)
     data.vertices.add(4)
     data.vertices.foreach_set("co", np.array([left, bottom, -distance, right, bottom, -distance,
@@ -412,6 +415,7 @@ def build_camera(scene, camera, collection):
     if camera.orthographic:
         data.type = "ORTHO"
         data.ortho_scale = camera.ortho_width  # across the picture, as sensor fit Horizontal
+    data.shift_x, data.shift_y = camera.shift
     extent = (Vector(scene.bounds_max) - Vector(scene.bounds_min)).length
     data.clip_start = 1e-4 * extent
     data.clip_end = 1e3 * extent + (Vector(camera.position) - Vector(camera.look_at)).length

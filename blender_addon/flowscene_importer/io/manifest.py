@@ -29,6 +29,7 @@ class Camera:
     fov_horizontal_deg: float
     orthographic: bool = False
     ortho_width: float = 1.0  # world units across the picture (orthographic)
+    shift: tuple = (0.0, 0.0)  # lens shift, fractions of the picture's larger side (Blender's shift_x, shift_y)
 
 
 @dataclass
@@ -357,6 +358,11 @@ def load_scene(manifest_path: str) -> Scene:
     projection = cam.get("type", "perspective")
     if projection not in ("perspective", "orthographic"):
         raise SceneReadError(f"{where}: camera.type: {projection!r} is neither perspective nor orthographic")
+    if "shift" in cam:
+        shift = cam["shift"]
+        if not (isinstance(shift, list) and len(shift) == 2 and all(isinstance(v, (int, float)) for v in shift)):
+            raise SceneReadError(f"{where}: camera.shift: expected 2 numbers")
+        camera.shift = (float(shift[0]), float(shift[1]))
     if projection == "orthographic":
         camera.orthographic = True
         camera.ortho_width = _get(cam, "ortho_width", float, "camera")
