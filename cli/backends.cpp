@@ -85,7 +85,7 @@ BackendRun render_with_blender(const std::filesystem::path& manifest, const std:
 }
 
 BackendRun render_with_povray(const std::filesystem::path& scene_dir, const std::filesystem::path& out_png, int width,
-                              int height, int aa_depth) {
+                              int height, int aa_depth, bool transparent) {
   // POV-Ray's default I/O restrictions allow reading only below the working folder,
   // so it runs inside OUT/povray where the scene's includes and df3 files are.
   std::vector<std::string> argv = {program("FLOWSCENE_POVRAY", "povray"),
@@ -100,7 +100,7 @@ BackendRun render_with_povray(const std::filesystem::path& scene_dir, const std:
                                    "+AM1",
                                    "+R" + std::to_string(aa_depth),
                                    "-J",
-                                   "Output_Alpha=off",
+                                   transparent ? "Output_Alpha=on" : "Output_Alpha=off",
                                    "File_Gamma=sRGB"};
   return run_renderer("povray", argv, scene_dir / "povray", out_png);
 }

@@ -17,7 +17,8 @@ struct BackendRun {
 
 // Both throw RunError naming the program, its exit status and the log file.
 BackendRun render_with_blender(const std::filesystem::path& manifest, const std::filesystem::path& out_png);
+// transparent: an RGBA image whose alpha is the coverage (POV-Ray's +UA).
 BackendRun render_with_povray(const std::filesystem::path& scene_dir, const std::filesystem::path& out_png, int width,
-                              int height, int aa_depth);
+                              int height, int aa_depth, bool transparent = false);
 
 }  // namespace flowscene

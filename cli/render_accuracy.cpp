@@ -64,7 +64,7 @@ double render_setting(const std::string& backend, const Manifest& base, const st
   }
   write_povray_scene(m, scene_dir);  // the media samples follow the step
   return render_with_povray(scene_dir, png, m.render.width, m.render.height,
-                            pixel_grid_side(m.render.samples, ReferenceOptions{}.aa_max))
+                            pixel_grid_side(m.render.samples, ReferenceOptions{}.aa_max), m.render.transparent)
       .seconds;
 }
 

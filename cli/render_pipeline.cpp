@@ -146,7 +146,9 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
           std::cerr << "povray: rendering " << png.string() << "\n";
           // The same n x n supersampling as the reference.
           int aa = pixel_grid_side(manifest.render.samples, ReferenceOptions{}.aa_max);
-          r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, aa).seconds;
+          r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, aa,
+                                            manifest.render.transparent)
+                             .seconds;
         }
         // Every image is compared with the reference, when the reference was rendered.
         if (backend == "reference") {

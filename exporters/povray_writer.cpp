@@ -192,7 +192,8 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   std::ostringstream pov;
   pov << "// POV-Ray 3.7 scene written by flowscene from manifest.json ('" << m.scene_name << "').\n"
       << "// Render from this folder: povray +Iscene.pov +Oout.png +W" << m.render.width << " +H" << m.render.height
-      << " -D +A0.0 +AM1 +R" << pixel_grid_side(m.render.samples) << " -J File_Gamma=sRGB\n"
+      << " -D +A0.0 +AM1 +R" << pixel_grid_side(m.render.samples) << " -J File_Gamma=sRGB"
+      << (m.render.transparent ? " +UA" : "") << "\n"
       << "#version 3.7;\n"
       << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
       << "#include \"flowscene.inc\"\n\n";
@@ -213,7 +214,11 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     pov << "FS_CameraVectors(" << pov_vec(location) << ", " << pov_vec(centre - location) << ", " << pov_vec(right)
         << ", " << pov_vec(up) << ", " << (c.orthographic ? "true" : "false") << ")\n";
   }
-  pov << "background { " << pov_rgb(m.render.background) << " }\n";
+  if (m.render.transparent)  // with +UA (Output_Alpha) the background is clear
+    pov << "background { rgbt <" << m.render.background[0] << ", " << m.render.background[1] << ", "
+        << m.render.background[2] << ", 1> }\n";
+  else
+    pov << "background { " << pov_rgb(m.render.background) << " }\n";
   if (!emissive)
     for (const auto& l : m.lights) {
       // A sun: a parallel light far away against its travel direction.

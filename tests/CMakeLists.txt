@@ -111,6 +111,10 @@ add_test(NAME render.known_points
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/known_points.sh ${FLOWSCENE_BIN} ${TEST_WORK}/known_points
           ${Python3_EXECUTABLE})
 set_tests_properties(render.known_points PROPERTIES LABELS render TIMEOUT 900)
+add_test(NAME render.transparent
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/transparent.sh ${FLOWSCENE_BIN} ${TEST_WORK}/transparent
+          ${Python3_EXECUTABLE})
+set_tests_properties(render.transparent PROPERTIES LABELS render TIMEOUT 900)
 # Every example scene, the same way. Each example states its own threshold in a
 # comment line "# validation_min_psnr = N" (30 dB when it does not), raised as the
 # match improves.

@@ -1,6 +1,7 @@
 // Image comparison: the metrics `flowscene compare` prints and the render tests
 // assert on. Images are compared as stored (PNG values are sRGB-encoded, in [0,1]),
-// over the R, G and B channels.
+// over the R, G and B channels; when either image has transparent pixels, over the
+// colours premultiplied by alpha and alpha itself.
 #pragma once
 
 #include "render/image.h"

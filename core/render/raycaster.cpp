@@ -360,8 +360,14 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
 
   // Radiance along one ray: volumes in front of the first surface, then the surface
-  // (or the background) attenuated by the volumes' transmittance.
-  auto trace = [&](Point3 o, Vec3 d) -> Rgb {
+  // (or the background, unless it is transparent) attenuated by the volumes'
+  // transmittance; see_through is what of the background shows (0 behind a surface).
+  const bool transparent = m.render.transparent;
+  struct RaySample {
+    Rgb radiance;
+    double see_through;
+  };
+  auto trace = [&](Point3 o, Vec3 d) -> RaySample {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRayHit rh{};
@@ -478,8 +484,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
       }
     }
-    for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];
-    return radiance;
+    const bool background = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID;
+    if (!(background && transparent))
+      for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];
+    return {radiance, background ? transmittance : 0.0};
   };
 
   Image image(width, height);
@@ -488,22 +496,29 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   tbb::parallel_for(0, height, [&](int y) {
     for (int x = 0; x < width; ++x) {
       Rgb sum{0, 0, 0};
+      double see_through = 0;
       for (int sy = 0; sy < aa; ++sy)
         for (int sx = 0; sx < aa; ++sx) {
           const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
-          Rgb c = trace(ray.origin, ray.direction);
-          for (int k = 0; k < 3; ++k) sum[k] += c[k];
+          const RaySample c = trace(ray.origin, ray.direction);
+          for (int k = 0; k < 3; ++k) sum[k] += c.radiance[k];
+          see_through += c.see_through;
         }
+      // Transparent: the average radiance is premultiplied by the coverage
+      // 1 - see_through; the file holds straight alpha, so divide it out.
       float* px = image.pixel(x, y);
-      for (int k = 0; k < 3; ++k) px[k] = float(sum[k] / (aa * aa));
-      px[3] = 1.0f;
-      // Overlays on top, nearest texel, straight alpha over the linear picture.
+      const double alpha = transparent ? 1.0 - see_through / (aa * aa) : 1.0;
+      for (int k = 0; k < 3; ++k) px[k] = alpha > 1e-6 ? float(sum[k] / (aa * aa) / alpha) : 0.0f;
+      px[3] = float(alpha);
+      // Overlays on top, nearest texel: straight alpha over the picture.
       for (const auto& o : overlays) {
         if (x < o.x0 || x >= o.x1 || y < o.y0 || y >= o.y1) continue;
         const int sx = std::min(o.image.width - 1, int((x - o.x0 + 0.5) / (o.x1 - o.x0) * o.image.width));
         const int sy = std::min(o.image.height - 1, int((y - o.y0 + 0.5) / (o.y1 - o.y0) * o.image.height));
         const float* c = o.image.pixel(sx, sy);
-        for (int k = 0; k < 3; ++k) px[k] = c[3] * c[k] + (1 - c[3]) * px[k];
+        const float a = c[3] + px[3] * (1 - c[3]);
+        for (int k = 0; k < 3; ++k) px[k] = a > 0 ? (c[3] * c[k] + (1 - c[3]) * px[3] * px[k]) / a : 0.0f;
+        px[3] = a;
       }
     }
     int done = ++rows_done;

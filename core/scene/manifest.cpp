@@ -187,6 +187,7 @@ std::string manifest_to_json(const Manifest& m) {
                  {"background", to_json(m.render.background)},
                  {"samples", m.render.samples},
                  {"validation", m.render.validation}};
+  if (m.render.transparent) j["render"]["transparent"] = true;
   j["curves"] = ordered_json::array();
   for (const auto& c : m.curves) {
     CurvesLayout l = curves_layout(c.curves, c.points);
@@ -317,6 +318,10 @@ Manifest read_manifest(const std::filesystem::path& file) {
   m.render.samples = int(r.number(rd, "samples", "render."));
   if (m.render.samples < 1 || m.render.samples > 65536) r.fail("render.samples", "must be within 1..65536");
   m.render.validation = r.at(rd, "validation", "render.").get<bool>();
+  if (rd.contains("transparent")) {
+    if (!rd.at("transparent").is_boolean()) r.fail("render.transparent", "expected true or false");
+    m.render.transparent = rd.at("transparent").get<bool>();
+  }
 
   for (const auto& cj : r.at(j, "curves", "")) {
     CurvesDesc d;

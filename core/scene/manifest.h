@@ -145,6 +145,9 @@ struct RenderDesc {
   Rgb background{0, 0, 0};
   int samples = 16;  // per pixel (Cycles samples; reference/POV-Ray AA use its square root)
   bool validation = true;
+  // A transparent background (compositing, print layouts): every renderer writes
+  // RGBA with straight alpha = 1 - the transmittance along the pixel's rays.
+  bool transparent = false;
 };
 
 struct Manifest {

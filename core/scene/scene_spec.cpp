@@ -512,12 +512,14 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
 
   if (const toml::node* n = root.get("render")) {
     const auto& t = r.table(*n, "render");
-    r.check_keys(t, "render.", {"width", "height", "background", "samples", "validation", "simplify_pixels"});
+    r.check_keys(t, "render.",
+                 {"width", "height", "background", "samples", "validation", "simplify_pixels", "transparent"});
     s.render.width = int(r.number(t, "width", s.render.width, "render.", 1, 16384));
     s.render.height = int(r.number(t, "height", s.render.height, "render.", 1, 16384));
     s.render.background = r.triple(t, "background", s.render.background, "render.");
     s.render.samples = int(r.number(t, "samples", s.render.samples, "render.", 1, 65536));
     s.render.validation = r.boolean(t, "validation", s.render.validation, "render.");
+    s.render.transparent = r.boolean(t, "transparent", s.render.transparent, "render.");
     s.simplify_pixels = r.number(t, "simplify_pixels", s.simplify_pixels, "render.", 0, 100);
   }
   return s;

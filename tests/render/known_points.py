@@ -17,8 +17,9 @@ import sys
 import zlib
 
 
-def read_png(path):
-    """8- or 16-bit RGB or RGBA PNG, non-interlaced: (width, height, rows of floats)."""
+def read_png(path, channel=None):
+    """8- or 16-bit RGB or RGBA PNG, non-interlaced: (width, height, rows of floats),
+    each the mean of R, G, B, or the given channel (3: alpha, 1 without one)."""
     data = open(path, "rb").read()
     assert data[:8] == b"\x89PNG\r\n\x1a\n", path
     pos, idat = 8, b""
@@ -57,7 +58,12 @@ def read_png(path):
         scale = 255.0 if depth == 8 else 65535.0
         step = depth // 8
         values = [int.from_bytes(line[i:i + step], "big") / scale for i in range(0, stride, step)]
-        rows.append([sum(values[x * channels:x * channels + 3]) / 3 for x in range(width)])
+        if channel is None:
+            rows.append([sum(values[x * channels:x * channels + 3]) / 3 for x in range(width)])
+        elif channel < channels:
+            rows.append([values[x * channels + channel] for x in range(width)])
+        else:
+            rows.append([1.0] * width)
     return width, height, rows
 
 

@@ -494,9 +494,9 @@ def configure_render(bl_scene, scene, samples=None):
     r.resolution_x, r.resolution_y = scene.render.width, scene.render.height
     r.resolution_percentage = 100
     r.pixel_aspect_x = r.pixel_aspect_y = 1.0
-    r.film_transparent = False
+    r.film_transparent = scene.render.transparent
     r.image_settings.file_format = "PNG"
-    r.image_settings.color_mode = "RGB"
+    r.image_settings.color_mode = "RGBA" if scene.render.transparent else "RGB"
     r.image_settings.color_depth = "8"
     c = bl_scene.cycles
     c.device = "CPU"

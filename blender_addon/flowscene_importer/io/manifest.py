@@ -131,6 +131,7 @@ class RenderSettings:
     background: tuple
     samples: int
     validation: bool
+    transparent: bool = False  # RGBA output, alpha = coverage
 
 
 @dataclass
@@ -372,6 +373,8 @@ def load_scene(manifest_path: str) -> Scene:
     render = RenderSettings(_get(rd, "width", int, "render"), _get(rd, "height", int, "render"),
                             _triple(rd, "background", "render"), _get(rd, "samples", int, "render"),
                             _get(rd, "validation", bool, "render"))
+    if "transparent" in rd:
+        render.transparent = _get(rd, "transparent", bool, "render")
     bounds = _get(root, "bounds", dict, where)
     scene = Scene(_get(root, "scene_name", str, where), folder, _triple(bounds, "min", "bounds"),
                   _triple(bounds, "max", "bounds"), camera, render)
