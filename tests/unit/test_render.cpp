@@ -53,6 +53,7 @@ TEST(Camera, ProjectInvertsDirection) {
 
 TEST(Compare, KnownMetrics) {
   Image a(10, 10), b(10, 10);
+  for (std::size_t i = 3; i < a.rgba.size(); i += 4) a.rgba[i] = b.rgba[i] = 1.0f;  // opaque
   EXPECT_TRUE(std::isinf(compare_images(a, b).psnr));
   // One channel of one pixel off by 0.3: mse = 0.09 / 300.
   b.pixel(3, 4)[1] = 0.3f;
@@ -61,6 +62,20 @@ TEST(Compare, KnownMetrics) {
   EXPECT_NEAR(m.psnr, 20 * std::log10(1 / std::sqrt(0.09 / 300)), 1e-5);
   EXPECT_NEAR(m.max_abs, 0.3, 1e-7);
   EXPECT_NEAR(m.differing_fraction, 0.01, 1e-12);
+}
+
+// With transparency the colours count premultiplied (a clear pixel's colour means
+// nothing) and alpha is a fourth channel.
+TEST(Compare, TransparentImagesComparePremultiplied) {
+  Image a(10, 10), b(10, 10);
+  for (std::size_t i = 3; i < a.rgba.size(); i += 4) a.rgba[i] = b.rgba[i] = 1.0f;
+  a.pixel(0, 0)[3] = b.pixel(0, 0)[3] = 0.0f;
+  a.pixel(0, 0)[0] = 0.9f;  // colour under alpha 0: no difference
+  EXPECT_TRUE(std::isinf(compare_images(a, b).psnr));
+  b.pixel(5, 5)[3] = 0.5f;  // coverage 1 against 0.5 on a black pixel: only alpha differs
+  const ImageMetrics m = compare_images(a, b);
+  EXPECT_NEAR(m.rmse, std::sqrt(0.25 / 400), 1e-7);
+  EXPECT_NEAR(m.max_abs, 0.5, 1e-7);
 }
 
 }  // namespace
