@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <map>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <sstream>
 
@@ -226,7 +227,14 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       Point3 at = m.bounds.center() - d * (1000.0 * (length(m.bounds.extent()) + 1.0));
       pov << "light_source { " << pov_vec(at) << " color "
           << pov_rgb(l.color[0] * l.intensity, l.color[1] * l.intensity, l.color[2] * l.intensity)
-          << " parallel point_at " << pov_vec(m.bounds.center()) << " }\n";
+          << " parallel point_at " << pov_vec(m.bounds.center());
+      if (l.angle_deg > 0) {
+        // Soft shadows: a disc of the light's angular diameter seen from the scene
+        // (Blender's sun angle), 4 x 4 samples refined where shadows have edges.
+        const double size = 2.0 * distance(at, m.bounds.center()) * std::tan(l.angle_deg * std::numbers::pi / 360.0);
+        pov << " area_light <" << size << ", 0, 0>, <0, 0, " << size << ">, 4, 4 adaptive 1 circular orient";
+      }
+      pov << " }\n";
     }
   pov << "\n";
 

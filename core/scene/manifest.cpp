@@ -181,7 +181,8 @@ std::string manifest_to_json(const Manifest& m) {
     j["lights"].push_back({{"type", "sun"},
                            {"direction", to_json(l.direction)},
                            {"color", to_json(l.color)},
-                           {"intensity", l.intensity}});
+                           {"intensity", l.intensity},
+                           {"angle_deg", l.angle_deg}});
   j["render"] = {{"width", m.render.width},
                  {"height", m.render.height},
                  {"background", to_json(m.render.background)},
@@ -305,9 +306,11 @@ Manifest read_manifest(const std::filesystem::path& file) {
     if (!(m.camera.ortho_width > 0)) r.fail("camera.ortho_width", "must be positive");
   }
 
-  for (const auto& l : r.at(j, "lights", ""))
+  for (const auto& l : r.at(j, "lights", "")) {
     m.lights.push_back({r.vec(l, "direction", "lights[]."), r.triple(l, "color", "lights[]."),
                         r.number(l, "intensity", "lights[].")});
+    if (l.contains("angle_deg")) m.lights.back().angle_deg = r.number(l, "angle_deg", "lights[].");
+  }
 
   const auto& rd = r.at(j, "render", "");
   m.render.width = int(r.number(rd, "width", "render."));

@@ -38,6 +38,9 @@ struct LightDesc {
   Vec3 direction{-1, -1, -1};  // direction the light travels (sun), world
   Rgb color{1, 1, 1};
   double intensity = 3.0;  // irradiance at normal incidence, linear units
+  // Angular diameter of the light's disc, degrees: the softness of the shadows
+  // Blender and POV-Ray cast (the reference casts none).
+  double angle_deg = 2.0;
 };
 
 // How a surface or volume is shaded. `emission` is the validation material: every

@@ -345,6 +345,38 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
 
 }  // namespace
 
+namespace {
+
+// Picture sizes by name: 16:9 video, and A4 / A5 landscape at 300 dpi.
+std::pair<int, int> resolution_preset(const std::string& name) {
+  if (name == "720p") return {1280, 720};
+  if (name == "1080p") return {1920, 1080};
+  if (name == "1440p") return {2560, 1440};
+  if (name == "4k") return {3840, 2160};
+  if (name == "a4_300dpi") return {3508, 2480};
+  return {2480, 1748};  // a5_300dpi
+}
+
+// A studio's three lights, placed from the camera (the camera block is read first):
+// the key above and left of the camera with soft shadows, a weak broad fill from
+// the right, and a rim light from behind and above that outlines the silhouettes.
+// Intensities are fractions of the given light's; directions are where light travels.
+std::vector<LightDesc> three_point_lights(const CameraDesc& camera, const LightDesc& key_light) {
+  const Vec3 f = normalize(camera.look_at - camera.position), r = normalize(cross(f, camera.up)), u = cross(r, f);
+  auto light = [&](Vec3 towards_light, double fraction, double angle) {
+    LightDesc l = key_light;
+    l.direction = -normalize(towards_light);
+    l.intensity = key_light.intensity * fraction;
+    l.angle_deg = angle;
+    return l;
+  };
+  return {light(-f - r * 0.8 + u * 0.9, 1.0, 6.0),    // key
+          light(-f + r * 1.0 + u * 0.2, 0.3, 20.0),   // fill
+          light(f + u * 0.8 + r * 0.3, 0.5, 3.0)};    // rim
+}
+
+}  // namespace
+
 SceneSpec parse_scene(const std::string& text, const std::string& source) {
   toml::table root;
   try {
@@ -501,19 +533,34 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
 
   if (const toml::node* n = root.get("light")) {
     const auto& t = r.table(*n, "light");
-    r.check_keys(t, "light.", {"direction", "color", "intensity"});
+    r.check_keys(t, "light.", {"direction", "color", "intensity", "angle", "preset"});
     LightDesc l;
     auto d = r.triple(t, "direction", {l.direction.x, l.direction.y, l.direction.z}, "light.");
     l.direction = {d[0], d[1], d[2]};
     l.color = r.triple(t, "color", l.color, "light.");
     l.intensity = r.number(t, "intensity", l.intensity, "light.", 0, 1e6);
-    s.lights.push_back(l);
+    l.angle_deg = r.number(t, "angle", l.angle_deg, "light.", 0, 90);
+    const std::string preset = r.string(t, "preset", "sun", "light.", {"sun", "three_point"});
+    if (preset == "three_point") {
+      if (t.get("direction")) r.fail(t, "light.direction", "the three_point preset places its lights from the camera");
+      s.lights = three_point_lights(s.camera, l);
+    } else {
+      s.lights.push_back(l);
+    }
   }
+
 
   if (const toml::node* n = root.get("render")) {
     const auto& t = r.table(*n, "render");
-    r.check_keys(t, "render.",
-                 {"width", "height", "background", "samples", "validation", "simplify_pixels", "transparent"});
+    r.check_keys(t, "render.", {"width", "height", "resolution", "background", "samples", "validation",
+                                "simplify_pixels", "transparent"});
+    // Presets for video and print; width and height, when given too, win.
+    const std::string preset =
+        r.string(t, "resolution", "", "render.", {"720p", "1080p", "1440p", "4k", "a4_300dpi", "a5_300dpi"});
+    if (!preset.empty()) {
+      const auto [w, h] = resolution_preset(preset);
+      s.render.width = w, s.render.height = h;
+    }
     s.render.width = int(r.number(t, "width", s.render.width, "render.", 1, 16384));
     s.render.height = int(r.number(t, "height", s.render.height, "render.", 1, 16384));
     s.render.background = r.triple(t, "background", s.render.background, "render.");

@@ -65,6 +65,33 @@ TEST(SceneSpec, RejectsBadValues) {
   EXPECT_NE(error_of("[camera]\nposition = [0,0,0]\nlook_at = [0,0,0]\n").find("camera"), std::string::npos);
 }
 
+TEST(SceneSpec, ProductionPresets) {
+  // Resolution presets, overridden by explicit sizes.
+  SceneSpec a = parse_scene("[render]\nresolution = \"4k\"\n", "s.toml");
+  EXPECT_EQ(a.render.width, 3840);
+  EXPECT_EQ(a.render.height, 2160);
+  SceneSpec b = parse_scene("[render]\nresolution = \"1080p\"\nwidth = 1000\n", "s.toml");
+  EXPECT_EQ(b.render.width, 1000);
+  EXPECT_EQ(b.render.height, 1080);
+  EXPECT_NE(error_of("[render]\nresolution = \"8k\"\n").find("render.resolution"), std::string::npos);
+  // Three-point lighting from the camera: the key comes from the camera's side and
+  // above, the rim from behind; fill and rim are weaker and the fill softest.
+  SceneSpec c = parse_scene("[camera]\nposition = [0, -3, 0]\nlook_at = [0, 0, 0]\n[light]\npreset = \"three_point\"\n"
+                            "intensity = 2.0\n",
+                            "s.toml");
+  ASSERT_EQ(c.lights.size(), 3u);
+  const Vec3 view{0, 1, 0};  // camera to look_at
+  EXPECT_GT(dot(c.lights[0].direction, view), 0);  // key travels away from the camera
+  EXPECT_LT(c.lights[0].direction.z, 0);           // downwards
+  EXPECT_LT(c.lights[2].direction.y, 0);           // rim travels towards the camera
+  EXPECT_DOUBLE_EQ(c.lights[0].intensity, 2.0);
+  EXPECT_DOUBLE_EQ(c.lights[1].intensity, 0.6);
+  EXPECT_DOUBLE_EQ(c.lights[2].intensity, 1.0);
+  EXPECT_GT(c.lights[1].angle_deg, c.lights[0].angle_deg);
+  EXPECT_NE(error_of("[light]\npreset = \"three_point\"\ndirection = [0, 0, -1]\n").find("light.direction"),
+            std::string::npos);
+}
+
 TEST(Manifest, RoundTrip) {
   Manifest m;
   m.scene_name = "t";
@@ -73,6 +100,9 @@ TEST(Manifest, RoundTrip) {
   m.render.height = 48;
   m.render.background = {0.1, 0.2, 0.3};
   m.lights.push_back({});
+  m.lights.back().angle_deg = 7.5;
+  m.camera.orthographic = true, m.camera.ortho_width = 2.5, m.camera.shift_x = 0.1, m.camera.shift_y = -0.2;
+  m.render.transparent = true;
   m.curves.push_back({"c", "curves/c.bin", 2, 10, Shading::diffuse});
   VolumeDesc v;
   v.name = "helicity", v.file = "volumes/helicity.vdb", v.grid = "helicity";
@@ -88,6 +118,13 @@ TEST(Manifest, RoundTrip) {
   EXPECT_DOUBLE_EQ(r.camera.fov_deg, 33);
   EXPECT_EQ(r.render.height, 48);
   EXPECT_DOUBLE_EQ(r.render.background[2], 0.3);
+  EXPECT_TRUE(r.render.transparent);
+  ASSERT_EQ(r.lights.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.lights[0].angle_deg, 7.5);
+  EXPECT_TRUE(r.camera.orthographic);
+  EXPECT_DOUBLE_EQ(r.camera.ortho_width, 2.5);
+  EXPECT_DOUBLE_EQ(r.camera.shift_x, 0.1);
+  EXPECT_DOUBLE_EQ(r.camera.shift_y, -0.2);
   ASSERT_EQ(r.curves.size(), 1u);
   EXPECT_EQ(r.curves[0].points, 10u);
   EXPECT_EQ(r.curves[0].shading, Shading::diffuse);

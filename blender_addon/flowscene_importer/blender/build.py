@@ -70,7 +70,9 @@ def _tube_node_group(name, material, sides):
 
 def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY"):
     """A material whose colour is an attribute: Emission of strength 1 (the stored
-    colour, unlit) or a Principled BSDF with it as base colour."""
+    colour, unlit) or a Principled BSDF with it as base colour and no specular
+    layer: the shared diffuse model (docs/manifest.md), so a light behind the
+    object glancing off a section does not wash it out as a glossy layer would."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     mat.use_backface_culling = False
@@ -88,6 +90,7 @@ def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY"):
     else:
         shader = nodes.new("ShaderNodeBsdfPrincipled")
         shader.inputs["Roughness"].default_value = 0.45
+        shader.inputs["Specular"].default_value = 0.0
         links.new(attr.outputs["Color"], shader.inputs["Base Color"])
         links.new(shader.outputs["BSDF"], out.inputs["Surface"])
     return mat
@@ -433,7 +436,7 @@ def build_lights(scene, collection):
         # intensity * cos; Cycles' diffuse divides irradiance by pi.
         data.energy = light.intensity * 0.85 * math.pi
         data.color = light.color
-        data.angle = math.radians(2.0)
+        data.angle = math.radians(light.angle_deg)  # soft shadows from a disc this wide
         obj = bpy.data.objects.new(f"sun {i}", data)
         d = Vector(light.direction).normalized()
         # A sun shines along its local -Z.

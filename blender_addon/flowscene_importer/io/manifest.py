@@ -37,6 +37,7 @@ class Light:
     direction: tuple
     color: tuple
     intensity: float
+    angle_deg: float = 2.0  # angular diameter of the sun's disc: the shadows' softness
 
 
 @dataclass
@@ -382,6 +383,8 @@ def load_scene(manifest_path: str) -> Scene:
         w = f"lights[{i}]"
         scene.lights.append(Light(_triple(light, "direction", w), _triple(light, "color", w),
                                   _get(light, "intensity", float, w)))
+        if "angle_deg" in light:
+            scene.lights[-1].angle_deg = _get(light, "angle_deg", float, w)
     for i, entry in enumerate(_get(root, "curves", list, where)):
         scene.curves.append(_read_curves(folder, entry, f"curves[{i}]"))
     for i, entry in enumerate(_get(root, "volumes", list, where)):
