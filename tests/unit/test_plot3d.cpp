@@ -5,6 +5,7 @@
 
 #include "util/errors.h"
 
+#include "expect_error.h"
 #include "temp_dir_test.h"
 
 #include <gtest/gtest.h>
@@ -52,30 +53,8 @@ std::string shared_data(const std::string& relative) {
 #endif
 }
 
-// Expects InputError whose message holds every piece (the file name, the place...).
-void expect_input_error(const std::function<void()>& f, std::initializer_list<std::string> pieces) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError thrown";
-  } catch (const InputError& e) {
-    const std::string m = e.what();
-    for (const auto& p : pieces) EXPECT_NE(m.find(p), std::string::npos) << "'" << p << "' not in: " << m;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "wrong exception: " << e.what();
-  }
-}
-
-void expect_usage_error(const std::function<void()>& f, std::initializer_list<std::string> pieces) {
-  try {
-    f();
-    ADD_FAILURE() << "no UsageError thrown";
-  } catch (const UsageError& e) {
-    const std::string m = e.what();
-    for (const auto& p : pieces) EXPECT_NE(m.find(p), std::string::npos) << "'" << p << "' not in: " << m;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "wrong exception: " << e.what();
-  }
-}
+using testing::expect_input_error;
+using testing::expect_usage_error;
 
 // Binary scalars in a chosen byte order.
 template <typename T>
