@@ -90,6 +90,12 @@ add_test(NAME addon.install_zip
 set_tests_properties(addon.install_zip PROPERTIES FIXTURES_REQUIRED exported_demo LABELS addon TIMEOUT 300
                      PASS_REGULAR_EXPRESSION "installed from zip and imported"
                      ENVIRONMENT "BLENDER_USER_SCRIPTS=${TEST_WORK}/blender_user_scripts")
+# The sidebar panel's controls change what they say, in the real Blender.
+add_test(NAME addon.look_controls
+  COMMAND blender -b --factory-startup --python-exit-code 1 --python ${CMAKE_CURRENT_SOURCE_DIR}/addon/look_controls.py
+          -- ${PROJECT_SOURCE_DIR}/blender_addon ${TEST_WORK}/exported/manifest.json ${TEST_WORK}/look_controls)
+set_tests_properties(addon.look_controls PROPERTIES FIXTURES_REQUIRED exported_demo LABELS addon TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "look controls: tube radius")
 # Meshes, 10,000 glyphs and an overlay imported from the add-on's sources into the
 # real Blender, checked and rendered; the scene and render.png stay in the work folder.
 add_test(NAME addon.import_meshes_glyphs

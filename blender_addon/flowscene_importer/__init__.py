@@ -5,7 +5,8 @@ and builds it: tubes with per-point radius and colour, volumes with
 emission-absorption materials, camera, lights and world.
 
 Layout: ``io`` parses the exported files with no bpy (plain-Python testable);
-``blender`` builds Blender data; ``operators`` holds the thin import operator.
+``blender`` builds Blender data and holds the sidebar panel that changes the looks
+after import; ``operators`` holds the thin import operator.
 """
 
 bl_info = {
@@ -13,7 +14,7 @@ bl_info = {
     "author": "flowscene developers",
     "version": (0, 1, 0),
     "blender": (3, 4, 0),
-    "location": "File > Import > flowscene scene (.json)",
+    "location": "File > Import > flowscene scene (.json); View3D > Sidebar > flowscene",
     "description": "Import vector-field scenes exported by flowscene (streamline tubes, VDB volumes, sections, instanced arrows, colour bars, camera)",
     "category": "Import-Export",
 }
@@ -25,8 +26,9 @@ except ModuleNotFoundError:  # plain Python, e.g. the io tests: only flowscene_i
 
 if bpy is not None:
     from . import operators
+    from .blender import panel
 
-    classes = (operators.IMPORT_SCENE_OT_flowscene,)
+    classes = (operators.IMPORT_SCENE_OT_flowscene, panel.VIEW3D_PT_flowscene)
 
     def menu_import(self, context):
         self.layout.operator(operators.IMPORT_SCENE_OT_flowscene.bl_idname, text="flowscene scene (.json)")

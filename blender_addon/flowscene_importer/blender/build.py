@@ -24,6 +24,14 @@ from ..io import detail
 # a mesh), so a mesh attribute of that name never reaches the material.
 COLOR_ATTRIBUTE = "flowscene_color"
 
+# What the sidebar panel (blender/panel.py) can change after import: geometry-node
+# inputs of tubes and glyphs, and named nodes of the volume materials.
+RADIUS_SCALE = "Radius Scale"
+GLYPH_SCALE = "Glyph Scale"
+EMISSION_NODE = "flowscene emission"      # its emission factor: Strength, or input 1 of a multiply
+ABSORPTION_NODE = "flowscene absorption"  # a multiply: input 1 is the absorption coefficient
+TRANSFER_NODE = "flowscene transfer"      # the colour ramp holding the transfer table
+
 
 def _geometry_group(name):
     """A geometry-nodes tree with one geometry in and out: the tree, its nodes and
@@ -42,10 +50,14 @@ def _tube_node_group(name, material, sides):
     mesh's material slots.
     """
     ng, nodes, links, group_in, group_out = _geometry_group(name)
+    scale_socket = ng.inputs.new("NodeSocketFloat", RADIUS_SCALE)  # the sidebar panel's control
+    scale_socket.default_value, scale_socket.min_value = 1.0, 0.0
     to_curve = nodes.new("GeometryNodeMeshToCurve")
     radius = nodes.new("GeometryNodeInputNamedAttribute")
     radius.data_type = "FLOAT"
     radius.inputs["Name"].default_value = "radius"
+    scaled = nodes.new("ShaderNodeMath")
+    scaled.operation = "MULTIPLY"
     set_radius = nodes.new("GeometryNodeSetCurveRadius")
     profile = nodes.new("GeometryNodeCurvePrimitiveCircle")
     profile.inputs["Resolution"].default_value = sides
@@ -59,7 +71,9 @@ def _tube_node_group(name, material, sides):
     radius_out = next(s for s in radius.outputs if s.enabled and s.type == "VALUE")
     links.new(group_in.outputs["Geometry"], to_curve.inputs["Mesh"])
     links.new(to_curve.outputs["Curve"], set_radius.inputs["Curve"])
-    links.new(radius_out, set_radius.inputs["Radius"])
+    links.new(radius_out, scaled.inputs[0])
+    links.new(group_in.outputs[RADIUS_SCALE], scaled.inputs[1])
+    links.new(scaled.outputs["Value"], set_radius.inputs["Radius"])
     links.new(set_radius.outputs["Curve"], to_mesh.inputs["Curve"])
     links.new(profile.outputs["Curve"], to_mesh.inputs["Profile Curve"])
     links.new(to_mesh.outputs["Mesh"], smooth.inputs["Geometry"])
@@ -181,6 +195,8 @@ def _glyph_node_group(name, shape_object, material):
     colour attribute onto the instances, where the material's Attribute node of
     type Instancer reads it."""
     ng, nodes, links, group_in, group_out = _geometry_group(name)
+    scale_socket = ng.inputs.new("NodeSocketFloat", GLYPH_SCALE)  # the sidebar panel's control
+    scale_socket.default_value, scale_socket.min_value = 1.0, 0.0
     shape = nodes.new("GeometryNodeObjectInfo")
     shape.transform_space = "ORIGINAL"
     shape.inputs["Object"].default_value = shape_object
@@ -202,7 +218,11 @@ def _glyph_node_group(name, shape_object, material):
     links.new(vector_out, align.inputs["Vector"])
     links.new(align.outputs["Rotation"], instance.inputs["Rotation"])
     links.new(vector_out, length.inputs[0])
-    links.new(length.outputs["Value"], instance.inputs["Scale"])  # float -> uniform scale
+    scaled = nodes.new("ShaderNodeMath")
+    scaled.operation = "MULTIPLY"
+    links.new(length.outputs["Value"], scaled.inputs[0])
+    links.new(group_in.outputs[GLYPH_SCALE], scaled.inputs[1])
+    links.new(scaled.outputs["Value"], instance.inputs["Scale"])  # float -> uniform scale
     links.new(instance.outputs["Instances"], group_out.inputs["Geometry"])
     return ng
 
@@ -359,8 +379,10 @@ def build_volume(volume, collection):
     to_t.inputs["From Min"].default_value = volume.value_range[0]
     to_t.inputs["From Max"].default_value = volume.value_range[1]
     ramp = nodes.new("ShaderNodeValToRGB")
+    ramp.name = TRANSFER_NODE
     _fill_ramp(ramp.color_ramp, volume.transfer)
     absorb_scale = nodes.new("ShaderNodeMath")
+    absorb_scale.name = ABSORPTION_NODE
     absorb_scale.operation = "MULTIPLY"
     absorb_scale.inputs[1].default_value = volume.absorption
     tint = nodes.new("ShaderNodeMixRGB")
@@ -370,6 +392,7 @@ def build_volume(volume, collection):
     absorption = nodes.new("ShaderNodeVolumeAbsorption")
     absorption.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)  # absorbs all wavelengths equally
     emission = nodes.new("ShaderNodeEmission")
+    emission.name = EMISSION_NODE
     emission.inputs["Strength"].default_value = volume.emission
     add = nodes.new("ShaderNodeAddShader")
     links.new(attr.outputs["Fac"], to_t.inputs["Value"])
@@ -383,6 +406,7 @@ def build_volume(volume, collection):
         emit_scale = nodes.new("ShaderNodeMath")
         emit_scale.operation = "MULTIPLY"
         emit_scale.inputs[1].default_value = volume.emission
+        emission.name, emit_scale.name = "emission", EMISSION_NODE  # the factor moves to the multiply
         links.new(ramp.outputs["Alpha"], emit_scale.inputs[0])
         links.new(emit_scale.outputs["Value"], emission.inputs["Strength"])
         links.new(color_attr.outputs["Color"], tint.inputs["Color1"])
