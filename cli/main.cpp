@@ -8,6 +8,7 @@
 #include "render/image.h"
 #include "render/raycaster.h"
 #include "render_pipeline.h"
+#include "scene/manifest.h"
 #include "scene/plan.h"
 #include "scene/scene_spec.h"
 #include "accuracy_command.h"
@@ -222,6 +223,8 @@ int run(int argc, char** argv) {
     Image image = render_reference(ref_manifest, options, nullptr, progress);
     finish_progress_line();
     write_image(ref_out, image);
+    if (read_manifest(ref_manifest).render.print_inverted && std::filesystem::path(ref_out).extension() == ".png")
+      invert_png_for_print(ref_out);
     return 0;
   }
   if (*info) {

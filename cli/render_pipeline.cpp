@@ -150,6 +150,7 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
                                             manifest.render.transparent)
                              .seconds;
         }
+        if (manifest.render.print_inverted) invert_png_for_print(png);  // the same for every renderer
         // Every image is compared with the reference, when the reference was rendered.
         if (backend == "reference") {
           reference = read_image(png);

@@ -42,6 +42,13 @@ void write_image(const std::filesystem::path& path, const Image& image) {
   });
 }
 
+void invert_png_for_print(const std::filesystem::path& path) {
+  Image stored = read_image(path);  // sRGB values as stored
+  for (std::size_t i = 0; i < stored.rgba.size(); ++i)
+    if (i % 4 != 3) stored.rgba[i] = float(srgb_to_linear(1.0 - std::clamp(double(stored.rgba[i]), 0.0, 1.0)));
+  write_image(path, stored);  // encodes back to sRGB: 1 - the old value
+}
+
 Image read_image(const std::filesystem::path& path) {
   // Straight alpha as stored (PNG): no premultiplication on the way in.
   OIIO::ImageSpec config;

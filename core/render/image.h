@@ -19,6 +19,10 @@ struct Image {
 // Writes .png (8-bit sRGB-encoded RGBA) or .exr (half, linear RGBA) by extension.
 void write_image(const std::filesystem::path& path, const Image& image);
 
+// Inverts a written PNG's colours in place, as stored (1 - the sRGB value; alpha
+// kept): seed 002's figures for paper. Throws InputError or RunError.
+void invert_png_for_print(const std::filesystem::path& path);
+
 // Reads any image OpenImageIO reads, as float RGBA in the file's own encoding
 // (no colour conversion: PNGs stay sRGB-encoded). Throws InputError.
 Image read_image(const std::filesystem::path& path);

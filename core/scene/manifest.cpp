@@ -189,6 +189,7 @@ std::string manifest_to_json(const Manifest& m) {
                  {"samples", m.render.samples},
                  {"validation", m.render.validation}};
   if (m.render.transparent) j["render"]["transparent"] = true;
+  if (m.render.print_inverted) j["render"]["print_inverted"] = true;
   j["curves"] = ordered_json::array();
   for (const auto& c : m.curves) {
     CurvesLayout l = curves_layout(c.curves, c.points);
@@ -321,6 +322,10 @@ Manifest read_manifest(const std::filesystem::path& file) {
   m.render.samples = int(r.number(rd, "samples", "render."));
   if (m.render.samples < 1 || m.render.samples > 65536) r.fail("render.samples", "must be within 1..65536");
   m.render.validation = r.at(rd, "validation", "render.").get<bool>();
+  if (rd.contains("print_inverted")) {
+    if (!rd.at("print_inverted").is_boolean()) r.fail("render.print_inverted", "expected true or false");
+    m.render.print_inverted = rd.at("print_inverted").get<bool>();
+  }
   if (rd.contains("transparent")) {
     if (!rd.at("transparent").is_boolean()) r.fail("render.transparent", "expected true or false");
     m.render.transparent = rd.at("transparent").get<bool>();

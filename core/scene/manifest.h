@@ -151,6 +151,10 @@ struct RenderDesc {
   // A transparent background (compositing, print layouts): every renderer writes
   // RGBA with straight alpha = 1 - the transmittance along the pixel's rays.
   bool transparent = false;
+  // Seed 002's figures for paper: each finished picture has its colours inverted
+  // (1 - the stored sRGB value), so dark backgrounds print white and bright
+  // structures keep their contrast (red -> cyan, green -> magenta, blue -> yellow).
+  bool print_inverted = false;
 };
 
 struct Manifest {

@@ -553,7 +553,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
   if (const toml::node* n = root.get("render")) {
     const auto& t = r.table(*n, "render");
     r.check_keys(t, "render.", {"width", "height", "resolution", "background", "samples", "validation",
-                                "simplify_pixels", "transparent"});
+                                "simplify_pixels", "transparent", "print_inverted"});
     // Presets for video and print; width and height, when given too, win.
     const std::string preset =
         r.string(t, "resolution", "", "render.", {"720p", "1080p", "1440p", "4k", "a4_300dpi", "a5_300dpi"});
@@ -567,6 +567,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     s.render.samples = int(r.number(t, "samples", s.render.samples, "render.", 1, 65536));
     s.render.validation = r.boolean(t, "validation", s.render.validation, "render.");
     s.render.transparent = r.boolean(t, "transparent", s.render.transparent, "render.");
+    s.render.print_inverted = r.boolean(t, "print_inverted", s.render.print_inverted, "render.");
     s.simplify_pixels = r.number(t, "simplify_pixels", s.simplify_pixels, "render.", 0, 100);
   }
   return s;
