@@ -95,7 +95,19 @@ struct DenseVolume {
     return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
   }
   double sample(double x, double y, double z) const {
-    return trilinear(x, y, z, [&](int i, int j, int k) { return double(at(i, j, k)); });
+    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    if (i >= 0 && j >= 0 && k >= 0 && i + 1 < nx && j + 1 < ny && k + 1 < nz) {
+      // All eight corners inside: read them by stride, no bounds checks (the same
+      // arithmetic as trilinear(), so the same values).
+      const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
+      const float* p = &values[std::size_t(i) + sy * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
+      const double fx = x - i, fy = y - j, fz = z - k;
+      auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
+      const double c00 = lerp(p[0], p[1], fx), c10 = lerp(p[sy], p[sy + 1], fx);
+      const double c01 = lerp(p[sz], p[sz + 1], fx), c11 = lerp(p[sy + sz], p[sy + sz + 1], fx);
+      return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+    }
+    return trilinear(x, y, z, [&](int a, int b, int c) { return double(at(a, b, c)); });
   }
   openvdb::Vec3s color_at(int i, int j, int k) const {
     if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return openvdb::Vec3s(0.0f);
