@@ -370,6 +370,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   const int aa = pixel_grid_side(m.render.samples, options.aa_max);
   std::vector<Vec3> light_dirs;
   for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
+  const double scene_scale = std::max(length(m.bounds.extent()), 1e-12);  // for shadow-ray offsets
 
   // Radiance along one ray: volumes in front of the first surface, then the surface
   // (or the background, unless it is transparent) attenuated by the volumes'
@@ -423,8 +424,26 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         Vec3 n = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
         if (dot(n, d) > 0) n = -n;
         double light = 0.12;
-        for (std::size_t l = 0; l < light_dirs.size(); ++l)
-          light += m.lights[l].intensity * 0.85 * std::max(0.0, dot(n, light_dirs[l]));
+        // Each sun lights the point unless a surface lies between (a shadow ray;
+        // hard shadows: the sun's disc and the volumes' own shadows are left to
+        // Blender and POV-Ray).
+        const Point3 at = o + d * t_surface;
+        for (std::size_t l = 0; l < light_dirs.size(); ++l) {
+          const double cosine = dot(n, light_dirs[l]);
+          if (cosine <= 0) continue;
+          const Point3 from = at + n * (1e-4 * scene_scale);
+          RTCRay shadow{};
+          shadow.org_x = float(from.x), shadow.org_y = float(from.y), shadow.org_z = float(from.z);
+          shadow.dir_x = float(light_dirs[l].x), shadow.dir_y = float(light_dirs[l].y), shadow.dir_z = float(light_dirs[l].z);
+          shadow.tnear = 0.0f;
+          shadow.tfar = std::numeric_limits<float>::infinity();
+          shadow.mask = ~0u;
+          RTCIntersectContext shadow_ctx;
+          rtcInitIntersectContext(&shadow_ctx);
+          rtcOccluded1(embree.scene(), &shadow_ctx, &shadow);
+          if (shadow.tfar < 0) continue;  // Embree marks an occluded ray with tfar = -inf
+          light += m.lights[l].intensity * 0.85 * cosine;
+        }
         for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light;
       }
     }

@@ -83,6 +83,49 @@ TEST(Reference, EmissiveTubeColourAndWidth) {
   EXPECT_NEAR(covered, 2 * half_width_px, 1.0);
 }
 
+// One sun, hard shadows: a diffuse tube in front of a diffuse wall, lit from above
+// and in front, shades the wall where the tube hides the sun: there the wall gets
+// the ambient 0.12 alone, elsewhere 0.12 + 0.85 I cos (docs/manifest.md).
+TEST(Reference, SunCastsAHardShadow) {
+  ScratchDir dir("flowscene_shadow");
+  std::filesystem::create_directories(dir.path() / "meshes");
+  const int size = 101;
+  Manifest m = base_manifest(size);
+  m.render.validation = false;
+  m.lights.push_back({});
+  m.lights.back().direction = {0, 1, -1};  // travels away from the camera and down, 45 degrees
+  m.lights.back().intensity = 1.0;
+  const float grey[3] = {0.5f, 0.5f, 0.5f};
+  m.curves.push_back({"tube", "curves/tube.bin", 1, 3, Shading::diffuse});
+  write_straight_tube(dir.path() / "curves/tube.bin", 0.05f, grey);
+  // The wall y = 0.8 facing the camera, two grey triangles.
+  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
+  m.meshes.push_back(wall);
+  const MeshLayout l = mesh_layout(wall);
+  std::string bytes(l.total, '\0');
+  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
+  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
+  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+  std::memcpy(&bytes[l.positions], pos, sizeof pos);
+  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
+  std::memcpy(&bytes[l.color], col, sizeof col);
+  std::ofstream(dir.path() / "meshes/wall.bin", std::ios::binary) << bytes;
+  std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+
+  const Image img = render_reference(dir.path() / "manifest.json", {});
+  const Camera cam(m.camera, size, size);
+  auto wall_at = [&](double z) {
+    double px, py;
+    EXPECT_TRUE(cam.project({0.5, 0.8, z}, px, py));
+    return img.pixel(int(px), int(py))[0];
+  };
+  // The tube's axis (z = 0.5) casts its shadow 0.3 lower on the wall (45 degrees).
+  const double lit = 0.5 * (0.12 + 0.85 * std::sqrt(0.5)), dark = 0.5 * 0.12;
+  EXPECT_NEAR(wall_at(0.2), dark, 1e-6);
+  EXPECT_NEAR(wall_at(0.05), lit, 1e-6);
+  EXPECT_NEAR(wall_at(0.75), lit, 1e-6);
+}
+
 TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
   ScratchDir dir("flowscene_slab");
   openvdb::initialize();
