@@ -507,12 +507,23 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
 
   if (const toml::node* n = root.get("camera")) {
     const auto& t = r.table(*n, "camera");
-    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "projection", "ortho_width", "shift"});
+    r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "focal_length", "sensor_width", "projection",
+                                "ortho_width", "shift"});
     s.camera.position = r.point(t, "position", s.camera.position, "camera.");
     s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
     auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
     s.camera.up = {up[0], up[1], up[2]};
     s.camera.fov_deg = r.number(t, "fov", s.camera.fov_deg, "camera.", 1, 170);
+    // Or as a photographer gives it (Blender's lens and sensor fit Horizontal):
+    // fov = 2 atan(sensor_width / (2 focal_length)), both in millimetres.
+    if (const toml::node* n = t.get("focal_length")) {
+      if (t.get("fov")) r.fail(*n, "camera.focal_length", "give either fov or focal_length");
+      const double focal = r.number(t, "focal_length", 50, "camera.", 1, 10000);
+      const double sensor = r.number(t, "sensor_width", 36, "camera.", 1, 1000);
+      s.camera.fov_deg = 2.0 * std::atan(0.5 * sensor / focal) * 180.0 / std::numbers::pi;
+    } else if (t.get("sensor_width")) {
+      r.fail(*t.get("sensor_width"), "camera.sensor_width", "only with focal_length");
+    }
     s.camera.orthographic =
         r.string(t, "projection", "perspective", "camera.", {"perspective", "orthographic"}) == "orthographic";
     // Orthographic width: given, or what the perspective view shows at look_at.

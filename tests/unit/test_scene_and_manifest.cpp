@@ -8,6 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <numbers>
+
 #include <filesystem>
 #include <fstream>
 
@@ -63,6 +66,17 @@ TEST(SceneSpec, RejectsBadValues) {
   EXPECT_NE(error_of("[[looks]]\ntype = \"glow\"\n").find("not one of"), std::string::npos);
   EXPECT_NE(error_of("name = = 3\n").find("s.toml:line 1"), std::string::npos);
   EXPECT_NE(error_of("[camera]\nposition = [0,0,0]\nlook_at = [0,0,0]\n").find("camera"), std::string::npos);
+}
+
+// A 50 mm lens on Blender's default 36 mm sensor (fit Horizontal) spans
+// 2 atan(18 / 50) = 39.6 degrees across.
+TEST(SceneSpec, FocalLengthGivesTheFieldOfView) {
+  SceneSpec a = parse_scene("[camera]\nfocal_length = 50\n", "s.toml");
+  EXPECT_NEAR(a.camera.fov_deg, 2 * std::atan(18.0 / 50.0) * 180 / std::numbers::pi, 1e-12);
+  SceneSpec b = parse_scene("[camera]\nfocal_length = 35\nsensor_width = 23.6\n", "s.toml");
+  EXPECT_NEAR(b.camera.fov_deg, 2 * std::atan(11.8 / 35.0) * 180 / std::numbers::pi, 1e-12);
+  EXPECT_NE(error_of("[camera]\nfov = 40\nfocal_length = 50\n").find("either fov or focal_length"), std::string::npos);
+  EXPECT_NE(error_of("[camera]\nsensor_width = 36\n").find("only with focal_length"), std::string::npos);
 }
 
 TEST(SceneSpec, ProductionPresets) {
