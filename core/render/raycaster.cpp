@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -67,6 +68,24 @@ struct OverlayGeometry {
 // walk down the tree, and a block over whose values the transfer table shows
 // nothing is crossed in one jump: seed 000's early rejection of empty regions,
 // which OpenVDB's HDDA does on the tree itself.
+// A direction within a sun's disc of angular diameter angle_deg around `centre`:
+// (u, v) in [0, 1)^2 mapped onto the disc by Shirley & Chiu's concentric map, so a
+// stratified grid of (u, v) stays stratified on the disc. Discs up to 2.5 degrees
+// (the default sun's 2) stay points, as POV-Ray draws them: their penumbra is
+// under a pixel at figure sizes.
+Vec3 disc_direction(Vec3 centre, double angle_deg, double u, double v) {
+  if (!(angle_deg > 2.5)) return centre;
+  const double a = 2 * u - 1, b = 2 * v - 1;
+  double r = 0, phi = 0;
+  if (a == 0 && b == 0) return centre;
+  if (std::fabs(a) > std::fabs(b)) r = a, phi = std::numbers::pi / 4 * (b / a);
+  else r = b, phi = std::numbers::pi / 2 - std::numbers::pi / 4 * (a / b);
+  const double radius = std::tan(angle_deg * std::numbers::pi / 360.0) * r;
+  const Vec3 helper = std::fabs(centre.x) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+  const Vec3 e1 = normalize(cross(centre, helper)), e2 = cross(centre, e1);
+  return normalize(centre + (e1 * std::cos(phi) + e2 * std::sin(phi)) * radius);
+}
+
 struct DenseVolume {
   static constexpr int block = 8;
   openvdb::Vec3d origin;  // world position of dense index (0, 0, 0)
@@ -380,7 +399,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     Rgb radiance;
     double see_through;
   };
-  auto trace = [&](Point3 o, Vec3 d) -> RaySample {
+  // disc_u, disc_v in [0, 1): where on each sun's disc this ray's shadow ray aims.
+  auto trace = [&](Point3 o, Vec3 d, double disc_u, double disc_v) -> RaySample {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRayHit rh{};
@@ -424,17 +444,18 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         Vec3 n = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
         if (dot(n, d) > 0) n = -n;
         double light = 0.12;
-        // Each sun lights the point unless a surface lies between (a shadow ray;
-        // hard shadows: the sun's disc and the volumes' own shadows are left to
+        // Each sun lights the point unless a surface lies between: a shadow ray to a
+        // point of its disc (angle_deg across; the volumes' own shadows are left to
         // Blender and POV-Ray).
         const Point3 at = o + d * t_surface;
         for (std::size_t l = 0; l < light_dirs.size(); ++l) {
           const double cosine = dot(n, light_dirs[l]);
           if (cosine <= 0) continue;
           const Point3 from = at + n * (1e-4 * scene_scale);
+          const Vec3 towards = disc_direction(light_dirs[l], m.lights[l].angle_deg, disc_u, disc_v);
           RTCRay shadow{};
           shadow.org_x = float(from.x), shadow.org_y = float(from.y), shadow.org_z = float(from.z);
-          shadow.dir_x = float(light_dirs[l].x), shadow.dir_y = float(light_dirs[l].y), shadow.dir_z = float(light_dirs[l].z);
+          shadow.dir_x = float(towards.x), shadow.dir_y = float(towards.y), shadow.dir_z = float(towards.z);
           shadow.tnear = 0.0f;
           shadow.tfar = std::numeric_limits<float>::infinity();
           shadow.mask = ~0u;
@@ -531,7 +552,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       for (int sy = 0; sy < aa; ++sy)
         for (int sx = 0; sx < aa; ++sx) {
           const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
-          const RaySample c = trace(ray.origin, ray.direction);
+          // Each sub-pixel ray aims its shadow rays at another point of the suns'
+          // discs (stratified, rows reversed so disc and pixel positions do not
+          // correlate): over the pixel the shadows soften by the discs' size.
+          const RaySample c = trace(ray.origin, ray.direction, (sx + 0.5) / aa, (aa - sy - 0.5) / aa);
           for (int k = 0; k < 3; ++k) sum[k] += c.radiance[k];
           see_through += c.see_through;
         }

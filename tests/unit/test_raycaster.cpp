@@ -83,7 +83,7 @@ TEST(Reference, EmissiveTubeColourAndWidth) {
   EXPECT_NEAR(covered, 2 * half_width_px, 1.0);
 }
 
-// One sun, hard shadows: a diffuse tube in front of a diffuse wall, lit from above
+// One sun's shadows: a diffuse tube in front of a diffuse wall, lit from above
 // and in front, shades the wall where the tube hides the sun: there the wall gets
 // the ambient 0.12 alone, elsewhere 0.12 + 0.85 I cos (docs/manifest.md).
 TEST(Reference, SunCastsAHardShadow) {
@@ -124,6 +124,34 @@ TEST(Reference, SunCastsAHardShadow) {
   EXPECT_NEAR(wall_at(0.2), dark, 1e-6);
   EXPECT_NEAR(wall_at(0.05), lit, 1e-6);
   EXPECT_NEAR(wall_at(0.75), lit, 1e-6);
+
+  // An 8-degree disc, 4 x 4 rays per pixel: each edge of the shadow turns into a
+  // penumbra about 0.08 tall on the wall (0.42 from the tube at 45 degrees), some
+  // four pixels, while its middle stays dark. Counted down the wall's column of
+  // pixels under the tube: values strictly between shadow and light.
+  m.render.samples = 16;
+  auto render_with_angle = [&](double angle) {
+    m.lights.back().angle_deg = angle;
+    std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+    return render_reference(dir.path() / "manifest.json", {});
+  };
+  const Image hard = render_with_angle(0.0), soft = render_with_angle(8.0);
+  double top_x, top_y, bottom_x, bottom_y;
+  ASSERT_TRUE(cam.project({0.5, 0.8, 0.4}, top_x, top_y));
+  ASSERT_TRUE(cam.project({0.5, 0.8, 0.0}, bottom_x, bottom_y));
+  auto in_between = [&](const Image& image) {
+    int n = 0;
+    for (int y = int(top_y); y <= int(bottom_y); ++y) {
+      const double v = image.pixel(int(top_x), y)[0];
+      n += v > dark + 0.05 * (lit - dark) && v < lit - 0.05 * (lit - dark);
+    }
+    return n;
+  };
+  EXPECT_LE(in_between(hard), 2);  // the two edges, antialiased
+  EXPECT_GE(in_between(soft), 5);
+  double cx, cy;
+  ASSERT_TRUE(cam.project({0.5, 0.8, 0.2}, cx, cy));
+  EXPECT_NEAR(soft.pixel(int(cx), int(cy))[0], dark, 1e-6);
 }
 
 TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
