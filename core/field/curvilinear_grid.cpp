@@ -413,9 +413,8 @@ namespace {
 // quadratic in v (as in Ramsey, Potter & Hansen 2004, "Ray bilinear patch
 // intersections"). Writes up to 2 ray parameters into t; returns the count.
 int hit_bilinear(Point3 o, Vec3 d, Point3 q00, Point3 q10, Point3 q01, Point3 q11, double t[2]) {
-  const Vec3 n = normalize(d);
-  const Vec3 helper = std::fabs(n.x) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-  const Vec3 e1 = normalize(cross(n, helper)), e2 = cross(n, e1);
+  Vec3 e1, e2;
+  frame_around(normalize(d), e1, e2);
   auto proj = [&](Point3 q) { return std::array<double, 2>{dot(q - o, e1), dot(q - o, e2)}; };
   const auto a = proj(q00), p10 = proj(q10), p01 = proj(q01), p11 = proj(q11);
   double b[2], c[2], e[2];

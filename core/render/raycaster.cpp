@@ -81,8 +81,8 @@ Vec3 disc_direction(Vec3 centre, double angle_deg, double u, double v) {
   if (std::fabs(a) > std::fabs(b)) r = a, phi = std::numbers::pi / 4 * (b / a);
   else r = b, phi = std::numbers::pi / 2 - std::numbers::pi / 4 * (a / b);
   const double radius = std::tan(angle_deg * std::numbers::pi / 360.0) * r;
-  const Vec3 helper = std::fabs(centre.x) < 0.6 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-  const Vec3 e1 = normalize(cross(centre, helper)), e2 = cross(centre, e1);
+  Vec3 e1, e2;
+  frame_around(centre, e1, e2);
   return normalize(centre + (e1 * std::cos(phi) + e2 * std::sin(phi)) * radius);
 }
 

@@ -516,8 +516,8 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     s.camera.fov_deg = r.number(t, "fov", s.camera.fov_deg, "camera.", 1, 170);
     // Or as a photographer gives it (Blender's lens and sensor fit Horizontal):
     // fov = 2 atan(sensor_width / (2 focal_length)), both in millimetres.
-    if (const toml::node* n = t.get("focal_length")) {
-      if (t.get("fov")) r.fail(*n, "camera.focal_length", "give either fov or focal_length");
+    if (const toml::node* focal_node = t.get("focal_length")) {
+      if (t.get("fov")) r.fail(*focal_node, "camera.focal_length", "give either fov or focal_length");
       const double focal = r.number(t, "focal_length", 50, "camera.", 1, 10000);
       const double sensor = r.number(t, "sensor_width", 36, "camera.", 1, 1000);
       s.camera.fov_deg = 2.0 * std::atan(0.5 * sensor / focal) * 180.0 / std::numbers::pi;
@@ -529,13 +529,13 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     // Orthographic width: given, or what the perspective view shows at look_at.
     const double fit = 2.0 * distance(s.camera.position, s.camera.look_at) * std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
     s.camera.ortho_width = r.number(t, "ortho_width", fit, "camera.", 1e-12, 1e30);
-    if (const toml::node* n = t.get("shift")) {
-      const auto* a = n->as_array();
+    if (const toml::node* shift_node = t.get("shift")) {
+      const auto* a = shift_node->as_array();
       if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
-        r.fail(*n, "camera.shift", "expected 2 numbers (fractions of the picture's larger side)");
+        r.fail(*shift_node, "camera.shift", "expected 2 numbers (fractions of the picture's larger side)");
       s.camera.shift_x = (*a)[0].value<double>().value(), s.camera.shift_y = (*a)[1].value<double>().value();
       if (!(std::fabs(s.camera.shift_x) <= 10 && std::fabs(s.camera.shift_y) <= 10))
-        r.fail(*n, "camera.shift", "values must lie within [-10, 10]");
+        r.fail(*shift_node, "camera.shift", "values must lie within [-10, 10]");
     }
     if (distance(s.camera.position, s.camera.look_at) == 0 ||
         length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)

@@ -20,16 +20,6 @@ double TriangleMesh::area() const {
   return sum;
 }
 
-void frame_around(Vec3 axis, Vec3& e1, Vec3& e2) {
-  // Duff et al. (2017), "Building an orthonormal basis, revisited": continuous
-  // except at axis.z = -1 exactly, branch-free otherwise.
-  const double sign = std::copysign(1.0, axis.z);
-  const double a = -1.0 / (sign + axis.z);
-  const double b = axis.x * axis.y * a;
-  e1 = {1.0 + sign * axis.x * axis.x * a, sign * b, -sign * axis.x};
-  e2 = {b, sign + axis.y * axis.y * a, -axis.y};
-}
-
 TriangleMesh place_instances(const TriangleMesh& shape, const GlyphInstances& instances) {
   TriangleMesh out;
   out.face_colors = true;

@@ -32,9 +32,6 @@ struct GlyphInstances {
   std::size_t size() const { return position.size(); }
 };
 
-// A right-handed orthonormal frame (e1, e2, axis) around a unit axis; the same
-// choice everywhere, so every renderer rolls a glyph the same way.
-void frame_around(Vec3 axis, Vec3& e1, Vec3& e2);
 
 // The glyph shape transformed by each instance into one mesh, colours per face
 // from the instance (what the reference caster intersects).

@@ -60,6 +60,18 @@ inline double distance_to_segment(Point3 x, Point3 a, Point3 b) {
   return distance(x, a + ab * t);
 }
 
+// A right-handed orthonormal frame (e1, e2, axis) around a unit axis; the same
+// choice everywhere, so every renderer rolls a glyph the same way. Duff et al.
+// (2017), "Building an orthonormal basis, revisited": continuous except at
+// axis.z = -1 exactly, branch-free otherwise.
+inline void frame_around(Vec3 axis, Vec3& e1, Vec3& e2) {
+  const double sign = std::copysign(1.0, axis.z);
+  const double a = -1.0 / (sign + axis.z);
+  const double b = axis.x * axis.y * a;
+  e1 = {1.0 + sign * axis.x * axis.x * a, sign * b, -sign * axis.x};
+  e2 = {b, sign + axis.y * axis.y * a, -axis.y};
+}
+
 // Axis-aligned box in world units.
 struct Bounds3 {
   Point3 min, max;
