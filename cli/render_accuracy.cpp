@@ -49,23 +49,19 @@ Manifest with_settings(const Manifest& m, double step_voxels, int samples) {
 double render_setting(const std::string& backend, const Manifest& base, const std::filesystem::path& scene_dir,
                       double step_voxels, int samples, const std::filesystem::path& png) {
   const Manifest m = with_settings(base, step_voxels, samples);
-  if (backend == "reference") {
-    const std::filesystem::path file = scene_dir / "manifest_accuracy.json";
-    write_file_atomic(file, manifest_to_json(m));
-    const auto t0 = std::chrono::steady_clock::now();
-    write_image(png, render_reference(file, {}));
-    return seconds_since(t0);
+  if (backend == "povray") {
+    write_povray_scene(m, scene_dir);  // the media samples follow the step
+    return render_with_povray(scene_dir, png, m.render.width, m.render.height,
+                              pixel_grid_side(m.render.samples, ReferenceOptions{}.aa_max), m.render.transparent)
+        .seconds;
   }
-  if (backend == "blender") {
-    // Beside the real manifest, so its relative file paths still hold.
-    const std::filesystem::path file = scene_dir / "manifest_accuracy.json";
-    write_file_atomic(file, manifest_to_json(m));
-    return render_with_blender(file, png).seconds;
-  }
-  write_povray_scene(m, scene_dir);  // the media samples follow the step
-  return render_with_povray(scene_dir, png, m.render.width, m.render.height,
-                            pixel_grid_side(m.render.samples, ReferenceOptions{}.aa_max), m.render.transparent)
-      .seconds;
+  // Beside the real manifest, so its relative file paths still hold.
+  const std::filesystem::path file = scene_dir / "manifest_accuracy.json";
+  write_file_atomic(file, manifest_to_json(m));
+  if (backend == "blender") return render_with_blender(file, png).seconds;
+  const auto t0 = std::chrono::steady_clock::now();
+  write_image(png, render_reference(file, {}));
+  return seconds_since(t0);
 }
 
 std::string number_text(double v) {

@@ -228,12 +228,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       pov << "light_source { " << pov_vec(at) << " color "
           << pov_rgb(l.color[0] * l.intensity, l.color[1] * l.intensity, l.color[2] * l.intensity)
           << " parallel point_at " << pov_vec(m.bounds.center());
-      if (l.angle_deg > 2.5) {
+      if (l.soft_shadows()) {
         // Soft shadows: a disc of the light's angular diameter seen from the scene
         // (Blender's sun angle), 4 x 4 samples refined where shadows have edges.
-        // Up to the default 2 degrees the shadow stays hard: the penumbra is under a
-        // pixel at figure sizes, and an area light costs POV-Ray up to 16 shadow
-        // rays through every medium.
         const double size = 2.0 * distance(at, m.bounds.center()) * std::tan(l.angle_deg * std::numbers::pi / 360.0);
         pov << " area_light <" << size << ", 0, 0>, <0, 0, " << size << ">, 4, 4 adaptive 1 circular orient";
       }

@@ -378,9 +378,8 @@ std::optional<double> CurvilinearGrid::sample_scalar(int index, Point3 p) const 
   return v;
 }
 
-double CurvilinearGrid::cell_size(Point3 p) const {
-  CellLocation loc;
-  if (!search(p, loc)) return min_edge_;
+double CurvilinearGrid::cell_size(const CellLocation& loc) const {
+  if (loc.block < 0) return min_edge_;
   const auto c = corners(loc.block, loc.i, loc.j, loc.k);
   double shortest = std::numeric_limits<double>::infinity();
   for (int n = 0; n < 8; ++n)
@@ -393,15 +392,26 @@ double CurvilinearGrid::cell_size(Point3 p) const {
   return std::isfinite(shortest) ? shortest : min_edge_;
 }
 
-Bounds3 CurvilinearGrid::cell_at(Point3 p, Vec3 /*dir*/) const {
-  CellLocation loc;
-  if (!search(p, loc)) {
+Bounds3 CurvilinearGrid::cell_box(const CellLocation& loc, Point3 p) const {
+  if (loc.block < 0) {
     const Vec3 h{min_edge_, min_edge_, min_edge_};
     return {p - h * 0.5, p + h * 0.5};
   }
   Bounds3 box = empty_box();
   for (const Point3& c : corners(loc.block, loc.i, loc.j, loc.k)) grow(box, c);
   return box;
+}
+
+double CurvilinearGrid::cell_size(Point3 p) const {
+  CellLocation loc;
+  search(p, loc);
+  return cell_size(loc);
+}
+
+Bounds3 CurvilinearGrid::cell_at(Point3 p, Vec3 /*dir*/) const {
+  CellLocation loc;
+  search(p, loc);
+  return cell_box(loc, p);
 }
 
 namespace {

@@ -73,6 +73,10 @@ class CurvilinearGrid final : public Field {
   // short walk through neighbouring cells, then the hierarchy. On success hint
   // holds the answer; on failure hint.block is -1.
   bool locate(Point3 p, CellLocation& hint) const;
+  // The shortest edge and the bounding box of a located cell (block -1: the grid's
+  // shortest edge, a cube of it around p).
+  double cell_size(const CellLocation& loc) const;
+  Bounds3 cell_box(const CellLocation& loc, Point3 p) const;
   // The interpolated vector (or scalar array `index`) at a location.
   Sample vector_at(const CellLocation& loc) const;
   double scalar_at(int index, const CellLocation& loc) const;
@@ -145,8 +149,15 @@ class CurvilinearCursor {
     return grid_.vector_at(last_);
   }
   Bounds3 bounds() const { return grid_.bounds(); }
-  double cell_size(Point3 p) const { return grid_.cell_size(p); }
-  Bounds3 cell_at(Point3 p, Vec3 dir) const { return grid_.cell_at(p, dir); }
+  // Found by the same walk as the samples, not a search from the hierarchy.
+  double cell_size(Point3 p) const {
+    grid_.locate(p, last_);
+    return grid_.cell_size(last_);
+  }
+  Bounds3 cell_at(Point3 p, Vec3 /*dir*/) const {
+    grid_.locate(p, last_);
+    return grid_.cell_box(last_, p);
+  }
   GridKind kind() const { return GridKind::curvilinear; }
   // Cell-face stepping (seed 000) on warped cells: how far p travels along unit u to
   // the next face of its hexahedron; nullopt outside, +inf when no face lies ahead

@@ -70,11 +70,8 @@ struct OverlayGeometry {
 // which OpenVDB's HDDA does on the tree itself.
 // A direction within a sun's disc of angular diameter angle_deg around `centre`:
 // (u, v) in [0, 1)^2 mapped onto the disc by Shirley & Chiu's concentric map, so a
-// stratified grid of (u, v) stays stratified on the disc. Discs up to 2.5 degrees
-// (the default sun's 2) stay points, as POV-Ray draws them: their penumbra is
-// under a pixel at figure sizes.
+// stratified grid of (u, v) stays stratified on the disc.
 Vec3 disc_direction(Vec3 centre, double angle_deg, double u, double v) {
-  if (!(angle_deg > 2.5)) return centre;
   const double a = 2 * u - 1, b = 2 * v - 1;
   double r = 0, phi = 0;
   if (a == 0 && b == 0) return centre;
@@ -452,7 +449,9 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
           const double cosine = dot(n, light_dirs[l]);
           if (cosine <= 0) continue;
           const Point3 from = at + n * (1e-4 * scene_scale);
-          const Vec3 towards = disc_direction(light_dirs[l], m.lights[l].angle_deg, disc_u, disc_v);
+          const Vec3 towards = m.lights[l].soft_shadows()
+                                   ? disc_direction(light_dirs[l], m.lights[l].angle_deg, disc_u, disc_v)
+                                   : light_dirs[l];
           RTCRay shadow{};
           shadow.org_x = float(from.x), shadow.org_y = float(from.y), shadow.org_z = float(from.z);
           shadow.dir_x = float(towards.x), shadow.dir_y = float(towards.y), shadow.dir_z = float(towards.z);

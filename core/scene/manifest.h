@@ -41,6 +41,10 @@ struct LightDesc {
   // Angular diameter of the light's disc, degrees: the softness of the shadows
   // Blender and POV-Ray cast (the reference casts none).
   double angle_deg = 2.0;
+  // Discs up to 2.5 degrees (the default's 2) cast hard shadows in the reference and
+  // POV-Ray: their penumbra is under a pixel at figure sizes, and POV-Ray's area
+  // light would cost up to 16 shadow rays through every medium.
+  bool soft_shadows() const { return angle_deg > 2.5; }
 };
 
 // How a surface or volume is shaded. `emission` is the validation material: every
