@@ -5,47 +5,76 @@
 #include "util/errors.h"
 
 #include <cmath>
+#include <array>
+#include <cstdint>
 #include <deque>
-#include <unordered_map>
+#include <vector>
 
 namespace flowscene {
 
 namespace {
 
-// Points of accepted lines, hashed on a d_sep lattice.
-class PointHash {
+// Points of accepted lines on a dense lattice of cells over the domain: each cell
+// heads a list of its points (indices into one array), so a query visits only the
+// cells its ball overlaps, with no hashing, and inserting is O(1).
+class PointGrid {
  public:
-  explicit PointHash(double cell) : cell_(cell) {}
+  PointGrid(const Bounds3& box, double cell) : cell_(cell), origin_(box.min) {
+    const Vec3 e = box.extent();
+    n_ = {int(std::floor(e.x / cell)) + 1, int(std::floor(e.y / cell)) + 1, int(std::floor(e.z / cell)) + 1};
+    head_.assign(std::size_t(n_[0]) * std::size_t(n_[1]) * std::size_t(n_[2]), -1);
+  }
 
-  void insert(Point3 p) { buckets_[key(cell_of(p))].push_back(p); }
+  void insert(Point3 p) {
+    const std::size_t c = index(cell_of(p.x, 0), cell_of(p.y, 1), cell_of(p.z, 2));
+    next_.push_back(head_[c]);
+    points_.push_back(p);
+    head_[c] = std::int32_t(points_.size() - 1);
+  }
 
-  // Is any stored point closer than r (r <= cell) to p?
+  // Is any stored point closer than r to p? Cells wholly farther than r are skipped.
   bool any_within(Point3 p, double r) const {
-    const auto c = cell_of(p);
     const double r2 = r * r;
-    for (long dz = -1; dz <= 1; ++dz)
-      for (long dy = -1; dy <= 1; ++dy)
-        for (long dx = -1; dx <= 1; ++dx) {
-          auto it = buckets_.find(key({c[0] + dx, c[1] + dy, c[2] + dz}));
-          if (it == buckets_.end()) continue;
-          for (const Point3& q : it->second) {
-            Vec3 d = q - p;
+    const int i0 = cell_of(p.x - r, 0), i1 = cell_of(p.x + r, 0);
+    const int j0 = cell_of(p.y - r, 1), j1 = cell_of(p.y + r, 1);
+    const int k0 = cell_of(p.z - r, 2), k1 = cell_of(p.z + r, 2);
+    // The squared distance from p's coordinate x to cell c's extent along an axis.
+    auto gap2 = [&](double x, int c, int axis) {
+      const double lo = origin_[axis] + c * cell_, hi = lo + cell_;
+      const double g = x < lo ? lo - x : (x > hi ? x - hi : 0.0);
+      return g * g;
+    };
+    for (int k = k0; k <= k1; ++k) {
+      const double gz = gap2(p.z, k, 2);
+      if (gz >= r2) continue;
+      for (int j = j0; j <= j1; ++j) {
+        const double gyz = gz + gap2(p.y, j, 1);
+        if (gyz >= r2) continue;
+        for (int i = i0; i <= i1; ++i) {
+          if (gyz + gap2(p.x, i, 0) >= r2) continue;
+          for (std::int32_t q = head_[index(i, j, k)]; q >= 0; q = next_[std::size_t(q)]) {
+            const Vec3 d = points_[std::size_t(q)] - p;
             if (dot(d, d) < r2) return true;
           }
         }
+      }
+    }
     return false;
   }
 
  private:
-  std::array<long, 3> cell_of(Point3 p) const {
-    return {long(std::floor(p.x / cell_)), long(std::floor(p.y / cell_)), long(std::floor(p.z / cell_))};
+  int cell_of(double x, int axis) const {  // clamped: points on or just outside the boundary use its cells
+    const int c = int(std::floor((x - origin_[axis]) / cell_));
+    return c < 0 ? 0 : (c >= n_[std::size_t(axis)] ? n_[std::size_t(axis)] - 1 : c);
   }
-  static std::uint64_t key(std::array<long, 3> c) {
-    return (std::uint64_t(c[0] & 0x1fffff) << 42) | (std::uint64_t(c[1] & 0x1fffff) << 21) |
-           std::uint64_t(c[2] & 0x1fffff);
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(n_[0]) * (std::size_t(j) + std::size_t(n_[1]) * std::size_t(k));
   }
   double cell_;
-  std::unordered_map<std::uint64_t, std::vector<Point3>> buckets_;
+  Point3 origin_;
+  std::array<int, 3> n_{};
+  std::vector<std::int32_t> head_, next_;
+  std::vector<Point3> points_;
 };
 
 // Two unit vectors perpendicular to t (and to each other).
@@ -66,13 +95,16 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   const Vec3 e = box.extent();
   const double volume_cells = std::max(e.x, placement.d_sep) * std::max(e.y, placement.d_sep) *
                               std::max(e.z, placement.d_sep) / std::pow(placement.d_sep, 3);
-  if (volume_cells > 1e9) throw UsageError("evenly spaced placement: d_sep is too small for this domain (> 1e9 cells)");
+  // The point lattice holds 4 bytes per d_sep cell.
+  if (volume_cells > 1.3e8)
+    throw UsageError("evenly spaced placement: d_sep is too small for this domain (> 1.3e8 cells of d_sep)");
 
   TraceParams params = params_in;
   params.direction = TraceDirection::both;
   const double d_sep = placement.d_sep, d_test = placement.d_test_ratio * d_sep;
   const double min_length = placement.min_length_ratio * d_sep;
-  PointHash accepted(d_sep);
+  // d_sep cells: a growing line's d_test = d_sep / 2 ball overlaps 2 x 2 x 2 of them.
+  PointGrid accepted(box, d_sep);
   StopPredicate too_close = [&](Point3 p) { return accepted.any_within(p, d_test); };
 
   CurveSet out;
