@@ -1,5 +1,7 @@
 #include "volume/lic.h"
 
+#include "util/hash.h"
+
 #include "field/uniform_grid.h"
 #include "util/errors.h"
 
@@ -57,26 +59,8 @@ void check_params(const LicParams& p) {
     throw UsageError("lic: custom kernel weights must have a positive sum (and integral over [-L, L])");
 }
 
-// splitmix64's finalizer (Steele, Lea & Flood 2014): every input bit reaches every
-// output bit, so neighbouring voxels get unrelated values.
-std::uint64_t mix(std::uint64_t x) {
-  x ^= x >> 30;
-  x *= 0xbf58476d1ce4e5b9ULL;
-  x ^= x >> 27;
-  x *= 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-// Uniform in [0, 1) from lattice point (i, j, k) and a key made from the seed.
-double hash01(std::int64_t i, std::int64_t j, std::int64_t k, std::uint64_t key) {
-  std::uint64_t h = mix(key ^ std::uint64_t(i));
-  h = mix(h ^ std::uint64_t(j));
-  h = mix(h ^ std::uint64_t(k));
-  return double(h >> 11) * 0x1p-53;
-}
-
 std::uint64_t octave_key(std::uint64_t seed, int octave) {
-  return mix(seed + 0x9e3779b97f4a7c15ULL * std::uint64_t(octave + 1));
+  return mix64(seed + 0x9e3779b97f4a7c15ULL * std::uint64_t(octave + 1));
 }
 
 // Value noise with spots of `spot` voxels: hashed values on a lattice `spot` voxels
