@@ -1,7 +1,8 @@
 # Benchmarks (Google Benchmark): speed targets live here, never in timed unit tests.
 #   build/bin/flowscene_bench            all of them
 #   build/bin/flowscene_bench --benchmark_filter=Rk4
-add_executable(flowscene_bench bench_trace.cpp bench_render.cpp bench_volume.cpp bench_sparse.cpp bench_curvilinear.cpp)
+add_executable(flowscene_bench bench_trace.cpp bench_render.cpp bench_volume.cpp bench_sparse.cpp bench_curvilinear.cpp
+  bench_trace_volume.cpp)
 target_link_libraries(flowscene_bench PRIVATE flowscene::exporters flowscene::core benchmark::benchmark_main
                       flowscene_warnings)
 # bench_curvilinear: the combustor from ../shared/data (skipped when absent).

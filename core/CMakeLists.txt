@@ -33,12 +33,15 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   shape/mesh.cpp
   shape/contour_bands.cpp
   shape/section.cpp
+  shape/thick_line.cpp
+  shape/appearance_texture.cpp
   volume/voxel_lattice.cpp
   volume/lic.cpp
   volume/speed_density.cpp
   volume/quantity_volume.cpp
   volume/resampling_error.cpp
   volume/streamline_density.cpp
+  volume/trace_volume.cpp
   scene/manifest.cpp
   scene/scene_spec.cpp
   scene/build_scene.cpp
@@ -46,6 +49,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   render/image.cpp
   render/compare.cpp
   render/raycaster.cpp
+  render/trace_volume_render.cpp
   render/curvilinear_volume.cpp
   render/color_bar.cpp
 )

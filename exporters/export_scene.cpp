@@ -110,6 +110,15 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     m.volumes.push_back(v);
   }
 
+  for (const auto& b : built.trace_volumes) {
+    TraceVolumeDesc d = b.desc;
+    d.file = "volumes/" + b.name + ".vdb";
+    d.appearance = "appearance/" + b.name + ".png";
+    write_vdb(out_dir / d.file, b.volume.grids());
+    write_image(out_dir / d.appearance, b.appearance.image);
+    m.trace_volumes.push_back(d);
+  }
+
   for (const auto& b : built.meshes) m.meshes.push_back(write_mesh(out_dir, b.name, "meshes/" + b.name + ".bin", b.mesh, shading));
   for (const auto& g : built.glyphs) {
     GlyphsDesc d;

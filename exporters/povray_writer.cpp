@@ -13,6 +13,7 @@
 #include "shape/mesh.h"  // frame_around
 
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <cmath>
 #include <numbers>
@@ -317,6 +318,81 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
         << "_Absorption, "
         << pov_rgb(v.emission * v.emission_color[0], v.emission * v.emission_color[1], v.emission * v.emission_color[2])
         << ", " << samples << ")\n";
+  }
+
+  // Trace volumes (seed 003): one df3 per grid over the alpha grid's active box,
+  // the appearance texture, and FS_TraceVolume evaluating the manifest's formula
+  // (scene/manifest.h, TraceVolumeDesc) with POV-Ray functions.
+  for (const auto& tv : m.trace_volumes) {
+    openvdb::initialize();
+    const std::string path = (scene_dir / tv.file).string();
+    openvdb::io::File file(path);
+    std::map<std::string, openvdb::GridBase::Ptr> grids;
+    try {
+      file.open();
+      for (const std::string& g : {tv.trace_id, tv.trace_param, tv.alpha, tv.trace_id2, tv.normal, tv.speed})
+        if (!g.empty()) grids[g] = file.readGrid(g);
+      file.close();
+    } catch (const openvdb::Exception& e) {
+      throw InputError(path, "trace volume '" + tv.name + "'", e.what());
+    }
+    auto float_grid = [&](const std::string& name) {
+      auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grids.at(name));
+      if (!g) throw InputError(path, "grid '" + name + "'", "not a float grid");
+      return g;
+    };
+    const std::string id = povray_identifier(tv.name);
+    const openvdb::FloatGrid::Ptr alpha = float_grid(tv.alpha);
+    Df3Volume box;
+    // Every df3 spans the alpha grid's box, so one unit cube maps them all.
+    auto write_channel = [&](const std::string& suffix, const std::function<double(const openvdb::Coord&)>& value) {
+      box = make_df3(*alpha, path, value);
+      write_file_atomic(dir / (id + "_" + suffix + ".df3"), box.bytes);
+      return "\"" + id + "_" + suffix + ".df3\"";
+    };
+    auto float_channel = [&](const std::string& grid, const std::string& suffix, double scale) {
+      if (grid.empty()) return std::string("\"\"");
+      auto acc = float_grid(grid)->getConstAccessor();
+      return write_channel(suffix, [&](const openvdb::Coord& ijk) { return double(acc.getValue(ijk)) * scale; });
+    };
+    const std::string f_id = float_channel(tv.trace_id, "trace_id", 1.0);
+    const std::string f_param = float_channel(tv.trace_param, "trace_param", 1.0);
+    const std::string f_alpha = float_channel(tv.alpha, "alpha", 1.0);
+    const std::string f_id2 = float_channel(tv.trace_id2, "trace_id2", 1.0);
+    const std::string f_speed = float_channel(tv.speed, "speed", 1.0 / tv.speed_max);
+    std::string f_normal[3] = {"\"\"", "\"\"", "\"\""};
+    if (!tv.normal.empty()) {
+      auto normal = openvdb::gridPtrCast<openvdb::Vec3SGrid>(grids.at(tv.normal));
+      if (!normal) throw InputError(path, "grid '" + tv.normal + "'", "not a Vec3 float grid");
+      auto acc = normal->getConstAccessor();
+      // POV-Ray's axes (x, z, y), each component stored as (n + 1) / 2.
+      const int world_axis[3] = {0, 2, 1};
+      for (int k = 0; k < 3; ++k)
+        f_normal[k] = write_channel(std::string("normal_") + "xyz"[k], [&](const openvdb::Coord& ijk) {
+          return 0.5 * (double(acc.getValue(ijk)[world_axis[k]]) + 1.0);
+        });
+    }
+    const double voxel = alpha->voxelSize()[0];
+    const int samples = std::clamp(int(std::ceil(length(box.box_max - box.box_min) / (voxel * tv.step_voxels))), 8, 4096);
+    pov << "#declare FS_" << id << "_Clip = array[" << std::max<std::size_t>(1, tv.clip_planes.size()) << "] {";
+    for (std::size_t k = 0; k < std::max<std::size_t>(1, tv.clip_planes.size()); ++k) {
+      // A world plane a x + b y + c z + d >= 0 in POV-Ray's axes: <a, c, b>, d.
+      const std::array<double, 4> c4 = k < tv.clip_planes.size() ? tv.clip_planes[k] : std::array<double, 4>{0, 0, 0, 1};
+      pov << (k ? ", " : " ") << "<" << pov_number(c4[0]) << ", " << pov_number(c4[2]) << ", " << pov_number(c4[1])
+          << ", " << pov_number(c4[3]) << ">";
+    }
+    pov << " }\n";
+    const Camera camera(c, m.render.width, m.render.height);
+    pov << "FS_TraceVolume(" << f_id << ", " << f_param << ", " << f_alpha << ", " << f_id2 << ", " << f_normal[0]
+        << ", " << f_normal[1] << ", " << f_normal[2] << ", " << f_speed << ",\n  \"../" << tv.appearance << "\", "
+        << tv.slices << ", " << pov_number(tv.param_shift) << ", " << pov_vec(box.box_min) << ", "
+        << pov_vec(box.box_max) << ", " << pov_number(tv.emission) << ", " << pov_number(tv.absorption) << ", "
+        << samples << ",\n  " << int(tv.cue) << ", " << pov_vec(tv.light) << ", " << pov_number(tv.k_diffuse) << ", "
+        << pov_rgb(tv.specular) << ", " << pov_number(tv.shininess) << ", " << pov_number(tv.silhouette_power) << ", "
+        << pov_rgb(tv.silhouette_color) << ", " << pov_rgb(tv.warm) << ", " << pov_rgb(tv.cool) << ",\n  "
+        << pov_number(tv.speed_low) << ", " << pov_number(tv.speed_high) << ", FS_" << id << "_Clip, "
+        << tv.clip_planes.size() << ", " << pov_vec(c.position) << ", " << (c.orthographic ? "true" : "false") << ", "
+        << pov_vec(camera.forward()) << ")\n";
   }
 
   for (const auto& md : m.meshes) {

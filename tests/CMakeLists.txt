@@ -21,6 +21,7 @@ add_executable(flowscene_unit_tests
   unit/test_sections.cpp
   unit/test_curvilinear.cpp
   unit/test_plot3d.cpp
+  unit/test_trace_volume.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
 # test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.
@@ -62,12 +63,15 @@ add_test(NAME cli.histogram
 add_test(NAME cli.export_only_used
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/export_only_used.sh ${FLOWSCENE_BIN} ${TEST_WORK}/export_only_used
           ${PROJECT_SOURCE_DIR}/examples)
+add_test(NAME cli.trace_volume
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/trace_volume.sh ${FLOWSCENE_BIN} ${TEST_WORK}/trace_volume
+          ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples)
 add_test(NAME cli.plan_matches_export
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plan_matches_export.sh ${FLOWSCENE_BIN} ${TEST_WORK}/plan
           ${PROJECT_SOURCE_DIR}/examples)
 set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.frames cli.export_only_used
                      cli.curvilinear cli.accuracy_render cli.print_inverted
-                     cli.plan_matches_export PROPERTIES LABELS cli)
+                     cli.plan_matches_export cli.trace_volume PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
 add_test(NAME fixture.export_demo

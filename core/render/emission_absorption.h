@@ -11,13 +11,20 @@
 
 namespace flowscene {
 
-inline void emit_and_absorb(const VolumeDesc& d, double opacity, const Rgb& emitted, double dt, double& transmittance,
-                            Rgb& radiance) {
-  const double sa = d.absorption * opacity;
+// The step for absorption coefficient sa and emitted radiance e per unit length.
+inline void emit_and_absorb(double sa, const Rgb& e, double dt, double& transmittance, Rgb& radiance) {
   const double step_transmittance = std::exp(-sa * dt);
   const double weight = sa > 0 ? (1.0 - step_transmittance) / sa : dt;
-  for (int k = 0; k < 3; ++k) radiance[k] += transmittance * d.emission * emitted[k] * d.emission_color[k] * weight;
+  for (int k = 0; k < 3; ++k) radiance[k] += transmittance * e[k] * weight;
   transmittance *= step_transmittance;
+}
+
+// A manifest volume's step at opacity A(t) and emission E(t).
+inline void emit_and_absorb(const VolumeDesc& d, double opacity, const Rgb& emitted, double dt, double& transmittance,
+                            Rgb& radiance) {
+  const Rgb e{d.emission * emitted[0] * d.emission_color[0], d.emission * emitted[1] * d.emission_color[1],
+              d.emission * emitted[2] * d.emission_color[2]};
+  emit_and_absorb(d.absorption * opacity, e, dt, transmittance, radiance);
 }
 
 }  // namespace flowscene

@@ -1,7 +1,9 @@
 #include "render/raycaster.h"
 
 #include "render/camera.h"
+#include "render/dense_volume.h"
 #include "render/emission_absorption.h"
+#include "render/trace_volume_render.h"
 #include "scene/manifest.h"
 #include "shape/colormap.h"
 #include "shape/mesh.h"
@@ -63,11 +65,6 @@ struct OverlayGeometry {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
-// A float grid's active region (padded by one voxel) as a dense array, with the
-// range of values per 8^3 block. Sampling is then a trilinear lookup instead of a
-// walk down the tree, and a block over whose values the transfer table shows
-// nothing is crossed in one jump: seed 000's early rejection of empty regions,
-// which OpenVDB's HDDA does on the tree itself.
 // A direction within a sun's disc of angular diameter angle_deg around `centre`:
 // (u, v) in [0, 1)^2 mapped onto the disc by Shirley & Chiu's concentric map, so a
 // stratified grid of (u, v) stays stratified on the disc.
@@ -82,65 +79,6 @@ Vec3 disc_direction(Vec3 centre, double angle_deg, double u, double v) {
   frame_around(centre, e1, e2);
   return normalize(centre + (e1 * std::cos(phi) + e2 * std::sin(phi)) * radius);
 }
-
-struct DenseVolume {
-  static constexpr int block = 8;
-  openvdb::Vec3d origin;  // world position of dense index (0, 0, 0)
-  double voxel = 1;
-  int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
-  std::vector<float> values;
-  std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
-  std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
-  bool background_shows = false;     // does the value 0 (outside the array) show?
-
-  float at(int i, int j, int k) const {
-    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return 0.0f;
-    return values[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
-  }
-  // Trilinear at dense index position (x, y, z) of value(i, j, k): voxel centres
-  // at integers, as OpenVDB's BoxSampler.
-  template <typename Value>
-  static double trilinear(double x, double y, double z, const Value& value) {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
-    const double fx = x - i, fy = y - j, fz = z - k;
-    auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
-    const double c00 = lerp(value(i, j, k), value(i + 1, j, k), fx);
-    const double c10 = lerp(value(i, j + 1, k), value(i + 1, j + 1, k), fx);
-    const double c01 = lerp(value(i, j, k + 1), value(i + 1, j, k + 1), fx);
-    const double c11 = lerp(value(i, j + 1, k + 1), value(i + 1, j + 1, k + 1), fx);
-    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
-  }
-  double sample(double x, double y, double z) const {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
-    if (i >= 0 && j >= 0 && k >= 0 && i + 1 < nx && j + 1 < ny && k + 1 < nz) {
-      // All eight corners inside: read them by stride, no bounds checks (the same
-      // arithmetic as trilinear(), so the same values).
-      const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
-      const float* p = &values[std::size_t(i) + sy * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
-      const double fx = x - i, fy = y - j, fz = z - k;
-      auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
-      const double c00 = lerp(p[0], p[1], fx), c10 = lerp(p[sy], p[sy + 1], fx);
-      const double c01 = lerp(p[sz], p[sz + 1], fx), c11 = lerp(p[sy + sz], p[sy + sz + 1], fx);
-      return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
-    }
-    return trilinear(x, y, z, [&](int a, int b, int c) { return double(at(a, b, c)); });
-  }
-  openvdb::Vec3s color_at(int i, int j, int k) const {
-    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return openvdb::Vec3s(0.0f);
-    return colors[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
-  }
-  openvdb::Vec3s sample_color(double x, double y, double z) const {
-    openvdb::Vec3s out;
-    for (int c = 0; c < 3; ++c)
-      out[c] = float(trilinear(x, y, z, [&](int i, int j, int k) { return double(color_at(i, j, k)[c]); }));
-    return out;
-  }
-  bool block_shows(double x, double y, double z) const {
-    const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
-    if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
-    return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
-  }
-};
 
 struct VolumeGeometry {
   openvdb::FloatGrid::Ptr grid;
@@ -337,6 +275,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   }
   std::vector<VolumeGeometry> volumes;
   for (const auto& vd : m.volumes) volumes.push_back(load_volume(dir, vd));
+  std::vector<TraceVolumeMarcher> trace_volumes;
+  for (const auto& td : m.trace_volumes) trace_volumes.emplace_back(dir, td);
   std::vector<MeshGeometry> meshes;
   for (const auto& md : m.meshes) meshes.push_back({to_mesh(read_mesh_file(dir / md.file, md), md.face_colors), md.shading});
   for (const auto& gd : m.glyphs) {
@@ -505,13 +445,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         if (dense) {
           if (!dense->block_shows(x, y, z)) {
             // Jump to the first step whose midpoint lies past this block.
-            const int B = DenseVolume::block;
-            const double b[3] = {std::floor(std::floor(x) / B) * B, std::floor(std::floor(y) / B) * B,
-                                 std::floor(std::floor(z) / B) * B};
-            const double q[3] = {io.x, io.y, io.z}, v[3] = {id.x, id.y, id.z};
-            double exit = 1e300;
-            for (int a = 0; a < 3; ++a)
-              if (v[a] != 0) exit = std::min(exit, ((v[a] > 0 ? b[a] + B : b[a]) - q[a]) / v[a]);
+            const double exit = dense->block_exit(io, id, x, y, z);
             const long long next = (long long)std::ceil((exit - t0) / step - 0.5);
             if (next > s_index && exit < 1e300) s_index = next - 1;
             continue;
@@ -535,6 +469,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
       }
     }
+    for (const auto& tv : trace_volumes) tv.march(o, d, t_surface, options.step_voxels, transmittance, radiance);
     const bool background = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID;
     if (!(background && transparent))
       for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];

@@ -5,6 +5,8 @@
 #include "shape/colormap.h"
 #include "shape/contour_bands.h"
 #include "shape/section.h"
+#include "trace/evenly_spaced.h"
+#include "util/errors.h"
 #include "trace/seeding.h"
 #include "scene/plan.h"
 #include "shape/transfer_function.h"
@@ -299,6 +301,56 @@ void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) 
   }
 }
 
+// A trace_volume look: thick lines voxelized with only the grids its appearance
+// reads, and the texture.
+BuiltTraceVolume build_trace_volume(const TraceVolumeLookSpec& look, const CurveSet& lines, const Bounds3& bounds,
+                                    const SceneSpec& spec, const ProgressCallback& progress) {
+  BuiltTraceVolume out;
+  out.name = look.name;
+  out.lines = (long long)lines.curves();
+  if (is_builtin_appearance(look.appearance)) {
+    out.appearance = builtin_appearance(look.appearance, look.line.stripes, look.appearance_size);
+  } else {
+    Image image = read_image(look.appearance);
+    if (image.width % look.appearance_slices != 0)
+      throw InputError(look.appearance, "", "image width " + std::to_string(image.width) + " is not a multiple of " +
+                                                std::to_string(look.appearance_slices) + " slices");
+    for (std::size_t i = 0; i < image.rgba.size(); i += 4)
+      for (int k = 0; k < 3; ++k) image.rgba[i + std::size_t(k)] = float(srgb_to_linear(image.rgba[i + std::size_t(k)]));
+    out.appearance.image = std::move(image);
+    out.appearance.slices = look.appearance_slices;
+    out.appearance.stripes = look.line.stripes;
+  }
+  const LightDesc light = spec.lights.empty() ? LightDesc{} : spec.lights.front();
+  ThickLineParams params = look.line;
+  params.light = normalize(-light.direction);
+  TraceVolumeGrids which;
+  which.trace_id2 = out.appearance.slices > 1;
+  which.normal = look.cue != DepthCue::none;
+  which.speed = look.speed_range.has_value();
+  const VoxelLattice lattice = VoxelLattice::covering(bounds, look.voxel_size, "trace volume");
+  out.volume = voxelize_trace_volume(lines, params, lattice, which, progress);
+
+  TraceVolumeDesc& d = out.desc;
+  d.name = look.name;
+  if (which.trace_id2) d.trace_id2 = "trace_id2";
+  if (which.normal) d.normal = "normal";
+  if (which.speed) d.speed = "speed";
+  d.slices = out.appearance.slices;
+  d.param_shift = look.param_shift + (look.animate && spec.frames > 0 ? double(spec.frame - 1) / spec.frames : 0.0);
+  d.param_shift -= std::floor(d.param_shift);
+  d.emission = look.emission, d.absorption = look.absorption, d.step_voxels = look.step_voxels;
+  d.cue = look.cue;
+  d.light = params.light;
+  d.k_diffuse = look.k_diffuse, d.specular = look.specular, d.shininess = look.shininess;
+  d.silhouette_power = look.silhouette_power, d.silhouette_color = look.silhouette_color;
+  d.warm = look.warm, d.cool = look.cool;
+  d.speed_max = out.volume.max_speed > 0 ? out.volume.max_speed : 1.0;
+  if (look.speed_range) d.speed_low = (*look.speed_range)[0], d.speed_high = (*look.speed_range)[1];
+  d.clip_planes = look.clip_planes;
+  return out;
+}
+
 std::vector<Point3> make_seeds(const SeedingSpec& s) {
   if (s.type == "rake") return seed_rake(s.a, s.b, s.count);
   return seed_random_box(s.box, s.count, s.rng_seed);
@@ -321,7 +373,15 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     auto set = std::find_if(spec.streamlines.begin(), spec.streamlines.end(),
                             [&](const auto& s) { return s.name == name; });
     TraceStats stats;
-    CurveSet c = trace_streamlines(*field, make_seeds(set->seeding), set->trace, &stats, progress);
+    CurveSet c;
+    if (set->seeding.type == "evenly") {
+      EvenlySpacedParams placement;
+      placement.d_sep = set->seeding.d_sep, placement.d_test_ratio = set->seeding.d_test_ratio;
+      placement.max_lines = set->seeding.max_lines;
+      c = trace_evenly_spaced(*field, set->trace, placement, &stats, progress);
+    } else {
+      c = trace_streamlines(*field, make_seeds(set->seeding), set->trace, &stats, progress);
+    }
     return traced.emplace(name, std::make_pair(std::move(c), stats)).first->second;
   };
   for (const auto& tube : spec.tubes) {
@@ -351,6 +411,7 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
   }
   for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest
     if (!look.streamlines.empty()) curves_of(look.streamlines);
+  for (const auto& look : spec.trace_volumes) curves_of(look.streamlines);
   const SurfaceLookNames surface_names = surface_look_names(spec);
   for (std::size_t i = 0; i < spec.line_arrows.size(); ++i) {
     const LineArrowsLookSpec& look = spec.line_arrows[i];
@@ -402,6 +463,9 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     out.volumes.push_back(std::move(v));
   }
   timer.done("volume");
+  for (const auto& look : spec.trace_volumes)
+    out.trace_volumes.push_back(build_trace_volume(look, curves_of(look.streamlines).first, out.bounds, spec, progress));
+  if (!spec.trace_volumes.empty()) timer.done("trace volume");
   return out;
 }
 

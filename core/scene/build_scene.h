@@ -9,11 +9,13 @@
 #include "field/derived_quantities.h"
 #include "render/image.h"
 #include "scene/scene_spec.h"
+#include "shape/appearance_texture.h"
 #include "shape/mesh.h"
 #include "shape/simplify.h"
 #include "trace/curve_set.h"
 #include "util/progress.h"
 #include "volume/resampling_error.h"
+#include "volume/trace_volume.h"
 
 #include <openvdb/openvdb.h>
 
@@ -77,12 +79,23 @@ struct BuiltOverlay {
   std::array<double, 4> rect{0, 0, 1, 1};
 };
 
+// A trace_volume look: the voxelized thick lines, the appearance texture and how
+// the renderers combine them (the manifest's description, files not yet named).
+struct BuiltTraceVolume {
+  std::string name;
+  TraceVolume volume;
+  AppearanceTexture appearance;
+  TraceVolumeDesc desc;
+  long long lines = 0;
+};
+
 struct BuiltScene {
   std::shared_ptr<const Field> field;  // the scene's field, for checks after export
   Bounds3 bounds;
   std::vector<BuiltTubes> tubes;
   openvdb::FloatGrid::Ptr density;  // null when no density look
   std::vector<BuiltVolume> volumes;  // one per scalar_volume look
+  std::vector<BuiltTraceVolume> trace_volumes;
   std::vector<BuiltMesh> meshes;      // sections
   std::vector<BuiltGlyphs> glyphs;    // arrows, cones along lines
   std::vector<BuiltOverlay> overlays;  // colour bars

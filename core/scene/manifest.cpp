@@ -46,6 +46,19 @@ ordered_json to_json(Point3 p) { return {p.x, p.y, p.z}; }
 ordered_json to_json(Vec3 v) { return {v.x, v.y, v.z}; }
 ordered_json to_json(const Rgb& c) { return {c[0], c[1], c[2]}; }
 const char* to_string(Shading s) { return s == Shading::emission ? "emission" : "diffuse"; }
+}  // namespace
+
+const char* to_string(DepthCue c) {
+  switch (c) {
+    case DepthCue::lighting: return "lighting";
+    case DepthCue::silhouette: return "silhouette";
+    case DepthCue::tone: return "tone";
+    case DepthCue::none: break;
+  }
+  return "none";
+}
+
+namespace {
 
 // Reads typed values out of JSON, naming the file and key path on any mismatch.
 class JsonReader {
@@ -218,6 +231,38 @@ std::string manifest_to_json(const Manifest& m) {
                             {"step_voxels", v.step_voxels}});
     if (!v.color_grid.empty()) j["volumes"].back()["color_grid"] = v.color_grid;
     if (!v.normalization.empty()) j["volumes"].back()["normalization"] = v.normalization;
+  }
+  // Optional, as meshes and glyphs below.
+  if (!m.trace_volumes.empty()) {
+    j["trace_volumes"] = ordered_json::array();
+    for (const auto& v : m.trace_volumes) {
+      ordered_json grids{{"trace_id", v.trace_id}, {"trace_param", v.trace_param}, {"alpha", v.alpha}};
+      if (!v.trace_id2.empty()) grids["trace_id2"] = v.trace_id2;
+      if (!v.normal.empty()) grids["normal"] = v.normal;
+      if (!v.speed.empty()) grids["speed"] = v.speed;
+      ordered_json planes = ordered_json::array();
+      for (const auto& c : v.clip_planes) planes.push_back({c[0], c[1], c[2], c[3]});
+      j["trace_volumes"].push_back(
+          {{"name", v.name},
+           {"file", v.file},
+           {"grids", grids},
+           {"appearance", {{"file", v.appearance}, {"slices", v.slices}, {"param_shift", v.param_shift}}},
+           {"emission", v.emission},
+           {"absorption", v.absorption},
+           {"step_voxels", v.step_voxels},
+           {"depth_cue",
+            {{"type", to_string(v.cue)},
+             {"light", to_json(v.light)},
+             {"k_diffuse", v.k_diffuse},
+             {"specular", to_json(v.specular)},
+             {"shininess", v.shininess},
+             {"silhouette_power", v.silhouette_power},
+             {"silhouette_color", to_json(v.silhouette_color)},
+             {"warm", to_json(v.warm)},
+             {"cool", to_json(v.cool)}}},
+           {"speed_transfer", {{"speed_max", v.speed_max}, {"low", v.speed_low}, {"high", v.speed_high}}},
+           {"clip_planes", planes}});
+    }
   }
   auto mesh_json = [](const MeshDesc& d) {
     const MeshLayout l = mesh_layout(d);
@@ -397,6 +442,60 @@ Manifest read_manifest(const std::filesystem::path& file) {
       g.shading = shading(o, "glyphs[].");
       g.shape = mesh(r.at(o, "shape", "glyphs[]."), "glyphs[].shape.");
       m.glyphs.push_back(g);
+    }
+  if (j.contains("trace_volumes"))
+    for (const auto& o : j.at("trace_volumes")) {
+      const std::string where = "trace_volumes[].";
+      TraceVolumeDesc v;
+      v.name = r.string(o, "name", where);
+      v.file = r.string(o, "file", where);
+      const auto& grids = r.at(o, "grids", where);
+      v.trace_id = r.string(grids, "trace_id", where + "grids.");
+      v.trace_param = r.string(grids, "trace_param", where + "grids.");
+      v.alpha = r.string(grids, "alpha", where + "grids.");
+      if (grids.contains("trace_id2")) v.trace_id2 = r.string(grids, "trace_id2", where + "grids.");
+      if (grids.contains("normal")) v.normal = r.string(grids, "normal", where + "grids.");
+      if (grids.contains("speed")) v.speed = r.string(grids, "speed", where + "grids.");
+      const auto& app = r.at(o, "appearance", where);
+      v.appearance = r.string(app, "file", where + "appearance.");
+      v.slices = int(count(app, "slices", where + "appearance."));
+      if (v.slices < 1) r.fail(where + "appearance.slices", "must be at least 1");
+      v.param_shift = r.number(app, "param_shift", where + "appearance.");
+      v.emission = r.number(o, "emission", where);
+      v.absorption = r.number(o, "absorption", where);
+      v.step_voxels = r.number(o, "step_voxels", where);
+      if (!(v.step_voxels > 0)) r.fail(where + "step_voxels", "must be positive");
+      const auto& cue = r.at(o, "depth_cue", where);
+      const std::string type = r.string(cue, "type", where + "depth_cue.");
+      const DepthCue cues[] = {DepthCue::none, DepthCue::lighting, DepthCue::silhouette, DepthCue::tone};
+      const auto found = std::find_if(std::begin(cues), std::end(cues), [&](DepthCue kind) { return type == to_string(kind); });
+      if (found == std::end(cues)) r.fail(where + "depth_cue.type", "unknown cue '" + type + "' (none, lighting, silhouette, tone)");
+      v.cue = *found;
+      v.light = r.vec(cue, "light", where + "depth_cue.");
+      if (!(length(v.light) > 0)) r.fail(where + "depth_cue.light", "must not be zero");
+      v.light = normalize(v.light);
+      v.k_diffuse = r.number(cue, "k_diffuse", where + "depth_cue.");
+      v.specular = r.triple(cue, "specular", where + "depth_cue.");
+      v.shininess = r.number(cue, "shininess", where + "depth_cue.");
+      v.silhouette_power = r.number(cue, "silhouette_power", where + "depth_cue.");
+      v.silhouette_color = r.triple(cue, "silhouette_color", where + "depth_cue.");
+      v.warm = r.triple(cue, "warm", where + "depth_cue.");
+      v.cool = r.triple(cue, "cool", where + "depth_cue.");
+      const auto& st = r.at(o, "speed_transfer", where);
+      v.speed_max = r.number(st, "speed_max", where + "speed_transfer.");
+      v.speed_low = r.number(st, "low", where + "speed_transfer.");
+      v.speed_high = r.number(st, "high", where + "speed_transfer.");
+      if (!(v.speed_max > 0)) r.fail(where + "speed_transfer.speed_max", "must be positive");
+      for (const auto& plane : r.at(o, "clip_planes", where)) {
+        if (!plane.is_array() || plane.size() != 4) r.fail(where + "clip_planes", "expected [a, b, c, d] per plane");
+        std::array<double, 4> coefficients{};
+        for (std::size_t k = 0; k < 4; ++k) {
+          if (!plane[k].is_number()) r.fail(where + "clip_planes", "expected [a, b, c, d] per plane");
+          coefficients[k] = plane[k].get<double>();
+        }
+        v.clip_planes.push_back(coefficients);
+      }
+      m.trace_volumes.push_back(v);
     }
   if (j.contains("overlays"))
     for (const auto& o : j.at("overlays")) {

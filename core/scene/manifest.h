@@ -109,6 +109,47 @@ struct VolumeDesc {
   }
 };
 
+// A trace volume with deferred appearance (seed 003, sec. 3.3.5-3.6): grids of
+// trace tuples (volume/trace_volume.h) looked up through an appearance texture
+// (shape/appearance_texture.h) at render time, so a new look changes only this
+// description and the texture, never the .vdb. Every renderer evaluates, at each
+// sample x (tuple fetched from the nearest voxel, alpha trilinear):
+//   (C, A)  = texture(u = trace_id, v = trace_param + param_shift, w = trace_id2)
+//   a       = alpha * A * T(speed / speed_max) * [x on the kept side of every clip plane]
+//   T(s)    = 1 for speed_low <= s <= speed_high, else 0        (fig 3.25 b)
+//   colour  = none:       C
+//             lighting:   C kd max(N.L, 0) + Cspec max(N.H, 0)^ks    (eq 3.5)
+//             silhouette: C |N.E|^p + Cs (1 - |N.E|^p)               (eq 3.6)
+//             tone:       Cw C max(N.L, 0) + Cc (1 - max(N.L, 0))    (eq 3.7)
+// with N the normalized normal grid, L towards the light, E towards the eye,
+// H = normalize(L + E); then emission-absorption with absorption coefficient
+// absorption * a and emitted radiance emission * a * colour per world unit.
+enum class DepthCue { none, lighting, silhouette, tone };
+const char* to_string(DepthCue c);
+
+struct TraceVolumeDesc {
+  std::string name;
+  std::string file;  // .vdb with the grids, relative to the manifest
+  // Grid names; the optional ones are empty when the look does not read them.
+  std::string trace_id = "trace_id", trace_param = "trace_param", alpha = "alpha";
+  std::string trace_id2, normal, speed;
+  std::string appearance;  // RGBA PNG (sRGB, straight alpha), relative to the manifest
+  int slices = 1;          // appearance slices side by side (a 3D texture's atlas)
+  double param_shift = 0;  // delta of eq 3.4 (animation), in units of v
+  double emission = 8, absorption = 8;  // per world unit at a = 1
+  double step_voxels = 0.5;
+  DepthCue cue = DepthCue::none;
+  Vec3 light{0, 0, 1};      // unit, towards the light
+  double k_diffuse = 1.0;   // kd
+  Rgb specular{0.4, 0.4, 0.4};
+  double shininess = 24;    // ks
+  double silhouette_power = 2;   // p: the larger, the thicker the outline
+  Rgb silhouette_color{0, 0, 0};
+  Rgb warm{1.0, 0.8, 0.45}, cool{0.08, 0.12, 0.4};
+  double speed_max = 1, speed_low = 0, speed_high = 1;  // the speed transfer (needs the speed grid)
+  std::vector<std::array<double, 4>> clip_planes;      // keep a x + b y + c z + d >= 0
+};
+
 // A triangle mesh (sections, boxes). The binary file holds, little-endian and in
 // this order: positions (float32 x3, vertices), triangles (uint32 x3, triangles),
 // color (float32 x3, linear RGB, per triangle or per vertex).
@@ -169,6 +210,7 @@ struct Manifest {
   RenderDesc render;
   std::vector<CurvesDesc> curves;
   std::vector<VolumeDesc> volumes;
+  std::vector<TraceVolumeDesc> trace_volumes;
   std::vector<MeshDesc> meshes;
   std::vector<GlyphsDesc> glyphs;
   std::vector<OverlayDesc> overlays;

@@ -1,5 +1,7 @@
 #include "scene/plan.h"
 
+#include "shape/appearance_texture.h"
+
 #include <algorithm>
 #include <cctype>
 #include <set>
@@ -74,6 +76,8 @@ Plan plan_scene(const SceneSpec& spec) {
       if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back(look.quantity + " volume");
   for (const auto& look : spec.line_arrows)
     if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("line_arrows on '" + look.streamlines + "'");
+  for (const auto& look : spec.trace_volumes)
+    if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("trace_volume " + look.name);
 
   plan.steps.push_back({"field", spec.field, {"every look"}, {}});
   for (std::size_t i = 0; i < spec.streamlines.size(); ++i) {
@@ -83,8 +87,12 @@ Plan plan_scene(const SceneSpec& spec) {
       continue;
     }
     std::ostringstream d;
-    d << to_string(set.trace.integrator) << ", " << set.seeding.count << " " << set.seeding.type << " seeds, max "
-      << set.trace.max_steps << " steps";
+    d << to_string(set.trace.integrator) << ", ";
+    if (set.seeding.type == "evenly")
+      d << "evenly spaced (Jobard-Lefer in 3D), d_sep " << set.seeding.d_sep;
+    else
+      d << set.seeding.count << " " << set.seeding.type << " seeds";
+    d << ", max " << set.trace.max_steps << " steps";
     plan.steps.push_back({"streamlines." + set.name, d.str(), users[i], {}});
   }
   for (const auto& tube : spec.tubes) {
@@ -128,6 +136,30 @@ Plan plan_scene(const SceneSpec& spec) {
                           {"volumes/" + name + ".vdb", "legend_" + name + ".png", "povray/" + id + ".df3",
                            "povray/" + id + "_r.df3", "povray/" + id + "_g.df3", "povray/" + id + "_b.df3"}});
   }
+  for (const auto& look : spec.trace_volumes) {
+    // The grids a look reads: the tuple and coverage always; the second identifier
+    // for 3D textures, normals for a depth cue, speed for the speed transfer.
+    const bool id2 = appearance_slices(look.appearance, look.appearance_slices) > 1;
+    const bool normal = look.cue != DepthCue::none, speed = look.speed_range.has_value();
+    std::vector<std::string> grids{"trace_id", "trace_param", "alpha"};
+    if (id2) grids.push_back("trace_id2");
+    if (normal) grids.push_back("normal");
+    if (speed) grids.push_back("speed");
+    std::ostringstream d;
+    d << "thick lines of radius " << look.line.radius << " voxelized at " << look.voxel_size << ", grids "
+      << join(grids, ", ") << "; appearance " << look.appearance << ", depth cue " << to_string(look.cue);
+    const std::string id = povray_identifier(look.name);
+    std::vector<std::string> files{"volumes/" + look.name + ".vdb", "appearance/" + look.name + ".png"};
+    for (const char* g : {"trace_id", "trace_param", "alpha"}) files.push_back("povray/" + id + "_" + g + ".df3");
+    if (id2) files.push_back("povray/" + id + "_trace_id2.df3");
+    if (normal)
+      for (const char* axis : {"x", "y", "z"}) files.push_back("povray/" + id + "_normal_" + axis + ".df3");
+    if (speed) files.push_back("povray/" + id + "_speed.df3");
+    plan.steps.push_back({"trace volume " + look.name, d.str(), {"trace_volume " + look.name}, files});
+    if (!normal) plan.left_out.push_back("trace volume " + look.name + ": no normal grid, no depth cue reads it");
+    if (!speed) plan.left_out.push_back("trace volume " + look.name + ": no speed grid, no speed transfer reads it");
+    if (!id2) plan.left_out.push_back("trace volume " + look.name + ": no trace_id2 grid, the texture is 2D");
+  }
   const SurfaceLookNames surface = surface_look_names(spec);
   auto curves_files = [](const std::string& name) {
     return std::vector<std::string>{"curves/" + name + ".bin", "povray/curves_" + povray_identifier(name) + ".inc"};
@@ -168,7 +200,8 @@ Plan plan_scene(const SceneSpec& spec) {
   plan.steps.push_back({"scene", "manifest and POV-Ray scene", {"every renderer"},
                         {"manifest.json", "povray/scene.pov", "povray/flowscene.inc"}});
 
-  const bool any_volume = spec.density || !spec.scalar_volumes.empty() || !spec.vector_volumes.empty();
+  const bool any_volume =
+      spec.density || !spec.scalar_volumes.empty() || !spec.vector_volumes.empty() || !spec.trace_volumes.empty();
   plan.left_out.push_back(std::string("velocity grid: not written, ") +
                           (any_volume ? "volume looks store only their own quantity" : "no look samples it"));
   if (spec.render.validation) plan.left_out.push_back("shading normals and lights: validation mode draws emission only");

@@ -1,5 +1,7 @@
 #include "scene/scene_spec.h"
 
+#include "shape/appearance_texture.h"
+
 #include "field/derived_quantities.h"
 #include "shape/colormap.h"
 #include "util/errors.h"
@@ -220,6 +222,72 @@ std::vector<double> parse_numbers(const SceneReader& r, const toml::node& n, con
   return out;
 }
 
+TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& t, const std::string& path,
+                                       const std::vector<StreamlineSetSpec>& sets) {
+  r.check_keys(t, path, {"type", "name", "streamlines", "voxel_size", "radius", "segment_length", "edge", "end_fade",
+                         "stripes", "stripe_fill", "id_hash", "rng_seed", "normal", "appearance", "appearance_slices",
+                         "appearance_size", "depth_cue", "k_diffuse", "specular", "shininess", "silhouette_power",
+                         "silhouette_color", "warm", "cool", "speed_range", "clip_planes", "emission", "absorption",
+                         "step_voxels", "param_shift", "animate"});
+  TraceVolumeLookSpec v;
+  v.streamlines = r.string(t, "streamlines", "", path);
+  if (!std::any_of(sets.begin(), sets.end(), [&](const auto& set) { return set.name == v.streamlines; }))
+    r.fail(t.get("streamlines") ? *t.get("streamlines") : static_cast<const toml::node&>(t), path + "streamlines",
+           "no streamline set named '" + v.streamlines + "'");
+  v.name = r.string(t, "name", "trace_" + v.streamlines, path);
+  v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
+  ThickLineParams& l = v.line;
+  l.radius = r.number(t, "radius", 1.5 * v.voxel_size, path, 1e-9, 1e9);
+  l.segment_length = r.number(t, "segment_length", l.segment_length, path, 1e-9, 1e9);
+  l.edge = r.number(t, "edge", l.edge, path, 0, 1);
+  l.end_fade = r.number(t, "end_fade", l.end_fade, path, 0, 1e9);
+  l.stripes = int(r.number(t, "stripes", l.stripes, path, 1, 256));
+  l.stripe_fill = r.number(t, "stripe_fill", l.stripe_fill, path, 0.01, 1);
+  l.hash = parse_stripe_hash(r.string(t, "id_hash", "random", path, {"random", "seed_position", "speed"}));
+  l.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
+  l.normal = r.string(t, "normal", "mask", path, {"mask", "light_tangent"}) == "mask" ? NormalMode::mask
+                                                                                       : NormalMode::light_tangent;
+  v.appearance = r.string(t, "appearance", v.appearance, path);
+  v.appearance_slices = int(r.number(t, "appearance_slices", 1, path, 1, 256));
+  v.appearance_size = int(r.number(t, "appearance_size", v.appearance_size, path, 16, 4096));
+  const std::string cue = r.string(t, "depth_cue", "none", path, {"none", "lighting", "silhouette", "tone"});
+  v.cue = cue == "lighting" ? DepthCue::lighting : cue == "silhouette" ? DepthCue::silhouette
+          : cue == "tone"   ? DepthCue::tone : DepthCue::none;
+  v.k_diffuse = r.number(t, "k_diffuse", v.k_diffuse, path, 0, 100);
+  v.specular = r.triple(t, "specular", v.specular, path);
+  v.shininess = r.number(t, "shininess", v.shininess, path, 0, 10000);
+  v.silhouette_power = r.number(t, "silhouette_power", v.silhouette_power, path, 0, 1000);
+  v.silhouette_color = r.triple(t, "silhouette_color", v.silhouette_color, path);
+  v.warm = r.triple(t, "warm", v.warm, path);
+  v.cool = r.triple(t, "cool", v.cool, path);
+  if (const toml::node* n = t.get("speed_range")) {
+    const auto range = parse_numbers(r, *n, path + "speed_range", 2);
+    if (range.size() != 2 || range[0] < 0) r.fail(*n, path + "speed_range", "expected [low, high], fractions of the maximum speed");
+    v.speed_range = std::array<double, 2>{range[0], range[1]};
+  }
+  if (const toml::node* n = t.get("clip_planes")) {
+    auto a = n->as_array();
+    if (!a || a->size() > 6) r.fail(*n, path + "clip_planes", "expected up to 6 planes [a, b, c, d]");
+    for (const auto& e : *a) {
+      auto plane = e.as_array();
+      if (!plane || plane->size() != 4) r.fail(*n, path + "clip_planes", "expected [a, b, c, d] per plane");
+      std::array<double, 4> c{};
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!plane->get(k)->is_number()) r.fail(*n, path + "clip_planes", "expected numbers");
+        c[k] = plane->get(k)->value<double>().value();
+      }
+      if (!(std::hypot(c[0], c[1], c[2]) > 0)) r.fail(*n, path + "clip_planes", "a plane's normal (a, b, c) must not be zero");
+      v.clip_planes.push_back(c);
+    }
+  }
+  v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
+  v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.param_shift = r.number(t, "param_shift", v.param_shift, path, -1e6, 1e6);
+  v.animate = r.boolean(t, "animate", false, path);
+  return v;
+}
+
 SectionLookSpec parse_section(const SceneReader& r, const toml::table& t, const std::string& path) {
   r.check_keys(t, path, {"type", "name", "axis", "position", "origin", "normal", "animate", "quantity", "colormap",
                          "coloring", "bands", "levels", "range", "resolution", "contour_lines", "line_radius",
@@ -396,16 +464,20 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       std::string path = "streamlines." + std::string(k.str()) + ".";
       const auto& t = r.table(node, path);
       r.check_keys(t, path, {"seeding", "count", "rng_seed", "box_min", "box_max", "rake_a", "rake_b", "integrator",
-                             "direction", "step", "rtol", "atol", "max_steps", "max_length", "min_speed"});
+                             "direction", "step", "rtol", "atol", "max_steps", "max_length", "min_speed", "d_sep",
+                             "d_test_ratio", "max_lines"});
       StreamlineSetSpec set;
       set.name = std::string(k.str());
-      set.seeding.type = r.string(t, "seeding", "random", path, {"random", "rake"});
+      set.seeding.type = r.string(t, "seeding", "random", path, {"random", "rake", "evenly"});
       set.seeding.count = int(r.number(t, "count", 32, path, 1, 1e7));
       set.seeding.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
       set.seeding.box.min = r.point(t, "box_min", set.seeding.box.min, path);
       set.seeding.box.max = r.point(t, "box_max", set.seeding.box.max, path);
       set.seeding.a = r.point(t, "rake_a", set.seeding.a, path);
       set.seeding.b = r.point(t, "rake_b", set.seeding.b, path);
+      set.seeding.d_sep = r.number(t, "d_sep", set.seeding.d_sep, path, 1e-9, 1e9);
+      set.seeding.d_test_ratio = r.number(t, "d_test_ratio", set.seeding.d_test_ratio, path, 0.01, 1);
+      set.seeding.max_lines = int(r.number(t, "max_lines", set.seeding.max_lines, path, 1, 1e7));
       set.trace.integrator =
           parse_integrator(r.string(t, "integrator", "rk4", path, {"euler", "rk4", "dopri5", "cellface"}));
       const std::string direction = r.string(t, "direction", "forward", path, {"forward", "backward", "both"});
@@ -430,11 +502,11 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       const auto& t = r.table(*arr->get(i), path);
       std::string type = r.string(t, "type", "", path,
                                   {"tube", "density_volume", "scalar_volume", "vector_volume", "section", "arrows",
-                                   "line_arrows", "box"});
+                                   "line_arrows", "box", "trace_volume"});
       if (type.empty())
         r.fail(*arr->get(i), path + "type",
                "every look needs a type (tube, density_volume, scalar_volume, vector_volume, section, arrows, "
-               "line_arrows, box)");
+               "line_arrows, box, trace_volume)");
       if (type == "section") {
         s.sections.push_back(parse_section(r, t, path));
         continue;
@@ -470,6 +542,10 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       }
       if (type == "scalar_volume") {
         s.scalar_volumes.push_back(parse_scalar_volume(r, t, path, s.streamlines));
+        continue;
+      }
+      if (type == "trace_volume") {
+        s.trace_volumes.push_back(parse_trace_volume(r, t, path, s.streamlines));
         continue;
       }
       if (type == "vector_volume") {
@@ -599,6 +675,9 @@ SceneSpec load_scene_file(const std::filesystem::path& file) {
       spec.field = (file.parent_path() / path).lexically_normal().string() +
                    (q == std::string::npos ? "" : spec.field.substr(q));
   }
+  for (auto& look : spec.trace_volumes)  // an appearance image named relative to the scene, likewise
+    if (!is_builtin_appearance(look.appearance) && std::filesystem::path(look.appearance).is_relative())
+      look.appearance = (file.parent_path() / look.appearance).lexically_normal().string();
   return spec;
 }
 

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "scene/manifest.h"
+#include "shape/thick_line.h"
 #include "trace/streamlines.h"
 
 #include <filesystem>
@@ -20,11 +21,14 @@
 namespace flowscene {
 
 struct SeedingSpec {
-  std::string type = "random";  // random | rake
+  std::string type = "random";  // random | rake | evenly (Jobard-Lefer in 3D, trace/evenly_spaced.h)
   int count = 32;
   std::uint64_t rng_seed = 1;
   Bounds3 box{{0, 0, 0}, {1, 1, 1}};  // random: where seeds fall (world units)
   Point3 a{0, 0, 0}, b{1, 1, 1};      // rake: end points (world units)
+  double d_sep = 0.05;                // evenly: separation between lines (world units)
+  double d_test_ratio = 0.5;          // evenly: d_test / d_sep
+  int max_lines = 100000;             // evenly
 };
 
 struct StreamlineSetSpec {
@@ -102,6 +106,29 @@ struct VectorVolumeLookSpec {
   double emission = 4.0, absorption = 4.0, step_voxels = 0.5;
 };
 
+// A trace volume (seed 003): the lines of a streamline set as thick lines of
+// trace tuples (volume/trace_volume.h), shown through an appearance texture with
+// an optional depth cue, speed transfer and clipping planes (scene/manifest.h,
+// TraceVolumeDesc). Only the appearance keys change after export: the .vdb stays.
+struct TraceVolumeLookSpec {
+  std::string name;         // default trace_SET
+  std::string streamlines;  // the medial lines
+  double voxel_size = 1.0 / 128;  // world units
+  ThickLineParams line;           // radius, segment_length, edge, end_fade, stripes, hash, normal
+  std::string appearance = "lic"; // lic | streamtube | strokes | cones | an image file (relative to the scene)
+  int appearance_slices = 1;      // slices side by side in an image file (3D textures)
+  int appearance_size = 256;      // built-in textures: texels per slice side
+  DepthCue cue = DepthCue::none;
+  double k_diffuse = 1.0, shininess = 24, silhouette_power = 2;
+  Rgb specular{0.4, 0.4, 0.4}, silhouette_color{0, 0, 0};
+  Rgb warm{1.0, 0.8, 0.45}, cool{0.08, 0.12, 0.4};
+  std::optional<std::array<double, 2>> speed_range;  // [tl, th] of fig 3.25 b, fractions of the maximum speed
+  std::vector<std::array<double, 4>> clip_planes;      // keep a x + b y + c z + d >= 0 (world)
+  double emission = 8, absorption = 8, step_voxels = 0.5;
+  double param_shift = 0;  // delta of eq 3.4, units of the texture's v
+  bool animate = false;    // with render --frames N: frame f shifts v by (f - 1) / N, one period over the animation
+};
+
 // A plane through the domain: normal to `axis` (x, y or z) at world coordinate
 // `position` (default: the domain's centre), or, beyond seed 001, through `origin`
 // with any `normal`.
@@ -175,6 +202,7 @@ struct SceneSpec {
   std::optional<DensityLookSpec> density;
   std::vector<ScalarVolumeLookSpec> scalar_volumes;
   std::vector<VectorVolumeLookSpec> vector_volumes;
+  std::vector<TraceVolumeLookSpec> trace_volumes;
   std::vector<SectionLookSpec> sections;
   std::vector<ArrowsLookSpec> arrows;
   std::vector<LineArrowsLookSpec> line_arrows;

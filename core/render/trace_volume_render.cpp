@@ -1,0 +1,210 @@
+#include "render/trace_volume_render.h"
+
+#include "render/emission_absorption.h"
+#include "shape/appearance_texture.h"
+#include "shape/colormap.h"
+#include "util/errors.h"
+
+#include <openvdb/io/File.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+namespace flowscene {
+
+namespace {
+
+openvdb::GridBase::Ptr read_grid(openvdb::io::File& file, const std::string& path, const std::string& name) {
+  try {
+    return file.readGrid(name);
+  } catch (const openvdb::Exception& e) {
+    throw InputError(path, "grid '" + name + "'", e.what());
+  }
+}
+
+// Ray-box slab test; false when the ray misses [t0, t1].
+bool clip_to_box(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t1) {
+  for (int a = 0; a < 3; ++a) {
+    const double inv = 1.0 / d[a];
+    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc) : desc_(desc) {
+  openvdb::initialize();
+  const std::string path = (dir / desc.file).string();
+  openvdb::io::File file(path);
+  try {
+    file.open();
+  } catch (const openvdb::Exception& e) {
+    throw InputError(path, "", e.what());
+  }
+  auto float_grid = [&](const std::string& name) {
+    auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(read_grid(file, path, name));
+    if (!g) throw InputError(path, "grid '" + name + "'", "not a float grid");
+    return g;
+  };
+  const auto alpha = float_grid(desc.alpha);
+  const auto id = float_grid(desc.trace_id), param = float_grid(desc.trace_param);
+  const auto id2 = desc.trace_id2.empty() ? nullptr : float_grid(desc.trace_id2);
+  const auto speed = desc.speed.empty() ? nullptr : float_grid(desc.speed);
+  openvdb::Vec3SGrid::Ptr normal;
+  if (!desc.normal.empty()) {
+    normal = openvdb::gridPtrCast<openvdb::Vec3SGrid>(read_grid(file, path, desc.normal));
+    if (!normal) throw InputError(path, "grid '" + desc.normal + "'", "not a Vec3 float grid");
+  }
+  file.close();
+  if (alpha->transform().mapType() != openvdb::math::UniformScaleTranslateMap::mapType() &&
+      alpha->transform().mapType() != openvdb::math::ScaleTranslateMap::mapType())
+    throw InputError(path, "grid '" + desc.alpha + "'", "a trace volume needs axis-aligned uniform voxels");
+
+  openvdb::CoordBBox bbox = alpha->evalActiveVoxelBoundingBox();
+  if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
+  bbox.expand(1);
+  const openvdb::Coord dim = bbox.dim();
+  if (double(dim.x()) * dim.y() * dim.z() > double(1 << 28))
+    throw InputError(path, "grid '" + desc.alpha + "'", "more than 2^28 voxels in its active box");
+  DenseVolume& dv = alpha_;
+  dv.nx = dim.x(), dv.ny = dim.y(), dv.nz = dim.z();
+  dv.voxel = alpha->voxelSize()[0];
+  dv.origin = alpha->indexToWorld(bbox.min().asVec3d());
+  const std::size_t count = std::size_t(dv.nx) * dv.ny * dv.nz;
+  dv.values.assign(count, 0.0f);
+  id_.assign(count, 0.0f), param_.assign(count, 0.0f);
+  if (id2) id2_.assign(count, 0.0f);
+  if (speed) speed_.assign(count, 0.0f);
+  if (normal) normal_.assign(count, openvdb::Vec3s(0.0f));
+  tbb::parallel_for(0, dv.nz, [&](int k) {
+    auto a = alpha->getConstAccessor(), ia = id->getConstAccessor(), pa = param->getConstAccessor();
+    std::optional<openvdb::FloatGrid::ConstAccessor> i2, sa;
+    std::optional<openvdb::Vec3SGrid::ConstAccessor> na;
+    if (id2) i2.emplace(id2->getConstAccessor());
+    if (speed) sa.emplace(speed->getConstAccessor());
+    if (normal) na.emplace(normal->getConstAccessor());
+    for (int j = 0; j < dv.ny; ++j)
+      for (int i = 0; i < dv.nx; ++i) {
+        const openvdb::Coord ijk = bbox.min() + openvdb::Coord(i, j, k);
+        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k);
+        dv.values[n] = a.getValue(ijk);
+        if (dv.values[n] == 0.0f) continue;
+        id_[n] = ia.getValue(ijk), param_[n] = pa.getValue(ijk);
+        if (i2) id2_[n] = i2->getValue(ijk);
+        if (sa) speed_[n] = sa->getValue(ijk);
+        if (na) normal_[n] = na->getValue(ijk);
+      }
+  });
+  // A block shows when any voxel its samples read (its own and the next on each
+  // axis) has coverage.
+  const int B = DenseVolume::block;
+  dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
+  dv.shows.assign(std::size_t(dv.bx) * dv.by * dv.bz, 0);
+  tbb::parallel_for(0, dv.bz, [&](int bk) {
+    for (int bj = 0; bj < dv.by; ++bj)
+      for (int bi = 0; bi < dv.bx; ++bi) {
+        bool any = false;
+        for (int k = bk * B; k <= bk * B + B && !any; ++k)
+          for (int j = bj * B; j <= bj * B + B && !any; ++j)
+            for (int i = bi * B; i <= bi * B + B && !any; ++i) any = dv.at(i, j, k) > 0;
+        dv.shows[std::size_t(bi) + std::size_t(dv.bx) * (bj + std::size_t(dv.by) * bk)] = any ? 1 : 0;
+      }
+  });
+  const openvdb::Vec3d lo = alpha->indexToWorld(bbox.min().asVec3d()), hi = alpha->indexToWorld(bbox.max().asVec3d());
+  box_ = {{lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()}};
+
+  texture_ = read_image(dir / desc.appearance);
+  if (texture_.width % desc.slices != 0)
+    throw InputError((dir / desc.appearance).string(), "", "width is not a multiple of " + std::to_string(desc.slices) + " slices");
+  for (std::size_t i = 0; i < texture_.rgba.size(); i += 4)
+    for (int k = 0; k < 3; ++k) texture_.rgba[i + std::size_t(k)] = float(srgb_to_linear(texture_.rgba[i + std::size_t(k)]));
+}
+
+void TraceVolumeMarcher::shade(std::size_t n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const {
+  const TraceVolumeDesc& d = desc_;
+  const auto tex = sample_appearance(texture_, d.slices, id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
+  a = alpha * tex[3];
+  if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)
+    const double s = speed_[n] / d.speed_max;
+    if (s < d.speed_low || s > d.speed_high) a = 0;
+  }
+  for (const auto& c : d.clip_planes)  // volume culling (sec. 3.6)
+    if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
+  const Rgb C{tex[0], tex[1], tex[2]};
+  colour = C;
+  if (d.cue == DepthCue::none || normal_.empty()) return;
+  const openvdb::Vec3s nv = normal_[n];
+  const Vec3 N = normalize(Vec3{nv.x(), nv.y(), nv.z()});
+  if (!is_finite(N)) return;
+  const double nl = std::max(0.0, dot(N, d.light));
+  switch (d.cue) {
+    case DepthCue::lighting: {  // eq 3.5
+      const double nh = std::max(0.0, dot(N, normalize(d.light + eye)));
+      const double spec = std::pow(nh, d.shininess);
+      for (int k = 0; k < 3; ++k) colour[k] = C[k] * d.k_diffuse * nl + d.specular[k] * spec;
+      break;
+    }
+    case DepthCue::silhouette: {  // eq 3.6
+      const double f = std::pow(std::fabs(dot(N, eye)), d.silhouette_power);
+      for (int k = 0; k < 3; ++k) colour[k] = C[k] * f + d.silhouette_color[k] * (1 - f);
+      break;
+    }
+    case DepthCue::tone:  // eq 3.7
+      for (int k = 0; k < 3; ++k) colour[k] = d.warm[k] * C[k] * nl + d.cool[k] * (1 - nl);
+      break;
+    case DepthCue::none: break;
+  }
+}
+
+void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
+                               Rgb& radiance) const {
+  double t0 = 0, t1 = t_max;
+  if (!clip_to_box(box_, o, d, t0, t1)) return;
+  const DenseVolume& dv = alpha_;
+  const double step = dv.voxel * (step_voxels > 0 ? step_voxels : desc_.step_voxels);
+  const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
+  const Vec3 id = d / dv.voxel;
+  const Vec3 eye = -d;
+  // Midpoint rule at t0 + s * step, as the other volumes (emission_absorption.h).
+  for (long long s = 0; transmittance > 1e-4; ++s) {
+    const double t = t0 + double(s) * step;
+    if (!(t < t1)) break;
+    const double dt = std::min(step, t1 - t), tm = t + 0.5 * dt;
+    const double x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
+    if (!dv.block_shows(x, y, z)) {
+      const double exit = dv.block_exit(io, id, x, y, z);
+      const long long next = (long long)std::ceil((exit - t0) / step - 0.5);
+      if (next > s && exit < 1e300) s = next - 1;
+      continue;
+    }
+    const double alpha = dv.sample(x, y, z);
+    if (!(alpha > 0)) continue;
+    // The nearest voxel holds the tuple; where it lies just outside the line (a
+    // sample on the coverage ramp), the covered corner of the eight that weighs most.
+    int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
+    if (!(dv.at(i, j, k) > 0)) {
+      const int i0 = int(std::floor(x)), j0 = int(std::floor(y)), k0 = int(std::floor(z));
+      double best = 0;
+      for (int c = 0; c < 8; ++c) {
+        const int ci = i0 + (c & 1), cj = j0 + ((c >> 1) & 1), ck = k0 + ((c >> 2) & 1);
+        const double v = dv.at(ci, cj, ck);
+        if (v > best) best = v, i = ci, j = cj, k = ck;
+      }
+    }
+    const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k));
+    double a;
+    Rgb colour;
+    shade(n, alpha, o + d * tm, eye, a, colour);
+    if (!(a > 0)) continue;
+    const double f = desc_.emission * a;
+    emit_and_absorb(desc_.absorption * a, Rgb{f * colour[0], f * colour[1], f * colour[2]}, dt, transmittance, radiance);
+  }
+}
+
+}  // namespace flowscene

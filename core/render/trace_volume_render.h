@@ -1,0 +1,43 @@
+// The reference's deferred appearance for trace volumes (seed 003, sec. 3.3.5-3.6):
+// at each ray-march sample the trace tuple is fetched from the nearest voxel and
+// alpha trilinearly, the appearance texture is looked up with the tuple, and the
+// depth cue, speed transfer and clip planes of the manifest's TraceVolumeDesc
+// give the sample's opacity and colour (scene/manifest.h has the formula).
+// Only the manifest and the texture decide the look: the grids are read as they are.
+#pragma once
+
+#include "render/dense_volume.h"
+#include "render/image.h"
+#include "scene/manifest.h"
+
+#include <filesystem>
+#include <vector>
+
+namespace flowscene {
+
+class TraceVolumeMarcher {
+ public:
+  // Loads the grids and the texture; throws InputError naming the file and grid.
+  TraceVolumeMarcher(const std::filesystem::path& manifest_dir, const TraceVolumeDesc& desc);
+
+  // Adds the volume's emission along o + t d for t in [0, t_max) to `radiance`,
+  // attenuated by and attenuating `transmittance`. step_voxels > 0 overrides the
+  // manifest's step. d is a unit vector.
+  void march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
+
+  // The sample's opacity a and colour (the manifest's formula) at dense voxel n
+  // (the nearest) with trilinear alpha; eye: unit vector towards the eye.
+  void shade(std::size_t n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const;
+
+  const Bounds3& world_box() const { return box_; }
+
+ private:
+  TraceVolumeDesc desc_;
+  DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
+  std::vector<float> id_, id2_, param_, speed_;  // per dense voxel (empty when the look lacks the grid)
+  std::vector<openvdb::Vec3s> normal_;
+  Image texture_;                              // linear RGB, straight alpha
+  Bounds3 box_;
+};
+
+}  // namespace flowscene

@@ -1,0 +1,43 @@
+// Appearance textures (seed 003, sec. 3.3.6, fig 3.18): what a trace volume looks
+// like, chosen after the volume is made. The trace tuple (u, v, w) = (trace_id,
+// trace_param, trace_id2) is the texture coordinate.
+//
+// Layout: `slices` images of slice_width x height side by side (an atlas of a 3D
+// texture; one slice is a 2D texture). u runs across a slice in `stripes` stripes
+// (one per streamline identifier, shape/thick_line.h), v runs up the slice (the
+// flow direction, repeating), w picks the slice (nearest). Colours are stored
+// sRGB-encoded with straight alpha, as every renderer reads a PNG.
+#pragma once
+
+#include "render/image.h"
+
+#include <array>
+#include <string>
+
+namespace flowscene {
+
+struct AppearanceTexture {
+  Image image;      // linear RGB, straight alpha; width = slices * slice width
+  int slices = 1;
+  int stripes = 16;
+  int slice_width() const { return image.width / slices; }
+};
+
+// The built-in looks of fig 3.18:
+//   lic         (a) 2D LIC of white noise along a straight flow, grey
+//   streamtube  (b) illuminated tubes in saturated colours, one hue per stripe
+//   strokes     (c) line-bundle strokes whose tails fade to transparent
+//   cones       (d) a 3D texture of solid cones pointing downstream
+// `size` is the slice's width and height in texels (cones use size / 2 across).
+AppearanceTexture builtin_appearance(const std::string& name, int stripes, int size = 256, std::uint64_t seed = 7);
+bool is_builtin_appearance(const std::string& name);
+// The slices of a look's texture: the built-in's (16 for cones, else 1), or what
+// the scene gives for an image file.
+int appearance_slices(const std::string& name, int image_slices);
+
+// Straight-alpha RGBA (linear) at tuple (u, v, w): bilinear within the slice
+// (clamped at its sides), repeating along v, nearest slice in w. `linear` is the
+// texture's image decoded to linear RGB.
+std::array<double, 4> sample_appearance(const Image& linear, int slices, double u, double v, double w);
+
+}  // namespace flowscene

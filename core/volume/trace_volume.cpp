@@ -1,0 +1,254 @@
+#include "volume/trace_volume.h"
+
+#include "shape/simplify.h"
+#include "util/errors.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+namespace flowscene {
+
+openvdb::GridPtrVec TraceVolume::grids() const {
+  openvdb::GridPtrVec out;
+  for (const openvdb::GridBase::Ptr& g : {openvdb::GridBase::Ptr(trace_id), openvdb::GridBase::Ptr(trace_id2),
+                                         openvdb::GridBase::Ptr(trace_param), openvdb::GridBase::Ptr(alpha),
+                                         openvdb::GridBase::Ptr(normal), openvdb::GridBase::Ptr(speed)})
+    if (g) out.push_back(g);
+  return out;
+}
+
+namespace {
+
+constexpr std::uint64_t no_line = std::numeric_limits<std::uint64_t>::max();
+
+// The medial lines as segments, with what each voxel's tuple is made from. Each
+// line keeps only the vertices it needs to stay within `tolerance` (Douglas-
+// Peucker): long chords over smooth stretches visit each voxel from fewer
+// segments, and the arc length at the kept vertices stays the line's own.
+struct Segments {
+  std::vector<std::uint32_t> start, end;  // vertices of each segment (kept vertices)
+  std::vector<std::uint32_t> curve;       // its curve
+  std::vector<double> s;                  // per vertex: arc length from its line's start, world units
+  std::vector<double> total;              // per curve: its length
+  std::vector<Vec3> u;                    // per vertex: the rotation-minimizing frame's U
+  std::vector<int> stripe;                // per curve
+};
+
+Segments make_segments(const CurveSet& c, const ThickLineParams& p, double tolerance) {
+  Segments g;
+  g.s.assign(c.points(), 0.0);
+  g.u.assign(c.points(), Vec3{1, 0, 0});
+  g.total.assign(c.curves(), 0.0);
+  g.stripe = curve_stripes(c, p);
+  std::vector<std::vector<std::uint32_t>> kept(c.curves());
+  tbb::parallel_for(std::size_t(0), c.curves(), [&](std::size_t k) {
+    const std::size_t b = c.begin(k), e = c.end(k);
+    if (e - b < 2) return;
+    for (std::size_t i = b + 1; i < e; ++i) g.s[i] = g.s[i - 1] + distance(c.positions[i], c.positions[i - 1]);
+    g.total[k] = g.s[e - 1];
+    const CurveFrames f = rotation_minimizing_frames(c, k);
+    for (std::size_t i = b; i < e; ++i) g.u[i] = f.u[i - b];
+    kept[k] = douglas_peucker(c.positions, b, e, [tolerance](Point3) { return tolerance; });
+  });
+  for (std::size_t k = 0; k < c.curves(); ++k)
+    for (std::size_t i = 0; i + 1 < kept[k].size(); ++i) {
+      g.start.push_back(kept[k][i]), g.end.push_back(kept[k][i + 1]);
+      g.curve.push_back(std::uint32_t(k));
+    }
+  return g;
+}
+
+// Positions in lattice index space: voxel centres at integers.
+struct IndexSpace {
+  const VoxelLattice& lattice;
+  Vec3 operator()(Point3 p) const {
+    return (p - lattice.origin) / lattice.voxel;
+  }
+};
+
+void atomic_min(std::uint64_t& slot, std::uint64_t key) {
+  std::atomic_ref<std::uint64_t> a(slot);
+  std::uint64_t cur = a.load(std::memory_order_relaxed);
+  while (key < cur && !a.compare_exchange_weak(cur, key, std::memory_order_relaxed)) {
+  }
+}
+
+using FloatLeaf = openvdb::FloatTree::LeafNodeType;
+using Vec3Leaf = openvdb::Vec3STree::LeafNodeType;
+
+// One 8^3 block's leaves (null where no voxel of it is active).
+struct BlockLeaves {
+  FloatLeaf *id = nullptr, *id2 = nullptr, *param = nullptr, *alpha = nullptr, *speed = nullptr;
+  Vec3Leaf* normal = nullptr;
+};
+
+}  // namespace
+
+TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams& p, const VoxelLattice& L,
+                                  const TraceVolumeGrids& which, const ProgressCallback& progress) {
+  if (double(L.count()) > double(1 << 28))
+    throw UsageError("trace volume: " + std::to_string(L.nx) + " x " + std::to_string(L.ny) + " x " +
+                     std::to_string(L.nz) + " voxels exceed 2^28; use a larger voxel_size");
+  if (!(p.radius > 1e-6 * L.voxel)) throw UsageError("trace volume: radius must be positive");
+  // Chords within a twentieth of a voxel of the line: far below what the
+  // nearest-voxel tuple can show.
+  const Segments seg = make_segments(medial, p, 0.05 * L.voxel);
+  if (seg.start.size() >= no_line >> 32) throw UsageError("trace volume: too many segments");
+  const IndexSpace to_index{L};
+  const double R = p.radius / L.voxel;  // voxel units from here on
+  const double reach = R + 0.5;
+  const int dims[3] = {L.nx, L.ny, L.nz};
+
+  // Pass 1: every voxel centre within reach of a segment keeps the least
+  // (distance, segment) key. Each segment visits only the slices across its
+  // dominant axis and, in each, the window that its cylinder can reach.
+  std::vector<std::uint64_t> winner(L.count(), no_line);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, seg.start.size(), 256), [&](const auto& range) {
+    for (std::size_t g = range.begin(); g != range.end(); ++g) {
+      const Vec3 a = to_index(medial.positions[seg.start[g]]), b = to_index(medial.positions[seg.end[g]]);
+      const Vec3 d = b - a;
+      const double len2 = dot(d, d);
+      int axis = 0;
+      for (int k = 1; k < 3; ++k)
+        if (std::fabs(d[k]) > std::fabs(d[axis])) axis = k;
+      const int o1 = (axis + 1) % 3, o2 = (axis + 2) % 3;
+      // A slice across the dominant axis cuts the cylinder in an ellipse whose
+      // extent along each other axis is reach * sqrt(1 + (d_other / d_axis)^2).
+      const double r1 = d[axis] != 0 ? d[o1] / d[axis] : 0.0, r2 = d[axis] != 0 ? d[o2] / d[axis] : 0.0;
+      const double w1 = reach * std::sqrt(1 + r1 * r1), w2 = reach * std::sqrt(1 + r2 * r2);
+      const int lo = std::max(0, int(std::ceil(std::min(a[axis], b[axis]) - reach)));
+      const int hi = std::min(dims[axis] - 1, int(std::floor(std::max(a[axis], b[axis]) + reach)));
+      for (int ia = lo; ia <= hi; ++ia) {
+        const double t = len2 > 0 && d[axis] != 0 ? std::clamp((ia - a[axis]) / d[axis], 0.0, 1.0) : 0.0;
+        const Vec3 c = a + d * t;
+        const int j0 = std::max(0, int(std::ceil(c[o1] - w1))), j1 = std::min(dims[o1] - 1, int(std::floor(c[o1] + w1)));
+        const int k0 = std::max(0, int(std::ceil(c[o2] - w2))), k1 = std::min(dims[o2] - 1, int(std::floor(c[o2] + w2)));
+        for (int k = k0; k <= k1; ++k)
+          for (int j = j0; j <= j1; ++j) {
+            int ijk[3];
+            ijk[axis] = ia, ijk[o1] = j, ijk[o2] = k;
+            const Vec3 x{double(ijk[0]), double(ijk[1]), double(ijk[2])};
+            const double tc = len2 > 0 ? std::clamp(dot(x - a, d) / len2, 0.0, 1.0) : 0.0;
+            const Vec3 off = x - (a + d * tc);
+            const double dist2 = dot(off, off);
+            if (!(dist2 < reach * reach)) continue;
+            const std::uint64_t key =
+                (std::uint64_t(std::bit_cast<std::uint32_t>(float(std::sqrt(dist2)))) << 32) | std::uint64_t(g);
+            atomic_min(winner[L.index(ijk[0], ijk[1], ijk[2])], key);
+          }
+      }
+    }
+  });
+  if (progress) progress("trace volume", 0.5);
+
+  // Pass 2: each 8^3 block of voxels becomes leaves of the grids, from its
+  // winners' closest points.
+  constexpr int B = 8;
+  const int bx = (L.nx + B - 1) / B, by = (L.ny + B - 1) / B, bz = (L.nz + B - 1) / B;
+  std::vector<BlockLeaves> blocks(std::size_t(bx) * by * bz);
+  const Vec3 light = normalize(p.light);
+  tbb::parallel_for(0, bz, [&](int kb) {
+    for (int jb = 0; jb < by; ++jb)
+      for (int ib = 0; ib < bx; ++ib) {
+        BlockLeaves& leaves = blocks[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)];
+        const openvdb::Coord origin(ib * B, jb * B, kb * B);
+        for (int k = kb * B; k < std::min(L.nz, kb * B + B); ++k)
+          for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j)
+            for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
+              const std::uint64_t key = winner[L.index(i, j, k)];
+              if (key == no_line) continue;
+              const std::size_t g = std::size_t(key & 0xffffffffULL);
+              const std::uint32_t v = seg.start[g], v1 = seg.end[g], c = seg.curve[g];
+              const Vec3 a = to_index(medial.positions[v]), b = to_index(medial.positions[v1]);
+              const Vec3 d = b - a, x{double(i), double(j), double(k)};
+              const double len2 = dot(d, d), len = std::sqrt(len2);
+              const Vec3 dhat = len > 0 ? d / len : seg.u[v];
+              const double tr = len2 > 0 ? dot(x - a, d) / len2 : 0.0, t = std::clamp(tr, 0.0, 1.0);
+              Vec3 off = x - (a + d * t);
+              // A line's ends are flat: beyond its first or last point the distance
+              // across is measured from the axis, and the coverage ramps from 1 half
+              // a voxel inside the end plane to 0 half a voxel outside it.
+              double cap = 1;
+              const bool first = v == medial.begin(c), last = v1 + 1 == medial.end(c);
+              if (first) cap = std::min(cap, std::clamp(0.5 + tr * len, 0.0, 1.0));
+              if (last) cap = std::min(cap, std::clamp(0.5 + (1 - tr) * len, 0.0, 1.0));
+              if ((first && tr < 0) || (last && tr > 1)) off = off - dhat * dot(off, dhat);
+              const double r = length(off);
+              const double s = seg.s[v] + t * (seg.s[v1] - seg.s[v]);
+              const double coverage = std::clamp(R - r + 0.5, 0.0, 1.0) * cap;
+              const double ar = p.edge > 0 ? radial_alpha(r * L.voxel, p.radius, p.edge) : 1.0;
+              const float alpha = float(coverage * ar * along_alpha(s, seg.total[c], p.end_fade));
+              if (!(alpha > 0)) continue;
+              // Across the line in its rotation-minimizing frame: fractions of R.
+              Vec3 u = seg.u[v] * (1 - t) + seg.u[v1] * t;
+              u = u - dhat * dot(u, dhat);
+              u = length(u) > 1e-12 ? normalize(u) : seg.u[v];
+              const Vec3 w = cross(dhat, u);
+              double fa = dot(off, u) / R, fb = dot(off, w) / R;
+              const double m = std::sqrt(fa * fa + fb * fb);
+              if (m > 1) fa /= m, fb /= m;
+              const openvdb::Coord ijk(i, j, k);
+              auto put = [&](FloatLeaf*& leaf, double value) {
+                if (!leaf) leaf = new FloatLeaf(origin, 0.0f, false);
+                leaf->setValueOn(ijk, float(value));
+              };
+              put(leaves.id, trace_id_of(seg.stripe[c], fa, p));
+              if (which.trace_id2) put(leaves.id2, trace_id2_of(fb));
+              put(leaves.param, trace_param_of(s, p.segment_length));
+              put(leaves.alpha, alpha);
+              if (which.speed) put(leaves.speed, medial.speed[v] * (1 - t) + medial.speed[v1] * t);
+              if (which.normal) {
+                Vec3 n;
+                if (p.normal == NormalMode::light_tangent || !(r > 1e-6)) {
+                  n = light - dhat * dot(light, dhat);
+                  n = length(n) > 1e-9 ? normalize(n) : u;
+                } else {
+                  n = off / r;
+                }
+                if (!leaves.normal) leaves.normal = new Vec3Leaf(origin, openvdb::Vec3s(0.0f), false);
+                leaves.normal->setValueOn(ijk, openvdb::Vec3s(float(n.x), float(n.y), float(n.z)));
+              }
+            }
+      }
+  });
+
+  TraceVolume out;
+  out.voxel = L.voxel;
+  out.segments = (long long)seg.start.size();
+  for (double sp : medial.speed) out.max_speed = std::max(out.max_speed, sp);
+  auto make = [&](const char* name) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName(name);
+    grid->setTransform(L.transform());
+    return grid;
+  };
+  out.trace_id = make("trace_id"), out.trace_param = make("trace_param"), out.alpha = make("alpha");
+  out.alpha->setGridClass(openvdb::GRID_FOG_VOLUME);
+  if (which.trace_id2) out.trace_id2 = make("trace_id2");
+  if (which.speed) out.speed = make("speed");
+  if (which.normal) {
+    out.normal = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+    out.normal->setName("normal");
+    out.normal->setTransform(L.transform());
+    out.normal->setVectorType(openvdb::VEC_COVARIANT_NORMALIZE);
+  }
+  for (BlockLeaves& b : blocks) {  // a fixed order: the same trees for any thread count
+    if (b.alpha) out.active_voxels += (long long)b.alpha->onVoxelCount();
+    if (b.id) out.trace_id->tree().addLeaf(b.id);
+    if (b.id2) out.trace_id2->tree().addLeaf(b.id2);
+    if (b.param) out.trace_param->tree().addLeaf(b.param);
+    if (b.alpha) out.alpha->tree().addLeaf(b.alpha);
+    if (b.speed) out.speed->tree().addLeaf(b.speed);
+    if (b.normal) out.normal->tree().addLeaf(b.normal);
+  }
+  if (progress) progress("trace volume", 1.0);
+  return out;
+}
+
+}  // namespace flowscene

@@ -1,0 +1,326 @@
+// Thick-line bundles and trace volumes (seed 003, sec. 3.3.2-3.3.4) against their
+// analytic answers: straight strips on a straight line, rotation-minimizing frames
+// on a planar curve, the alpha-weighted volume pi R^2 L, adjacent identifiers for
+// adjacent strips, one line per voxel, the same grids for any thread count; and
+// the reference's deferred appearance on a line whose picture is known.
+#include "render/raycaster.h"
+#include "shape/appearance_texture.h"
+#include "shape/thick_line.h"
+#include "volume/trace_volume.h"
+
+#include "field/builtin_fields.h"
+#include "io/vdb_writer.h"
+#include "render/image.h"
+#include "scene/manifest.h"
+#include "shape/colormap.h"
+#include "temp_dir_test.h"
+#include "trace/evenly_spaced.h"
+#include "util/write_file.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <numbers>
+#include <set>
+
+namespace flowscene {
+namespace {
+
+// One curve through the given points, speed 1 everywhere, arc length from the start.
+CurveSet polyline(const std::vector<Point3>& points, double speed = 1.0) {
+  CurveSet c;
+  double s = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (i) s += distance(points[i], points[i - 1]);
+    c.positions.push_back(points[i]), c.arc_length.push_back(s), c.speed.push_back(speed), c.time.push_back(s);
+  }
+  c.offsets.push_back(std::uint32_t(points.size()));
+  c.seeds.push_back(points.front());
+  c.termination.push_back(Termination::left_domain), c.termination_start.push_back(Termination::seed);
+  return c;
+}
+
+std::vector<Point3> straight(Point3 a, Point3 b, int n) {
+  std::vector<Point3> p;
+  for (int i = 0; i < n; ++i) p.push_back(a + (b - a) * (double(i) / (n - 1)));
+  return p;
+}
+
+VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test"); }
+
+TEST(ThickLine, StraightFlowGivesStraightStripsWithConstantIdsAndLinearParameter) {
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 41));
+  ThickLineParams p;
+  p.radius = 0.03, p.segment_length = 2.0;  // no wrap over the line's 0.8
+  const ThickLineBundle b = make_thick_line_bundle(line, p);
+  ASSERT_EQ(b.strips.curves(), b.mask.size());
+  ASSERT_GT(b.mask.size(), 20u);
+  for (std::size_t c = 0; c < b.strips.curves(); ++c) {
+    const std::size_t first = b.strips.begin(c);
+    const Point3 p0 = b.strips.positions[first];
+    for (std::size_t i = first; i < b.strips.end(c); ++i) {
+      const std::size_t k = i - first;
+      // Straight, parallel to the medial line, at the mask point's offset.
+      EXPECT_NEAR(b.strips.positions[i].x, 0.1 + 0.02 * double(k), 1e-12);
+      EXPECT_NEAR(b.strips.positions[i].y, p0.y, 1e-12);
+      EXPECT_NEAR(b.strips.positions[i].z, p0.z, 1e-12);
+      EXPECT_NEAR(std::hypot(b.strips.positions[i].y - 0.5, b.strips.positions[i].z - 0.5),
+                  std::hypot(b.mask[c][0], b.mask[c][1]), 1e-12);
+      EXPECT_EQ(b.trace_id[i], b.trace_id[first]);
+      EXPECT_EQ(b.trace_id2[i], b.trace_id2[first]);
+      EXPECT_NEAR(b.trace_param[i], 0.02 * double(k) / p.segment_length, 1e-6);  // linear in arc length
+    }
+  }
+}
+
+TEST(ThickLine, TraceParamWrapsEverySegmentLength) {
+  EXPECT_DOUBLE_EQ(trace_param_of(0.25, 0.1), 0.25 / 0.1 - 2.0);
+  EXPECT_EQ(trace_param_of(0.3, 0.1) < 1.0, true);
+  EXPECT_NEAR(trace_param_of(0.0999999, 0.1), 0.999999, 1e-9);
+  EXPECT_EQ(trace_param_of(-0.05, 0.1), 0.5);
+}
+
+TEST(ThickLine, RotationMinimizingFramesKeepAPlanarCurvesNormalOutOfPlaneWithoutFlips) {
+  // An S-curve in the z = 0.5 plane with an inflection at x = 0.5 (where the
+  // Frenet normal flips).
+  std::vector<Point3> pts;
+  for (int i = 0; i <= 400; ++i) {
+    const double x = 0.1 + 0.8 * i / 400.0;
+    pts.push_back({x, 0.5 + 0.2 * std::sin(2 * std::numbers::pi * (x - 0.5)), 0.5});
+  }
+  const CurveSet c = polyline(pts);
+  const CurveFrames f = rotation_minimizing_frames(c, 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_NEAR(dot(f.u[i], f.tangent[i]), 0.0, 1e-12);
+    EXPECT_NEAR(length(f.u[i]), 1.0, 1e-12);
+    // A rotation-minimizing frame on a planar curve keeps its out-of-plane
+    // component: no twist about the tangent, no flip at the inflection.
+    EXPECT_NEAR(f.u[i].z, f.u[0].z, 1e-9);
+    if (i) {
+      EXPECT_GT(dot(f.u[i], f.u[i - 1]), 0.99);
+    }
+  }
+}
+
+TEST(ThickLine, AlphaFallOffCurvesOfFigure312) {
+  EXPECT_EQ(radial_alpha(0.5, 1.0, 0.25), 1.0);
+  EXPECT_DOUBLE_EQ(radial_alpha(0.875, 1.0, 0.25), 0.5);
+  EXPECT_EQ(radial_alpha(1.0, 1.0, 0.25), 0.0);
+  EXPECT_EQ(radial_alpha(0.99, 1.0, 0.0), 1.0);
+  EXPECT_DOUBLE_EQ(along_alpha(0.05, 1.0, 0.1), 0.5);
+  EXPECT_NEAR(along_alpha(0.98, 1.0, 0.1), 0.2, 1e-12);
+  EXPECT_EQ(along_alpha(0.5, 1.0, 0.1), 1.0);
+  EXPECT_EQ(along_alpha(0.0, 1.0, 0.0), 1.0);
+}
+
+TEST(ThickLine, NeighbouringStripsHaveNeighbouringIdentifiers) {
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.6, 0.4}, 20));
+  ThickLineParams p;
+  p.radius = 0.04, p.mask_spacing = 0.01, p.stripes = 8;
+  const ThickLineBundle b = make_thick_line_bundle(line, p);
+  const int stripe = curve_stripes(line, p)[0];
+  const double step_u = 0.5 * p.stripe_fill * (p.mask_spacing / p.radius) / p.stripes;
+  for (std::size_t c = 0; c + 1 < b.mask.size(); ++c) {
+    const float id = b.trace_id[b.strips.begin(c)], next = b.trace_id[b.strips.begin(c + 1)];
+    // Inside the line's stripe of the texture.
+    EXPECT_GE(id, float(stripe) / p.stripes);
+    EXPECT_LT(id, float(stripe + 1) / p.stripes);
+    if (b.mask[c][1] == b.mask[c + 1][1]) {  // the next strip along a: the next texture position
+      EXPECT_NEAR(next - id, step_u, 1e-6);
+    }
+  }
+}
+
+TEST(ThickLine, SpeedHashOrdersStripesBySeedSpeed) {
+  CurveSet lines;
+  for (int k = 0; k < 5; ++k) {
+    const CurveSet one = polyline(straight({0.1, 0.1 + 0.2 * k, 0.5}, {0.9, 0.1 + 0.2 * k, 0.5}, 3), 1.0 + k);
+    lines.append_curve(one, 0);
+  }
+  ThickLineParams p;
+  p.hash = StripeHash::speed, p.stripes = 5;
+  const std::vector<int> s = curve_stripes(lines, p);
+  EXPECT_EQ(s, (std::vector<int>{0, 1, 2, 3, 4}));
+}
+
+// Sum of alpha * voxel^3 over the grid.
+double alpha_volume(const TraceVolume& tv) {
+  double sum = 0;
+  for (auto it = tv.alpha->cbeginValueOn(); it; ++it) sum += *it;
+  return sum * tv.voxel * tv.voxel * tv.voxel;
+}
+
+TEST(TraceVolume, AlphaWeightedVolumeOfAStraightThickLineIsPiR2L) {
+  const VoxelLattice lattice = unit_lattice(128);
+  ThickLineParams p;
+  p.radius = 2.5 / 128;
+  // Along an axis (the thesis's degenerate case), in a plane, and along a diagonal.
+  const std::pair<Point3, Point3> ends[] = {{{0.2, 0.5, 0.5}, {0.8, 0.5, 0.5}},
+                                            {{0.2, 0.3, 0.5}, {0.7, 0.7, 0.5}},
+                                            {{0.2, 0.25, 0.3}, {0.75, 0.7, 0.8}}};
+  for (const auto& [a, b] : ends) {
+    const TraceVolume tv = voxelize_trace_volume(polyline(straight(a, b, 30)), p, lattice, {});
+    const double expected = std::numbers::pi * p.radius * p.radius * distance(a, b);
+    EXPECT_NEAR(alpha_volume(tv) / expected, 1.0, 0.02) << "line to " << b.x << ", " << b.y << ", " << b.z;
+    // Every voxel centre well inside the line is covered: no holes.
+    auto acc = tv.alpha->getConstAccessor();
+    for (int k = 1; k < 29; ++k) {
+      const Point3 q = a + (b - a) * (k / 29.0);
+      const openvdb::Coord ijk = tv.alpha->transform().worldToIndexNodeCentered(openvdb::Vec3d(q.x, q.y, q.z));
+      EXPECT_EQ(acc.getValue(ijk), 1.0f);
+    }
+  }
+}
+
+TEST(TraceVolume, EachVoxelTakesOneLinesIdentifiersNeverABlend) {
+  // Two lines crossing at the centre, in different stripes.
+  CurveSet lines;
+  lines.append_curve(polyline(straight({0.2, 0.5, 0.5}, {0.8, 0.5, 0.5}, 10)), 0);
+  lines.append_curve(polyline(straight({0.5, 0.2, 0.5}, {0.5, 0.8, 0.5}, 10)), 0);
+  ThickLineParams p;
+  p.radius = 0.04, p.stripes = 64, p.hash = StripeHash::random;
+  const std::vector<int> stripes = curve_stripes(lines, p);
+  ASSERT_NE(stripes[0], stripes[1]);
+  const TraceVolume tv = voxelize_trace_volume(lines, p, unit_lattice(64), {});
+  std::set<int> seen;
+  for (auto it = tv.trace_id->cbeginValueOn(); it; ++it) {
+    const int stripe = int(std::floor(*it * p.stripes));
+    EXPECT_TRUE(stripe == stripes[0] || stripe == stripes[1]) << *it;
+    seen.insert(stripe);
+  }
+  EXPECT_EQ(seen.size(), 2u);
+}
+
+TEST(TraceVolume, AcrossALineTheIdentifierMovesSteadilyThroughItsStripe) {
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
+  ThickLineParams p;
+  p.radius = 6.0 / 128;
+  TraceVolumeGrids which;
+  which.trace_id2 = which.normal = true;
+  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(128), which);
+  auto id = tv.trace_id->getConstAccessor(), id2 = tv.trace_id2->getConstAccessor();
+  auto normal = tv.normal->getConstAccessor();
+  // Along y and along z through the middle: one of (trace_id, trace_id2) changes
+  // monotonically, the other stays; normals point away from the axis.
+  std::vector<float> along_y, along_z;
+  for (int j = 58; j <= 69; ++j) {
+    const openvdb::Coord c(64, j, 64);
+    if (!tv.alpha->getConstAccessor().isValueOn(c)) continue;
+    along_y.push_back(id.getValue(c) + id2.getValue(c) * 1000);
+    const openvdb::Vec3s n = normal.getValue(c);
+    EXPECT_NEAR(n.length(), 1.0, 1e-5);
+    EXPECT_NEAR(n.x(), 0.0, 1e-5);
+  }
+  ASSERT_GE(along_y.size(), 10u);
+  const bool up = along_y.back() > along_y.front();
+  for (std::size_t k = 1; k < along_y.size(); ++k) EXPECT_TRUE(up ? along_y[k] >= along_y[k - 1] : along_y[k] <= along_y[k - 1]);
+}
+
+TEST(TraceVolume, SameGridsForAnyThreadCount) {
+  const UniformGrid field = make_builtin_field("tornado", {{"res", "32"}});
+  TraceParams tp;
+  tp.integrator = Integrator::rk4, tp.step = 0.01, tp.max_steps = 200;
+  EvenlySpacedParams placement;
+  placement.d_sep = 0.08;
+  const CurveSet lines = trace_evenly_spaced(field, tp, placement);
+  ASSERT_GT(lines.curves(), 20u);
+  ThickLineParams p;
+  p.radius = 0.02;
+  TraceVolumeGrids which;
+  which.trace_id2 = which.normal = which.speed = true;
+  auto run = [&](int threads) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    return voxelize_trace_volume(lines, p, unit_lattice(96), which);
+  };
+  const TraceVolume one = run(1), two = run(2);
+  const auto g1 = one.grids(), g2 = two.grids();
+  ASSERT_EQ(g1.size(), 6u);
+  ASSERT_EQ(g1.size(), g2.size());
+  EXPECT_EQ(one.active_voxels, two.active_voxels);
+  EXPECT_GT(one.active_voxels, 1000);
+  for (const char* name : {"trace_id", "trace_id2", "trace_param", "alpha", "speed"}) {
+    auto a = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g1.begin(), g1.end(), [&](auto& g) { return g->getName() == name; }));
+    auto b = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g2.begin(), g2.end(), [&](auto& g) { return g->getName() == name; }));
+    auto bacc = b->getConstAccessor();
+    for (auto it = a->cbeginValueOn(); it; ++it) ASSERT_EQ(*it, bacc.getValue(it.getCoord())) << name;
+    EXPECT_EQ(a->activeVoxelCount(), b->activeVoxelCount()) << name;
+  }
+}
+
+TEST(Appearance, BuiltinTexturesHaveTheirLayoutAndLookupWraps) {
+  for (const char* name : {"lic", "streamtube", "strokes", "cones"}) {
+    const AppearanceTexture t = builtin_appearance(name, 16, 64);
+    EXPECT_EQ(t.image.height, 64) << name;
+    EXPECT_EQ(t.image.width % t.slices, 0) << name;
+    EXPECT_EQ(t.slices, std::string(name) == "cones" ? 16 : 1) << name;
+  }
+  const AppearanceTexture strokes = builtin_appearance("strokes", 16, 64);
+  double transparent = 0;
+  for (std::size_t i = 3; i < strokes.image.rgba.size(); i += 4) transparent += strokes.image.rgba[i] < 0.05;
+  EXPECT_GT(transparent / (64 * 64), 0.2);  // strokes on a clear ground
+  // v repeats: v and v + 1 sample the same texels.
+  const AppearanceTexture lic = builtin_appearance("lic", 16, 64);
+  const auto a = sample_appearance(lic.image, 1, 0.3, 0.2, 0.5), b = sample_appearance(lic.image, 1, 0.3, 1.2, 0.5);
+  for (int k = 0; k < 4; ++k) EXPECT_NEAR(a[std::size_t(k)], b[std::size_t(k)], 1e-6);
+  // The cone's apex lies downstream: its cross-section shrinks with v.
+  const AppearanceTexture cones = builtin_appearance("cones", 16, 64);
+  const double u_centre = (3 + 0.5) / 16;  // the middle of stripe 3
+  EXPECT_EQ(sample_appearance(cones.image, cones.slices, u_centre, 0.1, 0.5)[3], 1.0);
+  EXPECT_EQ(sample_appearance(cones.image, cones.slices, u_centre, 0.5, 0.95)[3], 0.0);
+}
+
+class TraceVolumeRender : public testing::TempDirTest {};
+
+// A straight opaque line of one colour, seen across: the reference shows the
+// colour where the line is, exactly as the emission-absorption formula says.
+TEST_F(TraceVolumeRender, ReferenceShowsTheTextureColourThroughTheFormula) {
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
+  ThickLineParams p;
+  p.radius = 0.06;
+  TraceVolumeGrids which;
+  which.speed = true;
+  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
+  write_vdb(dir_ / "volumes/line.vdb", tv.grids());
+  Image texture(8, 8);
+  for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
+    texture.rgba[i] = 0.6f, texture.rgba[i + 1] = 0.3f, texture.rgba[i + 2] = 0.1f, texture.rgba[i + 3] = 1.0f;
+  write_image(dir_ / "appearance/line.png", texture);
+
+  Manifest m;
+  m.camera.position = {0.5, -2.0, 0.5}, m.camera.look_at = {0.5, 0.5, 0.5}, m.camera.fov_deg = 30;
+  m.render.width = 64, m.render.height = 48, m.render.samples = 1;
+  TraceVolumeDesc d;
+  d.name = "line", d.file = "volumes/line.vdb", d.appearance = "appearance/line.png", d.speed = "speed";
+  d.emission = d.absorption = 400;  // opaque within a voxel: the picture is the colour itself
+  m.trace_volumes.push_back(d);
+  write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
+  const Image image = render_reference(dir_ / "manifest.json", {});
+  const float* centre = image.pixel(32, 24);
+  // The PNG holds 8-bit sRGB: compare with the decoded value.
+  const double red = srgb_to_linear(std::round(linear_to_srgb(0.6) * 255) / 255);
+  EXPECT_NEAR(centre[0], red, 2e-3);
+  EXPECT_NEAR(centre[1] / centre[0], 0.3 / 0.6, 0.02);
+  EXPECT_EQ(image.pixel(32, 2)[0], 0.0f);  // above the line: the black background
+
+  // The speed transfer keeps speeds in [low, high] of the maximum: 1 is outside [0, 0.5].
+  m.trace_volumes[0].speed_high = 0.5;
+  write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
+  EXPECT_EQ(render_reference(dir_ / "manifest.json", {}).pixel(32, 24)[0], 0.0f);
+  // A clip plane keeps x <= 0.5: the left half of the line.
+  m.trace_volumes[0].speed_high = 1.0;
+  m.trace_volumes[0].clip_planes = {{-1, 0, 0, 0.5}};
+  write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
+  const Image clipped = render_reference(dir_ / "manifest.json", {});
+  EXPECT_NEAR(clipped.pixel(20, 24)[0], red, 2e-3);
+  EXPECT_EQ(clipped.pixel(44, 24)[0], 0.0f);
+  // The manifest round-trips every field of the description.
+  const Manifest back = read_manifest(dir_ / "manifest.json");
+  ASSERT_EQ(back.trace_volumes.size(), 1u);
+  EXPECT_EQ(back.trace_volumes[0].clip_planes, m.trace_volumes[0].clip_planes);
+  EXPECT_EQ(back.trace_volumes[0].speed, "speed");
+  EXPECT_EQ(back.trace_volumes[0].cue, DepthCue::none);
+}
+
+}  // namespace
+}  // namespace flowscene
