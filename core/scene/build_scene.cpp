@@ -208,6 +208,18 @@ void keep_points(BuiltTubes& t, const std::vector<std::uint32_t>& kept) {
 }
 
 
+// Only the points the image needs (shape/simplify.h), or all of them.
+void simplify_tubes(BuiltTubes& t, const SceneSpec& spec) {
+  std::vector<std::uint32_t> kept;
+  if (spec.simplify_pixels > 0) {
+    kept = simplify_for_image(t.curves, spec.camera, spec.render.width, spec.simplify_pixels, t.simplified);
+  } else {
+    kept.resize(t.curves.points());
+    for (std::size_t k = 0; k < kept.size(); ++k) kept[k] = std::uint32_t(k);
+  }
+  keep_points(t, kept);
+}
+
 // Where a plane look sits: its axis position (default the domain's centre) or
 // origin, moved through the domain along its normal when animated.
 SectionPlane resolve_plane(const PlaneSpec& p, const Bounds3& domain, int frame, int frames) {
@@ -398,20 +410,31 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
       built.color[i] = tube.color_by == "constant"
                            ? tube.color
                            : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
-    // Only the points the image needs (shape/simplify.h), or all of them.
-    std::vector<std::uint32_t> kept;
-    if (spec.simplify_pixels > 0) {
-      kept = simplify_for_image(built.curves, spec.camera, spec.render.width, spec.simplify_pixels, built.simplified);
-    } else {
-      kept.resize(c.points());
-      for (std::size_t k = 0; k < kept.size(); ++k) kept[k] = std::uint32_t(k);
-    }
-    keep_points(built, kept);
+    simplify_tubes(built, spec);
     out.tubes.push_back(std::move(built));
   }
   for (const auto& look : spec.scalar_volumes)  // line densities trace here too, so the stage times stay honest
     if (!look.streamlines.empty()) curves_of(look.streamlines);
   for (const auto& look : spec.trace_volumes) curves_of(look.streamlines);
+  for (const auto& look : spec.bundles) {
+    const CurveSet& medial = curves_of(look.streamlines).first;
+    ThickLineBundle bundle = make_thick_line_bundle(medial, look.line);
+    const std::vector<int> stripes = curve_stripes(medial, look.line);
+    double max_speed = 0;
+    for (double v : medial.speed) max_speed = std::max(max_speed, v);
+    BuiltTubes t;
+    t.name = "bundle_" + look.streamlines;
+    t.curves = std::move(bundle.strips);
+    t.radius.assign(t.curves.points(), float(look.strip_radius));
+    t.color.resize(t.curves.points());
+    for (std::size_t c = 0; c < t.curves.curves(); ++c)
+      for (std::size_t k = t.curves.begin(c); k < t.curves.end(c); ++k)
+        t.color[k] = look.color_by == "stripe"  ? stripe_color(stripes[bundle.medial[c]], look.line.stripes)
+                     : look.color_by == "speed" ? colormap_linear(look.colormap, max_speed > 0 ? t.curves.speed[k] / max_speed : 0.0)
+                                                : look.color;
+    simplify_tubes(t, spec);
+    out.tubes.push_back(std::move(t));
+  }
   const SurfaceLookNames surface_names = surface_look_names(spec);
   for (std::size_t i = 0; i < spec.line_arrows.size(); ++i) {
     const LineArrowsLookSpec& look = spec.line_arrows[i];

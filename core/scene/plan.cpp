@@ -78,6 +78,8 @@ Plan plan_scene(const SceneSpec& spec) {
     if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("line_arrows on '" + look.streamlines + "'");
   for (const auto& look : spec.trace_volumes)
     if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("trace_volume " + look.name);
+  for (const auto& look : spec.bundles)
+    if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("bundle of '" + look.streamlines + "'");
 
   plan.steps.push_back({"field", spec.field, {"every look"}, {}});
   for (std::size_t i = 0; i < spec.streamlines.size(); ++i) {
@@ -135,6 +137,14 @@ Plan plan_scene(const SceneSpec& spec) {
                           {"vector_volume " + look.vector},
                           {"volumes/" + name + ".vdb", "legend_" + name + ".png", "povray/" + id + ".df3",
                            "povray/" + id + "_r.df3", "povray/" + id + "_g.df3", "povray/" + id + "_b.df3"}});
+  }
+  for (const auto& look : spec.bundles) {
+    const std::string name = "bundle_" + look.streamlines;
+    std::ostringstream d;
+    d << "satellite strips of thick lines of radius " << look.line.radius << " (a strip every " << look.line.mask_spacing
+      << "), tubes of radius " << look.strip_radius << ", colour by " << look.color_by;
+    plan.steps.push_back({"curves " + name, d.str(), {"bundle of '" + look.streamlines + "'"},
+                          {"curves/" + name + ".bin", "povray/curves_" + povray_identifier(name) + ".inc"}});
   }
   for (const auto& look : spec.trace_volumes) {
     // The grids a look reads: the tuple and coverage always; the second identifier

@@ -243,7 +243,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
   l.end_fade = r.number(t, "end_fade", l.end_fade, path, 0, 1e9);
   l.stripes = int(r.number(t, "stripes", l.stripes, path, 1, 256));
   l.stripe_fill = r.number(t, "stripe_fill", l.stripe_fill, path, 0.01, 1);
-  l.hash = parse_stripe_hash(r.string(t, "id_hash", "random", path, {"random", "seed_position", "speed"}));
+  l.hash = parse_stripe_hash(r.string(t, "id_hash", "random", path, {"random", "index", "seed_position", "speed"}));
   l.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
   l.normal = r.string(t, "normal", "mask", path, {"mask", "light_tangent"}) == "mask" ? NormalMode::mask
                                                                                        : NormalMode::light_tangent;
@@ -502,11 +502,11 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       const auto& t = r.table(*arr->get(i), path);
       std::string type = r.string(t, "type", "", path,
                                   {"tube", "density_volume", "scalar_volume", "vector_volume", "section", "arrows",
-                                   "line_arrows", "box", "trace_volume"});
+                                   "line_arrows", "box", "trace_volume", "bundle"});
       if (type.empty())
         r.fail(*arr->get(i), path + "type",
                "every look needs a type (tube, density_volume, scalar_volume, vector_volume, section, arrows, "
-               "line_arrows, box, trace_volume)");
+               "line_arrows, box, trace_volume, bundle)");
       if (type == "section") {
         s.sections.push_back(parse_section(r, t, path));
         continue;
@@ -542,6 +542,26 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       }
       if (type == "scalar_volume") {
         s.scalar_volumes.push_back(parse_scalar_volume(r, t, path, s.streamlines));
+        continue;
+      }
+      if (type == "bundle") {
+        r.check_keys(t, path, {"type", "streamlines", "radius", "mask_spacing", "strip_radius", "stripes", "id_hash",
+                               "rng_seed", "color_by", "colormap", "color"});
+        BundleLookSpec v;
+        v.streamlines = r.string(t, "streamlines", "", path);
+        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
+                         [&](const auto& set) { return set.name == v.streamlines; }))
+          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.line.radius = r.number(t, "radius", 0.02, path, 1e-9, 1e9);
+        v.line.mask_spacing = r.number(t, "mask_spacing", v.line.radius / 3, path, v.line.radius / 64, 1e9);
+        v.strip_radius = r.number(t, "strip_radius", 0.5 * v.line.mask_spacing, path, 1e-9, 1e9);
+        v.line.stripes = int(r.number(t, "stripes", v.line.stripes, path, 1, 256));
+        v.line.hash = parse_stripe_hash(r.string(t, "id_hash", "random", path, {"random", "index", "seed_position", "speed"}));
+        v.line.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
+        v.color_by = r.string(t, "color_by", v.color_by, path, {"stripe", "speed", "constant"});
+        v.colormap = colormap_key(r, t, v.colormap, path);
+        v.color = r.triple(t, "color", v.color, path);
+        s.bundles.push_back(v);
         continue;
       }
       if (type == "trace_volume") {

@@ -129,6 +129,18 @@ struct TraceVolumeLookSpec {
   bool animate = false;    // with render --frames N: frame f shifts v by (f - 1) / N, one period over the animation
 };
 
+// Thick-line bundles as geometry (seed 003, fig 3.11): each line of a streamline
+// set becomes the satellite strips of its swept mask (shape/thick_line.h), drawn
+// as thin tubes in every renderer.
+struct BundleLookSpec {
+  std::string streamlines;
+  ThickLineParams line;            // radius R, mask_spacing, stripes, hash
+  double strip_radius = 0;         // world units; 0: half the mask spacing, so strips touch
+  std::string color_by = "stripe";  // stripe (the line's identifier) | speed | constant
+  std::string colormap = "viridis";
+  Rgb color{0.8, 0.8, 0.8};
+};
+
 // A plane through the domain: normal to `axis` (x, y or z) at world coordinate
 // `position` (default: the domain's centre), or, beyond seed 001, through `origin`
 // with any `normal`.
@@ -203,6 +215,7 @@ struct SceneSpec {
   std::vector<ScalarVolumeLookSpec> scalar_volumes;
   std::vector<VectorVolumeLookSpec> vector_volumes;
   std::vector<TraceVolumeLookSpec> trace_volumes;
+  std::vector<BundleLookSpec> bundles;
   std::vector<SectionLookSpec> sections;
   std::vector<ArrowsLookSpec> arrows;
   std::vector<LineArrowsLookSpec> line_arrows;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <vector>
 
 namespace flowscene {
@@ -14,15 +15,6 @@ namespace flowscene {
 namespace {
 
 constexpr int cones_slices = 16;
-
-// A saturated colour per stripe (hues around the wheel, neighbours far apart so
-// adjacent lines differ), linear RGB.
-Rgb stripe_hue(int stripe, int stripes) {
-  const int step = stripes > 2 ? stripes / 2 - 1 + (stripes % 2) : 1;  // co-prime-ish stride around the wheel
-  const double hue = 360.0 * double((stripe * std::max(step, 1)) % stripes) / stripes;
-  const Rgb c = hls_to_rgb(hue, 0.5, 0.95);
-  return {srgb_to_linear(c[0]), srgb_to_linear(c[1]), srgb_to_linear(c[2])};
-}
 
 void put(Image& im, int x, int y, Rgb c, double a) {
   float* px = im.pixel(x, y);
@@ -73,7 +65,7 @@ AppearanceTexture streamtube_texture(int stripes, int size) {
     const double diffuse = std::max(0.0, a * lx + nz * lz);
     const double hx = lx, hz = lz + 1, hl = std::hypot(hx, hz);  // halfway between light and eye (0, 1)
     const double spec = std::pow(std::max(0.0, (a * hx + nz * hz) / hl), 40.0);
-    const Rgb base = stripe_hue(s, stripes);
+    const Rgb base = stripe_color(s, stripes);
     Rgb c;
     for (int k = 0; k < 3; ++k) c[k] = std::min(1.0, base[k] * (0.15 + 0.85 * diffuse) + 0.6 * spec);
     for (int y = 0; y < size; ++y) put(t.image, x, y, c, 1.0);
@@ -94,7 +86,7 @@ AppearanceTexture strokes_texture(int stripes, int size, std::uint64_t seed) {
       const double len = (0.25 + 0.2 * hash01(x0, n, 2, seed)) * size;
       int s;
       across(x0, size, stripes, s);
-      const Rgb base = stripe_hue(s, stripes);
+      const Rgb base = stripe_color(s, stripes);
       const Rgb c{0.25 + 0.75 * base[0], 0.25 + 0.75 * base[1], 0.25 + 0.75 * base[2]};
       for (int dy = 0; dy < int(len); ++dy) {
         const int y = (int(start) + dy) % size;
@@ -126,7 +118,7 @@ AppearanceTexture cones_texture(int stripes, int size) {
       int s;
       const double a = across(x, across_texels, stripes, s);
       const double rho = std::hypot(a, w);
-      const Rgb base = stripe_hue(s, stripes);
+      const Rgb base = stripe_color(s, stripes);
       for (int y = 0; y < size; ++y) {
         const double v = (y + 0.5) / size;                  // up the slice: downstream
         const double radius = 0.95 * (1.0 - v);             // the cone narrows to its apex
@@ -145,6 +137,16 @@ AppearanceTexture cones_texture(int stripes, int size) {
 
 bool is_builtin_appearance(const std::string& name) {
   return name == "lic" || name == "streamtube" || name == "strokes" || name == "cones";
+}
+
+Rgb stripe_color(int stripe, int stripes) {
+  // A stride near the golden section of the wheel, co-prime with the count so
+  // every stripe gets its own hue.
+  int step = std::max(1, int(std::lround(0.382 * stripes)));
+  while (std::gcd(step, stripes) != 1) ++step;
+  const double hue = 360.0 * double((stripe * step) % stripes) / stripes;
+  const Rgb c = hls_to_rgb(hue, 0.5, 0.95);
+  return {srgb_to_linear(c[0]), srgb_to_linear(c[1]), srgb_to_linear(c[2])};
 }
 
 int appearance_slices(const std::string& name, int image_slices) {

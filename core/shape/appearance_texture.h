@@ -10,6 +10,7 @@
 #pragma once
 
 #include "render/image.h"
+#include "scene/manifest.h"
 
 #include <array>
 #include <string>
@@ -22,6 +23,10 @@ struct AppearanceTexture {
   int stripes = 16;
   int slice_width() const { return image.width / slices; }
 };
+
+// A saturated colour per stripe, linear RGB: hues around the wheel with a stride
+// that puts neighbouring stripes far apart.
+Rgb stripe_color(int stripe, int stripes);
 
 // The built-in looks of fig 3.18:
 //   lic         (a) 2D LIC of white noise along a straight flow, grey

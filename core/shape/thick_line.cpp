@@ -11,9 +11,10 @@ namespace flowscene {
 
 StripeHash parse_stripe_hash(const std::string& name) {
   if (name == "random") return StripeHash::random;
+  if (name == "index") return StripeHash::index;
   if (name == "seed_position") return StripeHash::seed_position;
   if (name == "speed") return StripeHash::speed;
-  throw UsageError("unknown stripe hash '" + name + "' (random, seed_position, speed)");
+  throw UsageError("unknown stripe hash '" + name + "' (random, index, seed_position, speed)");
 }
 
 CurveFrames rotation_minimizing_frames(const CurveSet& curves, std::size_t curve) {
@@ -95,6 +96,10 @@ std::vector<int> curve_stripes(const CurveSet& curves, const ThickLineParams& p)
     }
     for (std::size_t c = 0; c < n; ++c)
       stripe[c] = hi > lo ? std::min(p.stripes - 1, int(p.stripes * (q[c] - lo) / (hi - lo))) : 0;
+    return stripe;
+  }
+  if (p.hash == StripeHash::index) {
+    for (std::size_t c = 0; c < n; ++c) stripe[c] = int(c % std::size_t(p.stripes));
     return stripe;
   }
   for (std::size_t c = 0; c < n; ++c) {

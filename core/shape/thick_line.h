@@ -31,10 +31,11 @@ namespace flowscene {
 // How a streamline picks its stripe of the appearance texture (eq 3.3).
 enum class StripeHash {
   random,         // from the curve's index and rng_seed
+  index,          // the curve's index modulo the stripes: distinct stripes for up to `stripes` lines
   seed_position,  // from the seed's coordinates: the same line keeps its stripe when others change
   speed,          // the speed at the seed, low to high across the stripes (a physical quantity)
 };
-StripeHash parse_stripe_hash(const std::string& name);  // throws UsageError
+StripeHash parse_stripe_hash(const std::string& name);  // random, index, seed_position, speed; throws UsageError
 
 enum class NormalMode {
   mask,           // vertex minus mask centre (sec. 3.5)
