@@ -11,6 +11,7 @@
 #include "scene/manifest.h"
 #include "scene/plan.h"
 #include "scene/scene_spec.h"
+#include "shape/appearance_texture.h"
 #include "accuracy_command.h"
 #include "render_accuracy.h"
 #include "histogram_command.h"
@@ -140,6 +141,16 @@ int run(int argc, char** argv) {
   convert->add_option("FIELD", convert_field, "Field spec: a built-in or a file")->required();
   convert->add_option("OUT", convert_out, "Output file; the extension picks the format")->required();
 
+  std::string appearance_name, appearance_out;
+  int appearance_stripes = 16, appearance_size = 256;
+  auto* appearance = app.add_subcommand(
+      "appearance", "Write a built-in appearance texture of trace volumes (lic, streamtube, strokes, cones) to edit or reuse");
+  appearance->add_option("NAME", appearance_name, "lic, streamtube, strokes or cones")->required();
+  appearance->add_option("OUT", appearance_out, "Output image: .png (sRGB) or .exr (linear)")->required();
+  appearance->add_option("--stripes", appearance_stripes, "Stripes across u (one per streamline identifier)")
+      ->capture_default_str();
+  appearance->add_option("--size", appearance_size, "Texels per side of a slice")->capture_default_str();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -235,6 +246,14 @@ int run(int argc, char** argv) {
     }
     auto field = load_field(spec);
     std::cout << field->describe() << "\n";
+    return 0;
+  }
+  if (*appearance) {
+    const AppearanceTexture t = builtin_appearance(appearance_name, appearance_stripes, appearance_size);
+    write_image(appearance_out, t.image);
+    std::cout << appearance_out << ": " << t.image.width << " x " << t.image.height << ", " << t.slices
+              << (t.slices == 1 ? " slice" : " slices (give appearance_slices = " + std::to_string(t.slices) + ")")
+              << ", " << t.stripes << " stripes\n";
     return 0;
   }
   if (*convert) {
