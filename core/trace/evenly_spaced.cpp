@@ -32,33 +32,42 @@ class PointGrid {
     head_[c] = std::int32_t(points_.size() - 1);
   }
 
-  // Is any stored point closer than r to p? Cells wholly farther than r are skipped.
+  // Is any stored point closer than r to p? Cells are visited nearest first (a
+  // rejected seed usually finds its neighbour in its own cell), and cells wholly
+  // farther than r are skipped.
   bool any_within(Point3 p, double r) const {
     const double r2 = r * r;
-    const int i0 = cell_of(p.x - r, 0), i1 = cell_of(p.x + r, 0);
-    const int j0 = cell_of(p.y - r, 1), j1 = cell_of(p.y + r, 1);
-    const int k0 = cell_of(p.z - r, 2), k1 = cell_of(p.z + r, 2);
-    // The squared distance from p's coordinate x to cell c's extent along an axis.
-    auto gap2 = [&](double x, int c, int axis) {
-      const double lo = origin_[axis] + c * cell_, hi = lo + cell_;
-      const double g = x < lo ? lo - x : (x > hi ? x - hi : 0.0);
-      return g * g;
-    };
-    for (int k = k0; k <= k1; ++k) {
-      const double gz = gap2(p.z, k, 2);
-      if (gz >= r2) continue;
-      for (int j = j0; j <= j1; ++j) {
-        const double gyz = gz + gap2(p.y, j, 1);
+    struct Axis {
+      int cells[8];
+      double gap2[8];
+      int n = 0;
+    } axes[3];
+    const double x[3] = {p.x, p.y, p.z};
+    for (int a = 0; a < 3; ++a) {
+      const int lo = cell_of(x[a] - r, a), hi = cell_of(x[a] + r, a), mid = cell_of(x[a], a);
+      Axis& ax = axes[a];
+      auto add = [&](int c) {
+        const double edge_lo = origin_[a] + c * cell_, edge_hi = edge_lo + cell_;
+        const double g = x[a] < edge_lo ? edge_lo - x[a] : (x[a] > edge_hi ? x[a] - edge_hi : 0.0);
+        if (ax.n < 8 && g * g < r2) ax.cells[ax.n] = c, ax.gap2[ax.n++] = g * g;
+      };
+      add(mid);
+      for (int c = mid - 1; c >= lo; --c) add(c);
+      for (int c = mid + 1; c <= hi; ++c) add(c);
+    }
+    for (int kk = 0; kk < axes[2].n; ++kk)
+      for (int jj = 0; jj < axes[1].n; ++jj) {
+        const double gyz = axes[2].gap2[kk] + axes[1].gap2[jj];
         if (gyz >= r2) continue;
-        for (int i = i0; i <= i1; ++i) {
-          if (gyz + gap2(p.x, i, 0) >= r2) continue;
-          for (std::int32_t q = head_[index(i, j, k)]; q >= 0; q = next_[std::size_t(q)]) {
+        for (int ii = 0; ii < axes[0].n; ++ii) {
+          if (gyz + axes[0].gap2[ii] >= r2) continue;
+          for (std::int32_t q = head_[index(axes[0].cells[ii], axes[1].cells[jj], axes[2].cells[kk])]; q >= 0;
+               q = next_[std::size_t(q)]) {
             const Vec3 d = points_[std::size_t(q)] - p;
             if (dot(d, d) < r2) return true;
           }
         }
       }
-    }
     return false;
   }
 

@@ -72,6 +72,37 @@ struct IndexSpace {
   }
 };
 
+// One segment in voxel units with everything its voxels' tuples are made from,
+// in one record: neighbouring voxels mostly share a winner, so pass 2 reads one
+// cached record instead of six arrays.
+struct Chord {
+  Vec3 a, d, dhat;          // start, start to end, unit direction (index space)
+  double len2 = 0, len = 0;
+  double s0 = 0, s1 = 0, total = 0;  // arc length at both ends, the line's length (world units)
+  double speed0 = 0, speed1 = 0;
+  Vec3 u0, u1;              // rotation-minimizing U at both ends
+  int stripe = 0;
+  bool first = false, last = false;  // at the line's start or end (flat caps)
+};
+
+std::vector<Chord> make_chords(const Segments& seg, const CurveSet& c, const IndexSpace& to_index) {
+  std::vector<Chord> chords(seg.start.size());
+  tbb::parallel_for(std::size_t(0), chords.size(), [&](std::size_t g) {
+    const std::uint32_t v = seg.start[g], v1 = seg.end[g], k = seg.curve[g];
+    Chord& ch = chords[g];
+    ch.a = to_index(c.positions[v]);
+    ch.d = to_index(c.positions[v1]) - ch.a;
+    ch.len2 = dot(ch.d, ch.d), ch.len = std::sqrt(ch.len2);
+    ch.dhat = ch.len > 0 ? ch.d / ch.len : seg.u[v];
+    ch.s0 = seg.s[v], ch.s1 = seg.s[v1], ch.total = seg.total[k];
+    ch.speed0 = c.speed[v], ch.speed1 = c.speed[v1];
+    ch.u0 = seg.u[v], ch.u1 = seg.u[v1];
+    ch.stripe = seg.stripe[k];
+    ch.first = v == c.begin(k), ch.last = v1 + 1 == c.end(k);
+  });
+  return chords;
+}
+
 void atomic_min(std::uint64_t& slot, std::uint64_t key) {
   std::atomic_ref<std::uint64_t> a(slot);
   std::uint64_t cur = a.load(std::memory_order_relaxed);
@@ -101,6 +132,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   const Segments seg = make_segments(medial, p, 0.05 * L.voxel);
   if (seg.start.size() >= no_line >> 32) throw UsageError("trace volume: too many segments");
   const IndexSpace to_index{L};
+  const std::vector<Chord> chords = make_chords(seg, medial, to_index);
   const double R = p.radius / L.voxel;  // voxel units from here on
   const double reach = R + 0.5;
   const int dims[3] = {L.nx, L.ny, L.nz};
@@ -109,11 +141,10 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   // (distance, segment) key. Each segment visits only the slices across its
   // dominant axis and, in each, the window that its cylinder can reach.
   std::vector<std::uint64_t> winner(L.count(), no_line);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, seg.start.size(), 256), [&](const auto& range) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chords.size(), 256), [&](const auto& range) {
     for (std::size_t g = range.begin(); g != range.end(); ++g) {
-      const Vec3 a = to_index(medial.positions[seg.start[g]]), b = to_index(medial.positions[seg.end[g]]);
-      const Vec3 d = b - a;
-      const double len2 = dot(d, d);
+      const Vec3 a = chords[g].a, d = chords[g].d, b = a + d;
+      const double len2 = chords[g].len2;
       int axis = 0;
       for (int k = 1; k < 3; ++k)
         if (std::fabs(d[k]) > std::fabs(d[axis])) axis = k;
@@ -163,32 +194,29 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
             for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
               const std::uint64_t key = winner[L.index(i, j, k)];
               if (key == no_line) continue;
-              const std::size_t g = std::size_t(key & 0xffffffffULL);
-              const std::uint32_t v = seg.start[g], v1 = seg.end[g], c = seg.curve[g];
-              const Vec3 a = to_index(medial.positions[v]), b = to_index(medial.positions[v1]);
-              const Vec3 d = b - a, x{double(i), double(j), double(k)};
-              const double len2 = dot(d, d), len = std::sqrt(len2);
-              const Vec3 dhat = len > 0 ? d / len : seg.u[v];
-              const double tr = len2 > 0 ? dot(x - a, d) / len2 : 0.0, t = std::clamp(tr, 0.0, 1.0);
-              Vec3 off = x - (a + d * t);
+              const Chord& ch = chords[std::size_t(key & 0xffffffffULL)];
+              const Vec3 x{double(i), double(j), double(k)};
+              const Vec3& dhat = ch.dhat;
+              const double len = ch.len;
+              const double tr = ch.len2 > 0 ? dot(x - ch.a, ch.d) / ch.len2 : 0.0, t = std::clamp(tr, 0.0, 1.0);
+              Vec3 off = x - (ch.a + ch.d * t);
               // A line's ends are flat: beyond its first or last point the distance
               // across is measured from the axis, and the coverage ramps from 1 half
               // a voxel inside the end plane to 0 half a voxel outside it.
               double cap = 1;
-              const bool first = v == medial.begin(c), last = v1 + 1 == medial.end(c);
-              if (first) cap = std::min(cap, std::clamp(0.5 + tr * len, 0.0, 1.0));
-              if (last) cap = std::min(cap, std::clamp(0.5 + (1 - tr) * len, 0.0, 1.0));
-              if ((first && tr < 0) || (last && tr > 1)) off = off - dhat * dot(off, dhat);
+              if (ch.first) cap = std::min(cap, std::clamp(0.5 + tr * len, 0.0, 1.0));
+              if (ch.last) cap = std::min(cap, std::clamp(0.5 + (1 - tr) * len, 0.0, 1.0));
+              if ((ch.first && tr < 0) || (ch.last && tr > 1)) off = off - dhat * dot(off, dhat);
               const double r = length(off);
-              const double s = seg.s[v] + t * (seg.s[v1] - seg.s[v]);
+              const double s = ch.s0 + t * (ch.s1 - ch.s0);
               const double coverage = std::clamp(R - r + 0.5, 0.0, 1.0) * cap;
               const double ar = p.edge > 0 ? radial_alpha(r * L.voxel, p.radius, p.edge) : 1.0;
-              const float alpha = float(coverage * ar * along_alpha(s, seg.total[c], p.end_fade));
+              const float alpha = float(coverage * ar * along_alpha(s, ch.total, p.end_fade));
               if (!(alpha > 0)) continue;
               // Across the line in its rotation-minimizing frame: fractions of R.
-              Vec3 u = seg.u[v] * (1 - t) + seg.u[v1] * t;
+              Vec3 u = ch.u0 * (1 - t) + ch.u1 * t;
               u = u - dhat * dot(u, dhat);
-              u = length(u) > 1e-12 ? normalize(u) : seg.u[v];
+              u = length(u) > 1e-12 ? normalize(u) : ch.u0;
               const Vec3 w = cross(dhat, u);
               double fa = dot(off, u) / R, fb = dot(off, w) / R;
               const double m = std::sqrt(fa * fa + fb * fb);
@@ -198,11 +226,11 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
                 if (!leaf) leaf = new FloatLeaf(origin, 0.0f, false);
                 leaf->setValueOn(ijk, float(value));
               };
-              put(leaves.id, trace_id_of(seg.stripe[c], fa, p));
+              put(leaves.id, trace_id_of(ch.stripe, fa, p));
               if (which.trace_id2) put(leaves.id2, trace_id2_of(fb));
               put(leaves.param, trace_param_of(s, p.segment_length));
               put(leaves.alpha, alpha);
-              if (which.speed) put(leaves.speed, medial.speed[v] * (1 - t) + medial.speed[v1] * t);
+              if (which.speed) put(leaves.speed, ch.speed0 * (1 - t) + ch.speed1 * t);
               if (which.normal) {
                 Vec3 n;
                 if (p.normal == NormalMode::light_tangent || !(r > 1e-6)) {
