@@ -116,6 +116,18 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     d.appearance = "appearance/" + b.name + ".png";
     write_vdb(out_dir / d.file, b.volume.grids());
     write_image(out_dir / d.appearance, b.appearance.image);
+    // The tuples as image tiles, for Blender (scene/manifest.h).
+    const TupleAtlas atlas = make_tuple_atlas(b.volume);
+    d.atlas = "volumes/" + b.name + "_tuples.exr";
+    write_float_exr(out_dir / d.atlas, atlas.width(), atlas.height(), 4, atlas.tuples);
+    if (!atlas.normals.empty()) {
+      d.atlas_normal = "volumes/" + b.name + "_normals.exr";
+      write_float_exr(out_dir / d.atlas_normal, atlas.width(), atlas.height(), 3, atlas.normals);
+    }
+    d.atlas_dims = {atlas.nx, atlas.ny, atlas.nz};
+    d.atlas_tiles = {atlas.columns, atlas.rows};
+    d.atlas_origin = atlas.origin;
+    d.atlas_voxel = atlas.voxel;
     m.trace_volumes.push_back(d);
   }
 

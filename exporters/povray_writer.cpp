@@ -342,11 +342,12 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       return g;
     };
     const std::string id = povray_identifier(tv.name);
-    const openvdb::FloatGrid::Ptr alpha = float_grid(tv.alpha);
+    const openvdb::FloatGrid::Ptr alpha = float_grid(tv.alpha), shape = float_grid(tv.trace_id);
     Df3Volume box;
-    // Every df3 spans the alpha grid's box, so one unit cube maps them all.
+    // Every df3 spans the box of trace_id (the lines and their shell), so one unit
+    // cube maps them all.
     auto write_channel = [&](const std::string& suffix, const std::function<double(const openvdb::Coord&)>& value) {
-      box = make_df3(*alpha, path, value);
+      box = make_df3(*shape, path, value);
       write_file_atomic(dir / (id + "_" + suffix + ".df3"), box.bytes);
       return "\"" + id + "_" + suffix + ".df3\"";
     };

@@ -42,6 +42,25 @@ void write_image(const std::filesystem::path& path, const Image& image) {
   });
 }
 
+void write_float_exr(const std::filesystem::path& path, int width, int height, int channels,
+                     const std::vector<float>& values) {
+  if (values.size() != std::size_t(width) * height * channels) throw RunError(path.string() + ": wrong data size");
+  write_via_temp(path, [&](const std::filesystem::path& tmp) {
+    std::filesystem::path named = tmp;
+    named += ".exr";
+    auto out = OIIO::ImageOutput::create(named.string());
+    if (!out) throw RunError(path.string() + ": no EXR writer");
+    OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::FLOAT);
+    spec.attribute("compression", "zip");
+    spec.attribute("oiio:UnassociatedAlpha", 1);  // data, not premultiplied colour
+    spec.attribute("DateTime", "1970:01:01 00:00:00");  // the same bytes for the same data
+    if (!out->open(named.string(), spec) || !out->write_image(OIIO::TypeDesc::FLOAT, values.data()))
+      throw RunError(path.string() + ": " + out->geterror());
+    out->close();
+    std::filesystem::rename(named, tmp);
+  });
+}
+
 void invert_png_for_print(const std::filesystem::path& path) {
   Image stored = read_image(path);  // sRGB values as stored
   for (std::size_t i = 0; i < stored.rgba.size(); ++i)

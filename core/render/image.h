@@ -19,6 +19,12 @@ struct Image {
 // Writes .png (8-bit sRGB-encoded RGBA) or .exr (half, linear RGBA) by extension.
 void write_image(const std::filesystem::path& path, const Image& image);
 
+// Writes raw data (not colours) as a 32-bit float OpenEXR file of `channels`
+// (3 or 4) channels, rows from the top: lookup tables that renderers sample by
+// texel. Throws RunError.
+void write_float_exr(const std::filesystem::path& path, int width, int height, int channels,
+                     const std::vector<float>& values);
+
 // Inverts a written PNG's colours in place, as stored (1 - the sRGB value; alpha
 // kept): seed 002's figures for paper. Throws InputError or RunError.
 void invert_png_for_print(const std::filesystem::path& path);

@@ -66,7 +66,7 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
       alpha->transform().mapType() != openvdb::math::ScaleTranslateMap::mapType())
     throw InputError(path, "grid '" + desc.alpha + "'", "a trace volume needs axis-aligned uniform voxels");
 
-  openvdb::CoordBBox bbox = alpha->evalActiveVoxelBoundingBox();
+  openvdb::CoordBBox bbox = id->evalActiveVoxelBoundingBox();  // the lines and their shell
   if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
   bbox.expand(1);
   const openvdb::Coord dim = bbox.dim();
@@ -94,7 +94,6 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
         const openvdb::Coord ijk = bbox.min() + openvdb::Coord(i, j, k);
         const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k);
         dv.values[n] = a.getValue(ijk);
-        if (dv.values[n] == 0.0f) continue;
         id_[n] = ia.getValue(ijk), param_[n] = pa.getValue(ijk);
         if (i2) id2_[n] = i2->getValue(ijk);
         if (sa) speed_[n] = sa->getValue(ijk);
@@ -185,18 +184,10 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
     }
     const double alpha = dv.sample(x, y, z);
     if (!(alpha > 0)) continue;
-    // The nearest voxel holds the tuple; where it lies just outside the line (a
-    // sample on the coverage ramp), the covered corner of the eight that weighs most.
-    int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
-    if (!(dv.at(i, j, k) > 0)) {
-      const int i0 = int(std::floor(x)), j0 = int(std::floor(y)), k0 = int(std::floor(z));
-      double best = 0;
-      for (int c = 0; c < 8; ++c) {
-        const int ci = i0 + (c & 1), cj = j0 + ((c >> 1) & 1), ck = k0 + ((c >> 2) & 1);
-        const double v = dv.at(ci, cj, ck);
-        if (v > best) best = v, i = ci, j = cj, k = ck;
-      }
-    }
+    // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
+    // line its tuple too, so this never reads the background).
+    const int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
+    if (i < 0 || j < 0 || k < 0 || i >= dv.nx || j >= dv.ny || k >= dv.nz) continue;
     const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k));
     double a;
     Rgb colour;

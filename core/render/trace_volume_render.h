@@ -1,5 +1,6 @@
 // The reference's deferred appearance for trace volumes (seed 003, sec. 3.3.5-3.6):
-// at each ray-march sample the trace tuple is fetched from the nearest voxel and
+// at each ray-march sample the trace tuple is fetched from the nearest voxel (the
+// voxelizer fills a one-voxel shell around the lines, volume/trace_volume.h) and
 // alpha trilinearly, the appearance texture is looked up with the tuple, and the
 // depth cue, speed transfer and clip planes of the manifest's TraceVolumeDesc
 // give the sample's opacity and colour (scene/manifest.h has the formula).

@@ -262,6 +262,15 @@ std::string manifest_to_json(const Manifest& m) {
              {"cool", to_json(v.cool)}}},
            {"speed_transfer", {{"speed_max", v.speed_max}, {"low", v.speed_low}, {"high", v.speed_high}}},
            {"clip_planes", planes}});
+      if (!v.atlas.empty()) {
+        ordered_json atlas{{"file", v.atlas},
+                           {"dims", {v.atlas_dims[0], v.atlas_dims[1], v.atlas_dims[2]}},
+                           {"tiles", {v.atlas_tiles[0], v.atlas_tiles[1]}},
+                           {"origin", to_json(v.atlas_origin)},
+                           {"voxel", v.atlas_voxel}};
+        if (!v.atlas_normal.empty()) atlas["normal_file"] = v.atlas_normal;
+        j["trace_volumes"].back()["tuple_atlas"] = atlas;
+      }
     }
   }
   auto mesh_json = [](const MeshDesc& d) {
@@ -494,6 +503,24 @@ Manifest read_manifest(const std::filesystem::path& file) {
           coefficients[k] = plane[k].get<double>();
         }
         v.clip_planes.push_back(coefficients);
+      }
+      if (o.contains("tuple_atlas")) {
+        const auto& atlas = o.at("tuple_atlas");
+        const std::string aw = where + "tuple_atlas.";
+        v.atlas = r.string(atlas, "file", aw);
+        if (atlas.contains("normal_file")) v.atlas_normal = r.string(atlas, "normal_file", aw);
+        const auto& dims = r.at(atlas, "dims", aw);
+        const auto& tiles = r.at(atlas, "tiles", aw);
+        if (!dims.is_array() || dims.size() != 3 || !tiles.is_array() || tiles.size() != 2)
+          r.fail(aw + "dims", "expected dims [nx, ny, nz] and tiles [columns, rows]");
+        for (std::size_t k = 0; k < 3; ++k) v.atlas_dims[k] = dims[k].is_number_integer() ? dims[k].get<int>() : -1;
+        for (std::size_t k = 0; k < 2; ++k) v.atlas_tiles[k] = tiles[k].is_number_integer() ? tiles[k].get<int>() : -1;
+        if (*std::min_element(v.atlas_dims.begin(), v.atlas_dims.end()) < 1 || v.atlas_tiles[0] < 1 || v.atlas_tiles[1] < 1 ||
+            v.atlas_tiles[0] * v.atlas_tiles[1] < v.atlas_dims[2])
+          r.fail(aw + "tiles", "needs positive dims and columns * rows >= nz");
+        v.atlas_origin = r.point(atlas, "origin", aw);
+        v.atlas_voxel = r.number(atlas, "voxel", aw);
+        if (!(v.atlas_voxel > 0)) r.fail(aw + "voxel", "must be positive");
       }
       m.trace_volumes.push_back(v);
     }

@@ -148,6 +148,17 @@ struct TraceVolumeDesc {
   Rgb warm{1.0, 0.8, 0.45}, cool{0.08, 0.12, 0.4};
   double speed_max = 1, speed_low = 0, speed_high = 1;  // the speed transfer (needs the speed grid)
   std::vector<std::array<double, 4>> clip_planes;      // keep a x + b y + c z + d >= 0
+  // The same tuples laid out as 2D tiles for renderers that cannot fetch a volume
+  // grid's nearest voxel (Blender's Cycles blends neighbours): 32-bit float EXRs,
+  // slice k of the voxel box at tile (k % tiles[0], k / tiles[0]), tile rows from
+  // the image's top, texel (i, j) of a tile = voxel (i, j, k); voxel (0, 0, 0) of the
+  // box is centred at atlas_origin. RGBA = trace_id, trace_param, trace_id2 (0.5
+  // when absent), speed / speed_max (0 when absent); the normal atlas RGB = normal.
+  std::string atlas, atlas_normal;
+  std::array<int, 3> atlas_dims{0, 0, 0};
+  std::array<int, 2> atlas_tiles{0, 0};
+  Point3 atlas_origin{0, 0, 0};
+  double atlas_voxel = 0;
 };
 
 // A triangle mesh (sections, boxes). The binary file holds, little-endian and in

@@ -11,6 +11,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace flowscene {
 
@@ -183,6 +184,32 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   constexpr int B = 8;
   const int bx = (L.nx + B - 1) / B, by = (L.ny + B - 1) / B, bz = (L.nz + B - 1) / B;
   std::vector<BlockLeaves> blocks(std::size_t(bx) * by * bz);
+  // Blocks with a winner in them or in a neighbouring block: only their empty
+  // voxels can be in the shell.
+  std::vector<unsigned char> has_winner(blocks.size(), 0), near_winner(blocks.size(), 0);
+  tbb::parallel_for(0, bz, [&](int kb) {
+    for (int jb = 0; jb < by; ++jb)
+      for (int ib = 0; ib < bx; ++ib) {
+        bool any = false;
+        for (int k = kb * B; k < std::min(L.nz, kb * B + B) && !any; ++k)
+          for (int j = jb * B; j < std::min(L.ny, jb * B + B) && !any; ++j)
+            for (int i = ib * B; i < std::min(L.nx, ib * B + B) && !any; ++i) any = winner[L.index(i, j, k)] != no_line;
+        has_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] = any;
+      }
+  });
+  for (int kb = 0; kb < bz; ++kb)
+    for (int jb = 0; jb < by; ++jb)
+      for (int ib = 0; ib < bx; ++ib) {
+        bool any = false;
+        for (int dz = -1; dz <= 1; ++dz)
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int a = ib + dx, b = jb + dy, c = kb + dz;
+              if (a >= 0 && b >= 0 && c >= 0 && a < bx && b < by && c < bz)
+                any |= has_winner[std::size_t(a) + std::size_t(bx) * (b + std::size_t(by) * c)] != 0;
+            }
+        near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] = any;
+      }
   const Vec3 light = normalize(p.light);
   tbb::parallel_for(0, bz, [&](int kb) {
     for (int jb = 0; jb < by; ++jb)
@@ -192,8 +219,22 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
         for (int k = kb * B; k < std::min(L.nz, kb * B + B); ++k)
           for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j)
             for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
-              const std::uint64_t key = winner[L.index(i, j, k)];
-              if (key == no_line) continue;
+              std::uint64_t key = winner[L.index(i, j, k)];
+              // A voxel next to a covered one holds the tuple of its neighbours'
+              // nearest line (alpha stays 0): a sample whose nearest voxel lies just
+              // outside a line still finds that line's tuple, in every renderer.
+              const bool shell = key == no_line;
+              if (shell) {
+                if (!near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)]) continue;
+                for (int dz = -1; dz <= 1; ++dz)
+                  for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx) {
+                      const int ni = i + dx, nj = j + dy, nk = k + dz;
+                      if (ni < 0 || nj < 0 || nk < 0 || ni >= L.nx || nj >= L.ny || nk >= L.nz) continue;
+                      key = std::min(key, winner[L.index(ni, nj, nk)]);
+                    }
+                if (key == no_line) continue;
+              }
               const Chord& ch = chords[std::size_t(key & 0xffffffffULL)];
               const Vec3 x{double(i), double(j), double(k)};
               const Vec3& dhat = ch.dhat;
@@ -211,8 +252,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               const double s = ch.s0 + t * (ch.s1 - ch.s0);
               const double coverage = std::clamp(R - r + 0.5, 0.0, 1.0) * cap;
               const double ar = p.edge > 0 ? radial_alpha(r * L.voxel, p.radius, p.edge) : 1.0;
-              const float alpha = float(coverage * ar * along_alpha(s, ch.total, p.end_fade));
-              if (!(alpha > 0)) continue;
+              const float alpha = shell ? 0.0f : float(coverage * ar * along_alpha(s, ch.total, p.end_fade));
               // Across the line in its rotation-minimizing frame: fractions of R.
               Vec3 u = ch.u0 * (1 - t) + ch.u1 * t;
               u = u - dhat * dot(u, dhat);
@@ -229,7 +269,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               put(leaves.id, trace_id_of(ch.stripe, fa, p));
               if (which.trace_id2) put(leaves.id2, trace_id2_of(fb));
               put(leaves.param, trace_param_of(s, p.segment_length));
-              put(leaves.alpha, alpha);
+              if (alpha > 0) put(leaves.alpha, alpha);
               if (which.speed) put(leaves.speed, ch.speed0 * (1 - t) + ch.speed1 * t);
               if (which.normal) {
                 Vec3 n;
@@ -277,6 +317,49 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   }
   if (progress) progress("trace volume", 1.0);
   return out;
+}
+
+TupleAtlas make_tuple_atlas(const TraceVolume& tv) {
+  TupleAtlas a;
+  openvdb::CoordBBox box = tv.trace_id->evalActiveVoxelBoundingBox();  // the lines and their shell
+  if (box.empty()) box = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
+  box.expand(1);
+  const openvdb::Coord dim = box.dim();
+  a.nx = dim.x(), a.ny = dim.y(), a.nz = dim.z();
+  // Near-square images: columns x rows tiles with columns * nx close to rows * ny.
+  a.columns = std::max(1, int(std::ceil(std::sqrt(double(a.nz) * a.ny / a.nx))));
+  a.rows = (a.nz + a.columns - 1) / a.columns;
+  if (double(a.width()) * a.height() > double(1 << 28)) throw UsageError("trace volume: too large for a tuple atlas");
+  const openvdb::Vec3d o = tv.alpha->indexToWorld(box.min().asVec3d());
+  a.origin = {o.x(), o.y(), o.z()};
+  a.voxel = tv.voxel;
+  const std::size_t texels = std::size_t(a.width()) * std::size_t(a.height());
+  a.tuples.assign(4 * texels, 0.0f);
+  if (tv.normal) a.normals.assign(3 * texels, 0.0f);
+  const float inv_speed = tv.max_speed > 0 ? float(1.0 / tv.max_speed) : 0.0f;
+  tbb::parallel_for(0, a.nz, [&](int k) {
+    auto id = tv.trace_id->getConstAccessor(), param = tv.trace_param->getConstAccessor();
+    std::optional<openvdb::FloatGrid::ConstAccessor> id2, speed;
+    std::optional<openvdb::Vec3SGrid::ConstAccessor> normal;
+    if (tv.trace_id2) id2.emplace(tv.trace_id2->getConstAccessor());
+    if (tv.speed) speed.emplace(tv.speed->getConstAccessor());
+    if (tv.normal) normal.emplace(tv.normal->getConstAccessor());
+    const int x0 = (k % a.columns) * a.nx, y0 = (k / a.columns) * a.ny;
+    for (int j = 0; j < a.ny; ++j)
+      for (int i = 0; i < a.nx; ++i) {
+        const openvdb::Coord c = box.min() + openvdb::Coord(i, j, k);
+        const std::size_t t = std::size_t(y0 + j) * std::size_t(a.width()) + std::size_t(x0 + i);
+        a.tuples[4 * t] = id.getValue(c);
+        a.tuples[4 * t + 1] = param.getValue(c);
+        a.tuples[4 * t + 2] = id2 ? id2->getValue(c) : 0.5f;
+        a.tuples[4 * t + 3] = speed ? speed->getValue(c) * inv_speed : 0.0f;
+        if (normal) {
+          const openvdb::Vec3s n = normal->getValue(c);
+          for (int m = 0; m < 3; ++m) a.normals[3 * t + std::size_t(m)] = n[m];
+        }
+      }
+  });
+  return a;
 }
 
 }  // namespace flowscene

@@ -217,6 +217,49 @@ TEST(TraceVolume, AcrossALineTheIdentifierMovesSteadilyThroughItsStripe) {
   for (std::size_t k = 1; k < along_y.size(); ++k) EXPECT_TRUE(up ? along_y[k] >= along_y[k - 1] : along_y[k] <= along_y[k - 1]);
 }
 
+TEST(TraceVolume, AShellAroundTheLinesHoldsTuplesAndTheAtlasMirrorsTheGrids) {
+  const CurveSet line = polyline(straight({0.2, 0.3, 0.4}, {0.8, 0.6, 0.55}, 12), 2.0);
+  ThickLineParams p;
+  p.radius = 2.0 / 64;
+  TraceVolumeGrids which;
+  which.speed = which.normal = true;
+  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
+  auto alpha = tv.alpha->getConstAccessor(), id = tv.trace_id->getConstAccessor();
+  // Every neighbour of a covered voxel holds a tuple: a nearest fetch next to a
+  // line finds the line.
+  for (auto it = tv.alpha->cbeginValueOn(); it; ++it)
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          ASSERT_TRUE(id.isValueOn(it.getCoord().offsetBy(dx, dy, dz))) << it.getCoord();
+  EXPECT_GT(tv.trace_id->activeVoxelCount(), tv.alpha->activeVoxelCount());
+  // The atlas: slice k of the box at tile (k % columns, k / columns), texel (i, j).
+  const TupleAtlas atlas = make_tuple_atlas(tv);
+  openvdb::CoordBBox box = tv.trace_id->evalActiveVoxelBoundingBox();
+  box.expand(1);
+  EXPECT_EQ(atlas.nx, box.dim().x());
+  EXPECT_EQ(atlas.nz, box.dim().z());
+  EXPECT_GE(atlas.columns * atlas.rows, atlas.nz);
+  auto param = tv.trace_param->getConstAccessor(), speed = tv.speed->getConstAccessor();
+  auto normal = tv.normal->getConstAccessor();
+  int checked = 0;
+  for (auto it = tv.trace_id->cbeginValueOn(); it; ++it) {
+    const openvdb::Coord c = it.getCoord() - box.min();
+    const std::size_t t = std::size_t((c.z() / atlas.columns) * atlas.ny + c.y()) * std::size_t(atlas.width()) +
+                          std::size_t((c.z() % atlas.columns) * atlas.nx + c.x());
+    ASSERT_EQ(atlas.tuples[4 * t], *it);
+    ASSERT_EQ(atlas.tuples[4 * t + 1], param.getValue(it.getCoord()));
+    ASSERT_EQ(atlas.tuples[4 * t + 2], 0.5f);  // no trace_id2 grid
+    ASSERT_FLOAT_EQ(atlas.tuples[4 * t + 3], speed.getValue(it.getCoord()) / 2.0f);
+    ASSERT_EQ(atlas.normals[3 * t + 1], normal.getValue(it.getCoord()).y());
+    ++checked;
+  }
+  EXPECT_GT(checked, 500);
+  const Point3 origin{atlas.origin.x, atlas.origin.y, atlas.origin.z};
+  const openvdb::Vec3d expected = tv.alpha->indexToWorld(box.min().asVec3d());
+  EXPECT_NEAR(origin.x, expected.x(), 1e-12);
+}
+
 TEST(TraceVolume, SameGridsForAnyThreadCount) {
   const UniformGrid field = make_builtin_field("tornado", {{"res", "32"}});
   TraceParams tp;
