@@ -159,7 +159,9 @@ Plan plan_scene(const SceneSpec& spec) {
     d << "thick lines of radius " << look.line.radius << " voxelized at " << look.voxel_size << ", grids "
       << join(grids, ", ") << "; appearance " << look.appearance << ", depth cue " << to_string(look.cue);
     const std::string id = povray_identifier(look.name);
-    std::vector<std::string> files{"volumes/" + look.name + ".vdb", "appearance/" + look.name + ".png"};
+    std::vector<std::string> files{"volumes/" + look.name + ".vdb", "appearance/" + look.name + ".png",
+                                   "volumes/" + look.name + "_tuples.exr"};
+    if (normal) files.push_back("volumes/" + look.name + "_normals.exr");
     for (const char* g : {"trace_id", "trace_param", "alpha"}) files.push_back("povray/" + id + "_" + g + ".df3");
     if (id2) files.push_back("povray/" + id + "_trace_id2.df3");
     if (normal)
