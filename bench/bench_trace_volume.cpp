@@ -92,11 +92,16 @@ samples = 1
   export_scene(spec, build_scene(spec), dir);
   const char* looks[] = {"streamtube", "strokes", "lic"};
   int n = 0;
+  double load = 0, render = 0;
   for (auto _ : state) {
     write_image(dir / "appearance/trace.png", builtin_appearance(looks[n++ % 3], 16).image);
-    Image img = render_reference(dir / "manifest.json", {});
+    ReferenceStats stats;
+    Image img = render_reference(dir / "manifest.json", {}, &stats);
+    load += stats.load_seconds, render += stats.render_seconds;
     benchmark::DoNotOptimize(img.rgba.data());
   }
+  state.counters["load_s"] = load / double(state.iterations());
+  state.counters["render_s"] = render / double(state.iterations());
   std::filesystem::remove_all(dir);
 }
 BENCHMARK(BM_TraceVolumeNewAppearance512)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
