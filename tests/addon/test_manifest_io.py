@@ -2,7 +2,7 @@
 
 Reads the demo scene exported by the test fixture (FLOWSCENE_EXPORTED_SCENE) and
 checks it against what the manifest promises, then feeds it broken inputs. The
-meshes, glyphs and overlays are read from small scenes written here.
+meshes, glyphs, overlays and trace volumes are read from small scenes written here.
 """
 
 import array
@@ -17,7 +17,8 @@ import unittest
 import zlib
 
 from flowscene_importer.io import detail
-from flowscene_importer.io.manifest import Camera, Glyphs, Mesh, Overlay, SceneReadError, load_scene
+from flowscene_importer.io.manifest import (Camera, DepthCue, Glyphs, Mesh, Overlay, SceneReadError, TraceVolume,
+                                            TupleAtlas, load_scene)
 
 EXPORTED = os.environ.get("FLOWSCENE_EXPORTED_SCENE", "")
 
@@ -141,6 +142,19 @@ def _png(width, height):
 
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0))
             + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def _exr_header(width, height, channels="ABGR"):
+    """The header of a 32-bit float OpenEXR image, no pixels: all the reader opens.
+    An attribute is name NUL type NUL int32 size, then its value; NUL ends them."""
+    def attribute(name, kind, value):
+        return name + b"\0" + kind + b"\0" + struct.pack("<i", len(value)) + value
+
+    chlist = b"".join(c.encode() + b"\0" + struct.pack("<iBBBBii", 2, 0, 0, 0, 0, 1, 1) for c in channels) + b"\0"
+    window = struct.pack("<iiii", 0, 0, width - 1, height - 1)
+    return (b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + attribute(b"channels", b"chlist", chlist)
+            + attribute(b"compression", b"compression", b"\3") + attribute(b"dataWindow", b"box2i", window)
+            + attribute(b"displayWindow", b"box2i", window) + b"\0")
 
 
 class ReadMeshesGlyphsOverlays(unittest.TestCase):
@@ -364,6 +378,243 @@ class ReadMeshesGlyphsOverlays(unittest.TestCase):
         m = self.manifest()
         m["glyphs"] = {"name": "arrows"}
         self.assert_refused(m, "key 'glyphs' should be list")
+
+
+class ReadTraceVolumes(unittest.TestCase):
+    """trace_volumes[] (core/scene/manifest.h, TraceVolumeDesc), from scenes written here.
+    The reader checks that the .vdb exists but does not open it (Blender does)."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp()
+        for sub in ("volumes", "appearance"):
+            os.makedirs(os.path.join(self.dir, sub))
+        with open(os.path.join(self.dir, "volumes", "trace.vdb"), "wb") as f:
+            f.write(b"not read by the io layer")
+        self.write_png("appearance/trace.png", 64, 16)  # 4 slices of 16 x 16
+        # A 5 x 4 x 7 voxel box in 3 x 3 tiles: 15 x 12 pixels.
+        self.write_exr("volumes/trace_tuples.exr", 15, 12)
+        self.write_exr("volumes/trace_normals.exr", 15, 12, "BGR")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir)
+
+    def write_png(self, relative, width, height):
+        with open(os.path.join(self.dir, relative), "wb") as f:
+            f.write(_png(width, height))
+
+    def write_exr(self, relative, width, height, channels="ABGR"):
+        with open(os.path.join(self.dir, relative), "wb") as f:
+            f.write(_exr_header(width, height, channels))
+
+    def atlas_entry(self):
+        """The entry with a tuple_atlas, as core/scene/manifest.cpp writes it."""
+        e = self.entry()
+        e["tuple_atlas"] = {"file": "volumes/trace_tuples.exr", "dims": [5, 4, 7], "tiles": [3, 3],
+                            "origin": [-0.125, 0, 0.25], "voxel": 0.25, "normal_file": "volumes/trace_normals.exr"}
+        return e
+
+    def entry(self):
+        """A 3D look as core/scene/manifest.cpp writes it: lighting cue, a clip plane."""
+        return {"name": "trace", "file": "volumes/trace.vdb",
+                "grids": {"trace_id": "trace_id", "trace_param": "trace_param", "alpha": "alpha",
+                          "trace_id2": "trace_id2", "normal": "normal"},
+                "appearance": {"file": "appearance/trace.png", "slices": 4, "param_shift": 0.25},
+                "emission": 30.0, "absorption": 20, "step_voxels": 0.5,
+                "depth_cue": {"type": "lighting", "light": [0, 3, 4], "k_diffuse": 0.9, "specular": [0.4, 0.4, 0.4],
+                              "shininess": 24.0, "silhouette_power": 2.0, "silhouette_color": [0, 0, 0],
+                              "warm": [1.0, 0.8, 0.45], "cool": [0.08, 0.12, 0.4]},
+                "speed_transfer": {"speed_max": 0.3, "low": 0.0, "high": 1.0},
+                "clip_planes": [[0.0, -1.0, 0.0, 0.62]]}
+
+    def manifest(self, *entries):
+        return {"format": "flowscene-scene", "manifest_version": 1, "scene_name": "trace",
+                "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]},
+                "camera": {"type": "perspective", "position": [2, -1.6, 1.5], "look_at": [0.5, 0.5, 0.45],
+                           "up": [0, 0, 1], "fov_horizontal_deg": 38},
+                "lights": [], "render": {"width": 64, "height": 48, "background": [0, 0, 0], "samples": 4,
+                                         "validation": True},
+                "curves": [], "volumes": [], "trace_volumes": list(entries or [self.entry()])}
+
+    def load(self, manifest):
+        path = os.path.join(self.dir, "manifest.json")
+        with open(path, "w") as f:
+            json.dump(manifest, f)
+        return load_scene(path)
+
+    def assert_refused(self, manifest, *fragments):
+        with self.assertRaises(SceneReadError) as caught:
+            self.load(manifest)
+        for fragment in fragments:
+            self.assertIn(fragment, str(caught.exception))
+
+    def test_good_entry(self):
+        scene = self.load(self.manifest())
+        self.assertEqual(len(scene.trace_volumes), 1)
+        t = scene.trace_volumes[0]
+        self.assertIsInstance(t, TraceVolume)
+        self.assertEqual(t.path, os.path.join(self.dir, "volumes", "trace.vdb"))
+        self.assertEqual(t.appearance, os.path.join(self.dir, "appearance", "trace.png"))
+        self.assertTrue(os.path.isabs(t.path) and os.path.isabs(t.appearance))
+        self.assertEqual((t.trace_id, t.trace_param, t.alpha, t.trace_id2, t.normal, t.speed),
+                         ("trace_id", "trace_param", "alpha", "trace_id2", "normal", ""))
+        self.assertEqual((t.appearance_size, t.slices, t.slice_width, t.param_shift), ((64, 16), 4, 16, 0.25))
+        self.assertEqual((t.emission, t.absorption, t.step_voxels), (30.0, 20.0, 0.5))
+        self.assertIsInstance(t.absorption, float)
+        self.assertIsInstance(t.depth_cue, DepthCue)
+        self.assertEqual(t.depth_cue.type, "lighting")
+        self.assertEqual(t.depth_cue.k_diffuse, 0.9)
+        # The light is stored unit length, as the C++ reader makes it.
+        for got, want in zip(t.depth_cue.light, (0.0, 0.6, 0.8)):
+            self.assertAlmostEqual(got, want)
+        self.assertEqual((t.speed_max, t.speed_low, t.speed_high), (0.3, 0.0, 1.0))
+        self.assertEqual(t.clip_planes, [(0.0, -1.0, 0.0, 0.62)])
+        self.assertIsNone(t.atlas)  # written before the atlas: Blender reads the grids
+
+    def test_tuple_atlas(self):
+        a = self.load(self.manifest(self.atlas_entry())).trace_volumes[0].atlas
+        self.assertIsInstance(a, TupleAtlas)
+        self.assertEqual(a.path, os.path.join(self.dir, "volumes", "trace_tuples.exr"))
+        self.assertEqual(a.normal_path, os.path.join(self.dir, "volumes", "trace_normals.exr"))
+        self.assertEqual((a.dims, a.tiles, a.origin, a.voxel), ((5, 4, 7), (3, 3), (-0.125, 0.0, 0.25), 0.25))
+        self.assertIsInstance(a.voxel, float)
+        self.assertEqual(a.size, (15, 12))
+        e = self.atlas_entry()
+        del e["tuple_atlas"]["normal_file"]  # no normal grid
+        e["tuple_atlas"]["tiles"] = [7, 1]  # one row, exactly nz tiles
+        self.write_exr("volumes/trace_tuples.exr", 35, 4)
+        a = self.load(self.manifest(e)).trace_volumes[0].atlas
+        self.assertEqual((a.normal_path, a.tiles, a.size), ("", (7, 1), (35, 4)))
+
+    def test_tuple_atlas_missing_keys(self):
+        for key in ("file", "dims", "tiles", "origin", "voxel"):
+            with self.subTest(key=key):
+                e = self.atlas_entry()
+                del e["tuple_atlas"][key]
+                self.assert_refused(self.manifest(e), f"trace_volumes[0].tuple_atlas: key '{key}' missing")
+
+    def test_tuple_atlas_bad_values(self):
+        for key, value, fragments in [
+                ("dims", [5, 0, 7], ("trace_volumes[0].tuple_atlas", "'dims' should be 3 positive integers")),
+                ("dims", [5, 4], ("'dims' should be 3 positive integers",)),
+                ("dims", [5, 4, 7.0], ("'dims' should be 3 positive integers",)),
+                ("dims", [5, True, 7], ("'dims' should be 3 positive integers",)),
+                ("tiles", [3, -3], ("'tiles' should be 2 positive integers",)),
+                ("tiles", [9], ("'tiles' should be 2 positive integers",)),
+                ("tiles", [3, 2], ("holds 6 slices", "columns * rows >= nz = 7")),
+                ("voxel", 0, ("trace_volumes[0].tuple_atlas", "'voxel' must be positive")),
+                ("voxel", "0.25", ("key 'voxel' should be float",)),
+                ("origin", [0, 0], ("key 'origin' should be 3 numbers",)),
+                ("file", 3, ("key 'file' should be str",))]:
+            with self.subTest(key=key, value=value):
+                e = self.atlas_entry()
+                e["tuple_atlas"][key] = value
+                self.assert_refused(self.manifest(e), *fragments)
+        e = self.entry()
+        e["tuple_atlas"] = ["volumes/trace_tuples.exr"]
+        self.assert_refused(self.manifest(e), "key 'tuple_atlas' should be dict")
+
+    def test_tuple_atlas_files(self):
+        e = self.atlas_entry()
+        e["tuple_atlas"]["file"] = "volumes/absent.exr"
+        self.assert_refused(self.manifest(e), "absent.exr", "cannot read")
+        e = self.atlas_entry()
+        e["tuple_atlas"]["normal_file"] = "volumes/absent_normals.exr"
+        self.assert_refused(self.manifest(e), "absent_normals.exr", "cannot read")
+        # The images must hold columns x rows tiles of nx x ny texels.
+        self.write_exr("volumes/trace_normals.exr", 15, 13, "BGR")
+        self.assert_refused(self.manifest(self.atlas_entry()), "trace_normals.exr", "15 x 13 pixels",
+                            "needs 15 x 12", "3 x 3 tiles of 5 x 4")
+        self.write_png("volumes/trace_tuples.exr", 15, 12)
+        self.assert_refused(self.manifest(self.atlas_entry()), "trace_tuples.exr", "not an OpenEXR image",
+                            "trace_volumes[0].tuple_atlas key 'file'")
+        with open(os.path.join(self.dir, "volumes", "trace_tuples.exr"), "wb") as f:
+            f.write(b"\x76\x2f\x31\x01" + struct.pack("<i", 2) + b"\0")
+        self.assert_refused(self.manifest(self.atlas_entry()), "without a dataWindow")
+
+    def test_optional_grids_and_no_planes(self):
+        e = self.entry()
+        e["grids"] = {"trace_id": "id", "trace_param": "param", "alpha": "a", "speed": "speed"}
+        e["appearance"]["slices"] = 1
+        e["depth_cue"]["type"] = "none"
+        e["clip_planes"] = []
+        second = dict(self.entry(), name="second")
+        t, t2 = self.load(self.manifest(e, second)).trace_volumes
+        self.assertEqual((t.trace_id, t.trace_param, t.alpha, t.trace_id2, t.normal, t.speed),
+                         ("id", "param", "a", "", "", "speed"))
+        self.assertEqual((t.slices, t.slice_width, t.clip_planes, t.depth_cue.type), (1, 64, [], "none"))
+        self.assertEqual(t2.name, "second")
+
+    def test_old_manifest_without_trace_volumes(self):
+        m = self.manifest()
+        del m["trace_volumes"]
+        self.assertEqual(self.load(m).trace_volumes, [])
+
+    def test_missing_keys(self):
+        for path, key, where in [
+                ([], "grids", "trace_volumes[0]"),
+                ([], "appearance", "trace_volumes[0]"),
+                ([], "emission", "trace_volumes[0]"),
+                ([], "step_voxels", "trace_volumes[0]"),
+                ([], "depth_cue", "trace_volumes[0]"),
+                ([], "speed_transfer", "trace_volumes[0]"),
+                ([], "clip_planes", "trace_volumes[0]"),
+                (["grids"], "alpha", "trace_volumes[0].grids"),
+                (["grids"], "trace_param", "trace_volumes[0].grids"),
+                (["appearance"], "slices", "trace_volumes[0].appearance"),
+                (["appearance"], "param_shift", "trace_volumes[0].appearance"),
+                (["depth_cue"], "light", "trace_volumes[0].depth_cue"),
+                (["depth_cue"], "cool", "trace_volumes[0].depth_cue"),
+                (["speed_transfer"], "speed_max", "trace_volumes[0].speed_transfer"),
+                (["speed_transfer"], "high", "trace_volumes[0].speed_transfer")]:
+            with self.subTest(path=path, key=key):
+                e = self.entry()
+                obj = e
+                for step in path:
+                    obj = obj[step]
+                del obj[key]
+                self.assert_refused(self.manifest(e), f"{where}: key '{key}' missing")
+
+    def test_bad_values(self):
+        def set_in(e, path, value):
+            obj = e
+            for step in path[:-1]:
+                obj = obj[step]
+            obj[path[-1]] = value
+
+        for path, value, fragments in [
+                (["appearance", "slices"], 0, ("trace_volumes[0].appearance", "'slices' must be at least 1")),
+                (["appearance", "slices"], 2.0, ("key 'slices' should be int",)),
+                (["appearance", "slices"], 3, ("width 64 is not a multiple of 3 slices",)),
+                (["step_voxels"], 0, ("trace_volumes[0]", "'step_voxels' must be positive")),
+                (["emission"], "30", ("key 'emission' should be float",)),
+                (["grids", "normal"], 7, ("trace_volumes[0].grids", "key 'normal' should be str")),
+                (["depth_cue", "type"], "toon", ("unknown cue 'toon'",)),
+                (["depth_cue", "light"], [0, 0, 0], ("trace_volumes[0].depth_cue", "'light' must not be zero")),
+                (["depth_cue", "warm"], [1, 0.8], ("key 'warm' should be 3 numbers",)),
+                (["speed_transfer", "speed_max"], 0.0, ("trace_volumes[0].speed_transfer", "must be positive")),
+                (["clip_planes"], [[0, 1, 0]], ("key 'clip_planes'", "[a, b, c, d]")),
+                (["clip_planes"], [[0, 1, 0, "x"]], ("key 'clip_planes'",)),
+                (["clip_planes"], [0, 1, 0, 0.5], ("key 'clip_planes'",))]:
+            with self.subTest(path=path, value=value):
+                e = self.entry()
+                set_in(e, path, value)
+                self.assert_refused(self.manifest(e), *fragments)
+
+    def test_missing_or_broken_files(self):
+        e = self.entry()
+        e["file"] = "volumes/absent.vdb"
+        self.assert_refused(self.manifest(e), "absent.vdb", "trace volume file missing")
+        e = self.entry()
+        e["appearance"]["file"] = "appearance/absent.png"
+        self.assert_refused(self.manifest(e), "absent.png", "cannot read")
+        with open(os.path.join(self.dir, "appearance", "trace.png"), "wb") as f:
+            f.write(b"GIF89a not a png at all")
+        self.assert_refused(self.manifest(), "trace.png", "not a PNG", "trace_volumes[0].appearance")
+
+    def test_trace_volumes_must_be_a_list(self):
+        m = self.manifest()
+        m["trace_volumes"] = self.entry()
+        self.assert_refused(m, "key 'trace_volumes' should be list")
 
 
 if __name__ == "__main__":

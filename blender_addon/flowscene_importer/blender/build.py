@@ -6,8 +6,9 @@ reads the per-point "radius" and colour attributes; meshes are triangle meshes
 with a per-face or per-vertex colour attribute; glyphs are one object of points
 whose geometry-nodes modifier instances the glyph shape on every point; overlays
 are image planes parented to the camera that cover their rect of the picture;
-volumes are VDB objects with an emission-absorption material; camera, lights and
-world follow the manifest. Validation scenes use emission-only materials so that
+volumes are VDB objects with an emission-absorption material, trace volumes VDB
+objects whose material looks their appearance texture up (blender/trace_volume.py);
+camera, lights and world follow the manifest. Validation scenes use emission-only materials so that
 Cycles' image can be compared with flowscene's reference ray caster.
 """
 
@@ -349,21 +350,25 @@ def _fill_ramp(color_ramp, transfer):
         elements.new(t).color = (*e, a)
 
 
+def shift_half_voxel_back(obj, data, grid_name):
+    """OpenVDB puts voxel (i, j, k) at index position (i, j, k); Cycles samples the
+    voxel over the cell [i, i+1], i.e. centred at i + 1/2 (measured against the
+    reference: 35 dB unshifted, 52 dB shifted). Moves obj by half a voxel back,
+    measured on grid `grid_name` (else the first grid) of its volume `data`."""
+    data.grids.load()
+    grid = data.grids.get(grid_name) or (data.grids[0] if len(data.grids) else None)
+    if grid is not None:
+        to_object = grid.matrix_object
+        obj.location = to_object @ Vector((-0.5, -0.5, -0.5)) - to_object @ Vector((0.0, 0.0, 0.0))
+
+
 def build_volume(volume, collection):
     """A VDB volume through the manifest's transfer table: sigma_a = absorption * A(t),
     emission = emission * E(t) * tint, t the grid value normalized by value_range."""
     data = bpy.data.volumes.new(volume.name)
     data.filepath = volume.path
     obj = bpy.data.objects.new(volume.name, data)
-    # OpenVDB puts voxel (i, j, k) at index position (i, j, k); Cycles samples the
-    # voxel over the cell [i, i+1], i.e. centred at i + 1/2 (measured against the
-    # reference: 35 dB unshifted, 52 dB shifted). Shift by half a voxel back.
-    data.grids.load()
-    grid = data.grids.get(volume.grid) or (data.grids[0] if len(data.grids) else None)
-    if grid is not None:
-        to_object = grid.matrix_object
-        half = to_object @ Vector((-0.5, -0.5, -0.5)) - to_object @ Vector((0.0, 0.0, 0.0))
-        obj.location = half
+    shift_half_voxel_back(obj, data, volume.grid)
     mat = bpy.data.materials.new(f"{volume.name} emission-absorption")
     mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
@@ -501,6 +506,11 @@ def build_scene(bl_scene, scene):
             build_curves(curves, collection, sides)
     for volume in scene.volumes:
         build_volume(volume, collection)
+    if scene.trace_volumes:
+        from .trace_volume import build_trace_volume  # here: trace_volume builds on this module
+
+        for trace in scene.trace_volumes:
+            build_trace_volume(trace, collection)
     for mesh in scene.meshes:
         build_mesh(mesh, collection)
     for glyphs in scene.glyphs:
@@ -533,8 +543,11 @@ def configure_render(bl_scene, scene, samples=None):
     c.seed = 0
     c.pixel_filter_type = "BOX"  # the reference averages over the pixel square
     c.filter_width = 1.0
-    if scene.volumes:
-        c.volume_step_rate = min(v.step_voxels for v in scene.volumes)
+    volumes = scene.volumes + scene.trace_volumes
+    if volumes:
+        # Cycles steps by the voxel size times this rate; one rate for the scene,
+        # so volumes asking for different steps all get the finest.
+        c.volume_step_rate = min(v.step_voxels for v in volumes)
         c.volume_max_steps = 4096
     if scene.render.validation:
         c.max_bounces = 0  # emission only: what the camera sees directly

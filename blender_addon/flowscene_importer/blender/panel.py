@@ -1,11 +1,12 @@
 """The sidebar panel (View3D > Sidebar > flowscene): the look parameters of the
 active imported object, changeable after import without re-exporting — tube
 radius and glyph size (geometry-node inputs), a volume's emission and absorption
-and its transfer table (the material's colour ramp)."""
+and its transfer table (the material's colour ramp), a trace volume's emission,
+absorption and param shift (the texture's offset along the lines: animation)."""
 
 import bpy
 
-from . import build
+from . import build, trace_volume
 
 
 def look_controls(obj):
@@ -32,6 +33,9 @@ def look_controls(obj):
         absorption = nodes.get(build.ABSORPTION_NODE)
         if absorption is not None:
             controls.append(("Absorption", absorption.inputs[1], "default_value"))
+        shift = nodes.get(trace_volume.PARAM_SHIFT_NODE)
+        if shift is not None:
+            controls.append(("Param shift", shift.inputs[1], "default_value"))
     return controls
 
 

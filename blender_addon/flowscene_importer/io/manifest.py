@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import array
 import json
+import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -80,6 +81,80 @@ class Volume:
     color_grid: str = ""  # a Vec3 grid of per-voxel colours: emission = A(t) * colour
 
 
+DEPTH_CUES = ("none", "lighting", "silhouette", "tone")
+
+
+@dataclass
+class DepthCue:
+    """How a trace volume's texture colour C is shaded with the normal grid N
+    (docs/manifest.md): lighting C kd max(N.L, 0) + Cspec max(N.H, 0)^ks,
+    silhouette C |N.E|^p + Cs (1 - |N.E|^p), tone Cw C max(N.L, 0) + Cc (1 - max(N.L, 0))."""
+    type: str = "none"  # one of DEPTH_CUES
+    light: tuple = (0.0, 0.0, 1.0)  # L: unit, towards the light (world)
+    k_diffuse: float = 1.0
+    specular: tuple = (0.4, 0.4, 0.4)
+    shininess: float = 24.0
+    silhouette_power: float = 2.0
+    silhouette_color: tuple = (0.0, 0.0, 0.0)
+    warm: tuple = (1.0, 0.8, 0.45)
+    cool: tuple = (0.08, 0.12, 0.4)
+
+
+@dataclass
+class TupleAtlas:
+    """A trace volume's tuples as 2D tiles of 32-bit float EXRs, for a nearest-voxel
+    fetch through an image texture (Cycles blends a grid's neighbouring voxels).
+    Slice k of the nx x ny x nz voxel box is the tile at column k % columns, row
+    k // columns, rows and texels counted from the image's top; box voxel (i, j, k)
+    is centred at origin + (i, j, k) * voxel. RGBA = trace_id, trace_param,
+    trace_id2 (0.5 when absent), speed / speed_max (0 when absent); the normal
+    file's RGB = normal."""
+    path: str  # absolute path of the tuple EXR
+    normal_path: str  # absolute path of the normal EXR; "" without a normal grid
+    dims: tuple  # (nx, ny, nz)
+    tiles: tuple  # (columns, rows)
+    origin: tuple
+    voxel: float
+
+    @property
+    def size(self) -> tuple:
+        """The images' (width, height) in pixels."""
+        return (self.tiles[0] * self.dims[0], self.tiles[1] * self.dims[1])
+
+
+@dataclass
+class TraceVolume:
+    """A trace volume with deferred appearance: grids of trace tuples looked up at
+    render time through the appearance texture, (C, A) = texture(trace_id,
+    trace_param + param_shift, trace_id2); opacity a = alpha * A * T(speed / speed_max)
+    * [kept by every clip plane], emission * a * colour, absorption * a."""
+    name: str
+    path: str  # absolute path of the .vdb
+    appearance: str  # absolute path of the PNG (RGBA, sRGB, straight alpha)
+    appearance_size: tuple  # the PNG's (width, height) in pixels: `slices` slices side by side
+    slices: int
+    param_shift: float  # added to trace_param (v), in units of v
+    emission: float
+    absorption: float
+    step_voxels: float
+    trace_id: str = "trace_id"  # grid names; the optional ones are "" when absent
+    trace_param: str = "trace_param"
+    alpha: str = "alpha"
+    trace_id2: str = ""  # w, picks the slice; absent: w = 0.5
+    normal: str = ""  # a Vec3 grid, for the depth cue
+    speed: str = ""  # for the speed transfer; absent: T = 1
+    depth_cue: DepthCue = field(default_factory=DepthCue)
+    speed_max: float = 1.0
+    speed_low: float = 0.0  # T(s) = 1 for low <= s <= high, else 0
+    speed_high: float = 1.0
+    clip_planes: list = field(default_factory=list)  # (a, b, c, d): keep a x + b y + c z + d >= 0 (world)
+    atlas: TupleAtlas = None  # None in manifests written before the atlas
+
+    @property
+    def slice_width(self) -> int:
+        return self.appearance_size[0] // self.slices
+
+
 @dataclass
 class Mesh:
     """A triangle mesh; colour per triangle ("face") or per vertex ("point")."""
@@ -146,6 +221,7 @@ class Scene:
     lights: list = field(default_factory=list)
     curves: list = field(default_factory=list)
     volumes: list = field(default_factory=list)
+    trace_volumes: list = field(default_factory=list)
     meshes: list = field(default_factory=list)
     glyphs: list = field(default_factory=list)
     overlays: list = field(default_factory=list)
@@ -314,13 +390,8 @@ def _read_glyphs(folder: str, entry: dict, where: str) -> Glyphs:
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def _read_overlay(folder: str, entry: dict, where: str) -> Overlay:
-    name = _get(entry, "name", str, where)
-    path = os.path.join(folder, _get(entry, "file", str, where))
-    x0, y0, x1, y1 = _numbers(entry, "rect", where, 4)
-    if not (0.0 <= x0 < x1 <= 1.0 and 0.0 <= y0 < y1 <= 1.0):
-        raise SceneReadError(f"{where}: key 'rect' is {[x0, y0, x1, y1]}, needs 0 <= x0 < x1 <= 1 and "
-                             f"0 <= y0 < y1 <= 1")
+def _png_size(path: str, where: str) -> tuple:
+    """(width, height) from a PNG's header; `where` names the manifest key of the file."""
     try:
         with open(path, "rb") as f:
             head = f.read(24)
@@ -328,8 +399,130 @@ def _read_overlay(folder: str, entry: dict, where: str) -> Overlay:
         raise SceneReadError(f"{path}: cannot read ({e.strerror})") from None
     if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
         raise SceneReadError(f"{path}: not a PNG image ({where} key 'file')")
-    size = (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
-    return Overlay(name, path, (x0, y0, x1, y1), size)
+    return (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
+
+
+def _read_overlay(folder: str, entry: dict, where: str) -> Overlay:
+    name = _get(entry, "name", str, where)
+    path = os.path.join(folder, _get(entry, "file", str, where))
+    x0, y0, x1, y1 = _numbers(entry, "rect", where, 4)
+    if not (0.0 <= x0 < x1 <= 1.0 and 0.0 <= y0 < y1 <= 1.0):
+        raise SceneReadError(f"{where}: key 'rect' is {[x0, y0, x1, y1]}, needs 0 <= x0 < x1 <= 1 and "
+                             f"0 <= y0 < y1 <= 1")
+    return Overlay(name, path, (x0, y0, x1, y1), _png_size(path, where))
+
+
+_EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+
+def _exr_size(path: str, where: str) -> tuple:
+    """(width, height) from an OpenEXR header's dataWindow; `where` names the key."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 16)  # attributes before dataWindow are small (channels, compression)
+    except OSError as e:
+        raise SceneReadError(f"{path}: cannot read ({e.strerror})") from None
+    if head[:4] != _EXR_MAGIC:
+        raise SceneReadError(f"{path}: not an OpenEXR image ({where})")
+    pos = 8
+    while pos < len(head) and head[pos] != 0:
+        # Attribute: name NUL type NUL int32 size, then the value.
+        name_end = head.find(b"\0", pos)
+        type_end = head.find(b"\0", name_end + 1)
+        if name_end < 0 or type_end < 0 or type_end + 5 > len(head):
+            break
+        size = int.from_bytes(head[type_end + 1:type_end + 5], "little")
+        value = head[type_end + 5:type_end + 5 + size]
+        if head[pos:name_end] == b"dataWindow" and len(value) == 16:
+            x0, y0, x1, y1 = (int.from_bytes(value[i:i + 4], "little", signed=True) for i in range(0, 16, 4))
+            return (x1 - x0 + 1, y1 - y0 + 1)
+        pos = type_end + 5 + size
+    raise SceneReadError(f"{path}: OpenEXR header without a dataWindow ({where})")
+
+
+def _positive_ints(obj, key, count, where) -> tuple:
+    value = _get(obj, key, list, where)
+    if len(value) != count or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value):
+        raise SceneReadError(f"{where}: key '{key}' should be {count} positive integers")
+    return tuple(value)
+
+
+def _read_tuple_atlas(folder: str, atlas: dict, where: str) -> TupleAtlas:
+    """tuple_atlas, checked as core/scene/manifest.cpp does, plus the images' sizes."""
+    path = os.path.join(folder, _get(atlas, "file", str, where))
+    normal_path = os.path.join(folder, _get(atlas, "normal_file", str, where)) if "normal_file" in atlas else ""
+    dims = _positive_ints(atlas, "dims", 3, where)
+    tiles = _positive_ints(atlas, "tiles", 2, where)
+    if tiles[0] * tiles[1] < dims[2]:
+        raise SceneReadError(f"{where}: key 'tiles' {list(tiles)} holds {tiles[0] * tiles[1]} slices, "
+                             f"needs columns * rows >= nz = {dims[2]}")
+    voxel = _get(atlas, "voxel", float, where)
+    if not voxel > 0:
+        raise SceneReadError(f"{where}: key 'voxel' must be positive")
+    result = TupleAtlas(path, normal_path, dims, tiles, _triple(atlas, "origin", where), voxel)
+    for key, file in (("file", path), ("normal_file", normal_path)):
+        size = _exr_size(file, f"{where} key '{key}'") if file else result.size
+        if size != result.size:
+            raise SceneReadError(f"{file}: image is {size[0]} x {size[1]} pixels, {where} needs "
+                                 f"{result.size[0]} x {result.size[1]} ({tiles[0]} x {tiles[1]} tiles of "
+                                 f"{dims[0]} x {dims[1]})")
+    return result
+
+
+def _read_depth_cue(cue: dict, where: str) -> DepthCue:
+    kind = _get(cue, "type", str, where)
+    if kind not in DEPTH_CUES:
+        raise SceneReadError(f"{where}: unknown cue '{kind}' (none, lighting, silhouette, tone)")
+    light = _triple(cue, "light", where)
+    length = math.sqrt(sum(v * v for v in light))
+    if not length > 0:
+        raise SceneReadError(f"{where}: key 'light' must not be zero")
+    return DepthCue(kind, tuple(v / length for v in light), _get(cue, "k_diffuse", float, where),
+                    _triple(cue, "specular", where), _get(cue, "shininess", float, where),
+                    _get(cue, "silhouette_power", float, where), _triple(cue, "silhouette_color", where),
+                    _triple(cue, "warm", where), _triple(cue, "cool", where))
+
+
+def _read_trace_volume(folder: str, entry: dict, where: str) -> TraceVolume:
+    """One trace_volumes[] entry, checked as the C++ reader checks it (core/scene/manifest.cpp)."""
+    path = os.path.join(folder, _get(entry, "file", str, where))
+    if not os.path.isfile(path):
+        raise SceneReadError(f"{path}: trace volume file missing")
+    grids = _get(entry, "grids", dict, where)
+    gw = f"{where}.grids"
+    names = {key: _get(grids, key, str, gw) for key in ("trace_id", "trace_param", "alpha")}
+    names.update({key: _get(grids, key, str, gw) for key in ("trace_id2", "normal", "speed") if key in grids})
+    app = _get(entry, "appearance", dict, where)
+    aw = f"{where}.appearance"
+    appearance = os.path.join(folder, _get(app, "file", str, aw))
+    slices = _get(app, "slices", int, aw)
+    if slices < 1:
+        raise SceneReadError(f"{aw}: key 'slices' must be at least 1")
+    size = _png_size(appearance, aw)
+    if size[0] % slices != 0:
+        raise SceneReadError(f"{appearance}: width {size[0]} is not a multiple of {slices} slices ({aw})")
+    step_voxels = _get(entry, "step_voxels", float, where)
+    if not step_voxels > 0:
+        raise SceneReadError(f"{where}: key 'step_voxels' must be positive")
+    transfer = _get(entry, "speed_transfer", dict, where)
+    tw = f"{where}.speed_transfer"
+    speed_max = _get(transfer, "speed_max", float, tw)
+    if not speed_max > 0:
+        raise SceneReadError(f"{tw}: key 'speed_max' must be positive")
+    planes = []
+    for plane in _get(entry, "clip_planes", list, where):
+        if not (isinstance(plane, list) and len(plane) == 4 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in plane)):
+            raise SceneReadError(f"{where}: key 'clip_planes' expects [a, b, c, d] per plane")
+        planes.append(tuple(float(v) for v in plane))
+    return TraceVolume(_get(entry, "name", str, where), path, appearance, size, slices,
+                       _get(app, "param_shift", float, aw), _get(entry, "emission", float, where),
+                       _get(entry, "absorption", float, where), step_voxels, **names,
+                       depth_cue=_read_depth_cue(_get(entry, "depth_cue", dict, where), f"{where}.depth_cue"),
+                       speed_max=speed_max, speed_low=_get(transfer, "low", float, tw),
+                       speed_high=_get(transfer, "high", float, tw), clip_planes=planes,
+                       atlas=_read_tuple_atlas(folder, _get(entry, "tuple_atlas", dict, where),
+                                               f"{where}.tuple_atlas") if "tuple_atlas" in entry else None)
 
 
 def _optional_list(root, key, where) -> list:
@@ -405,6 +598,8 @@ def load_scene(manifest_path: str) -> Scene:
         if "color_grid" in entry:
             volume.color_grid = _get(entry, "color_grid", str, w)
         scene.volumes.append(volume)
+    for i, entry in enumerate(_optional_list(root, "trace_volumes", where)):
+        scene.trace_volumes.append(_read_trace_volume(folder, entry, f"trace_volumes[{i}]"))
     for i, entry in enumerate(_optional_list(root, "meshes", where)):
         scene.meshes.append(_read_mesh(folder, entry, f"meshes[{i}]"))
     for i, entry in enumerate(_optional_list(root, "glyphs", where)):
