@@ -393,7 +393,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
         << pov_rgb(tv.silhouette_color) << ", " << pov_rgb(tv.warm) << ", " << pov_rgb(tv.cool) << ",\n  "
         << pov_number(tv.speed_low) << ", " << pov_number(tv.speed_high) << ", FS_" << id << "_Clip, "
         << tv.clip_planes.size() << ", " << pov_vec(c.position) << ", " << (c.orthographic ? "true" : "false") << ", "
-        << pov_vec(camera.forward()) << ")\n";
+        << pov_vec(camera.forward()) << ", " << pov_number(voxel) << ")\n";
   }
 
   for (const auto& md : m.meshes) {
