@@ -157,7 +157,23 @@ def _exr_header(width, height, channels="ABGR"):
             + attribute(b"displayWindow", b"box2i", window) + b"\0")
 
 
-class ReadMeshesGlyphsOverlays(unittest.TestCase):
+class WritesManifests:
+    """Writes a manifest dict into self.dir and reads it back (or expects a refusal)."""
+
+    def load(self, manifest):
+        path = os.path.join(self.dir, "manifest.json")
+        with open(path, "w") as f:
+            json.dump(manifest, f)
+        return load_scene(path)
+
+    def assert_refused(self, manifest, *fragments):
+        with self.assertRaises(SceneReadError) as caught:
+            self.load(manifest)
+        for fragment in fragments:
+            self.assertIn(fragment, str(caught.exception))
+
+
+class ReadMeshesGlyphsOverlays(WritesManifests, unittest.TestCase):
     """meshes[], glyphs[] and overlays[] (docs/manifest.md), from scenes written here."""
 
     QUAD = [0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1]  # 4 vertices in the plane y = 0
@@ -205,18 +221,6 @@ class ReadMeshesGlyphsOverlays(unittest.TestCase):
                 "lights": [], "render": {"width": 64, "height": 48, "background": [0, 0, 0], "samples": 4,
                                          "validation": True},
                 "curves": [], "volumes": [], "meshes": [mesh], "glyphs": [glyphs], "overlays": [overlay]}
-
-    def load(self, manifest):
-        path = os.path.join(self.dir, "manifest.json")
-        with open(path, "w") as f:
-            json.dump(manifest, f)
-        return load_scene(path)
-
-    def assert_refused(self, manifest, *fragments):
-        with self.assertRaises(SceneReadError) as caught:
-            self.load(manifest)
-        for fragment in fragments:
-            self.assertIn(fragment, str(caught.exception))
 
     def test_orthographic_camera(self):
         m = self.manifest()
@@ -380,7 +384,7 @@ class ReadMeshesGlyphsOverlays(unittest.TestCase):
         self.assert_refused(m, "key 'glyphs' should be list")
 
 
-class ReadTraceVolumes(unittest.TestCase):
+class ReadTraceVolumes(WritesManifests, unittest.TestCase):
     """trace_volumes[] (core/scene/manifest.h, TraceVolumeDesc), from scenes written here.
     The reader checks that the .vdb exists but does not open it (Blender does)."""
 
@@ -434,18 +438,6 @@ class ReadTraceVolumes(unittest.TestCase):
                 "lights": [], "render": {"width": 64, "height": 48, "background": [0, 0, 0], "samples": 4,
                                          "validation": True},
                 "curves": [], "volumes": [], "trace_volumes": list(entries or [self.entry()])}
-
-    def load(self, manifest):
-        path = os.path.join(self.dir, "manifest.json")
-        with open(path, "w") as f:
-            json.dump(manifest, f)
-        return load_scene(path)
-
-    def assert_refused(self, manifest, *fragments):
-        with self.assertRaises(SceneReadError) as caught:
-            self.load(manifest)
-        for fragment in fragments:
-            self.assertIn(fragment, str(caught.exception))
 
     def test_good_entry(self):
         scene = self.load(self.manifest())

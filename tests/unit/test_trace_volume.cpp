@@ -49,6 +49,15 @@ std::vector<Point3> straight(Point3 a, Point3 b, int n) {
 
 VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test"); }
 
+// A straight line from a to b (12 points, speed `speed`) of radius `radius_voxels`
+// voxelized on the unit cube's n^3 lattice.
+TraceVolume voxelize_line(Point3 a, Point3 b, double radius_voxels, int n, const TraceVolumeGrids& which,
+                          double speed = 1.0) {
+  ThickLineParams p;
+  p.radius = radius_voxels / n;
+  return voxelize_trace_volume(polyline(straight(a, b, 12), speed), p, unit_lattice(n), which);
+}
+
 TEST(ThickLine, StraightFlowGivesStraightStripsWithConstantIdsAndLinearParameter) {
   const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 41));
   ThickLineParams p;
@@ -193,12 +202,9 @@ TEST(TraceVolume, EachVoxelTakesOneLinesIdentifiersNeverABlend) {
 }
 
 TEST(TraceVolume, AcrossALineTheIdentifierMovesSteadilyThroughItsStripe) {
-  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
-  ThickLineParams p;
-  p.radius = 6.0 / 128;
   TraceVolumeGrids which;
   which.trace_id2 = which.normal = true;
-  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(128), which);
+  const TraceVolume tv = voxelize_line({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 6.0, 128, which);
   auto id = tv.trace_id->getConstAccessor(), id2 = tv.trace_id2->getConstAccessor();
   auto normal = tv.normal->getConstAccessor();
   // Along y and along z through the middle: one of (trace_id, trace_id2) changes
@@ -218,12 +224,9 @@ TEST(TraceVolume, AcrossALineTheIdentifierMovesSteadilyThroughItsStripe) {
 }
 
 TEST(TraceVolume, AShellAroundTheLinesHoldsTuplesAndTheAtlasMirrorsTheGrids) {
-  const CurveSet line = polyline(straight({0.2, 0.3, 0.4}, {0.8, 0.6, 0.55}, 12), 2.0);
-  ThickLineParams p;
-  p.radius = 2.0 / 64;
   TraceVolumeGrids which;
   which.speed = which.normal = true;
-  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
+  const TraceVolume tv = voxelize_line({0.2, 0.3, 0.4}, {0.8, 0.6, 0.55}, 2.0, 64, which, 2.0);
   auto alpha = tv.alpha->getConstAccessor(), id = tv.trace_id->getConstAccessor();
   // Every neighbour of a covered voxel holds a tuple: a nearest fetch next to a
   // line finds the line.
