@@ -89,6 +89,20 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
                               {"max_error_pixels", max_px},
                               {"max_error_world", max_world}};
   report["volume_active_voxels"] = built.density ? built.density->activeVoxelCount() : 0;
+  // Each trace volume: the lines voxelized, the chords they became, what is stored.
+  if (!built.trace_volumes.empty()) {
+    report["trace_volumes"] = ordered_json::array();
+    for (const auto& tv : built.trace_volumes) {
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(out / "volumes" / (tv.name + ".vdb"), ec);
+      report["trace_volumes"].push_back({{"name", tv.name},
+                                         {"lines", tv.lines},
+                                         {"segments", tv.volume.segments},
+                                         {"covered_voxels", tv.volume.active_voxels},
+                                         {"tuple_voxels", (long long)tv.volume.trace_id->activeVoxelCount()},
+                                         {"file_bytes", ec ? 0 : (long long)bytes}});
+    }
+  }
   // Each scalar volume: how much of its lattice is stored, and the file it made.
   report["volumes"] = ordered_json::array();
   for (const auto& v : built.volumes) {

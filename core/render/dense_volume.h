@@ -14,6 +14,20 @@
 
 namespace flowscene {
 
+// Ray-box slab test: narrows [t0, t1] to the part of o + t d inside box; false
+// when the ray misses it.
+inline bool clip_ray(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t1) {
+  for (int a = 0; a < 3; ++a) {
+    const double inv = 1.0 / d[a];
+    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
 // A float grid's active region (padded by one voxel) as a dense array, with the
 // range of values per 8^3 block. Sampling is then a trilinear lookup instead of a
 // walk down the tree, and a block over whose values the transfer table shows

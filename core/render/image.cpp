@@ -61,6 +61,11 @@ void write_float_exr(const std::filesystem::path& path, int width, int height, i
   });
 }
 
+void decode_srgb(Image& image) {
+  for (std::size_t i = 0; i < image.rgba.size(); i += 4)
+    for (std::size_t k = 0; k < 3; ++k) image.rgba[i + k] = float(srgb_to_linear(image.rgba[i + k]));
+}
+
 void invert_png_for_print(const std::filesystem::path& path) {
   Image stored = read_image(path);  // sRGB values as stored
   for (std::size_t i = 0; i < stored.rgba.size(); ++i)

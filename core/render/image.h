@@ -29,6 +29,10 @@ void write_float_exr(const std::filesystem::path& path, int width, int height, i
 // kept): seed 002's figures for paper. Throws InputError or RunError.
 void invert_png_for_print(const std::filesystem::path& path);
 
+// An image read from a PNG (sRGB-encoded colour, straight alpha) to linear RGB,
+// alpha kept.
+void decode_srgb(Image& image);
+
 // Reads any image OpenImageIO reads, as float RGBA in the file's own encoding
 // (no colour conversion: PNGs stay sRGB-encoded). Throws InputError.
 Image read_image(const std::filesystem::path& path);

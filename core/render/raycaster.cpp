@@ -235,19 +235,6 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
   return vol;
 }
 
-// Ray-box slab test; returns false when the ray misses [t0, t1].
-bool clip_ray(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t1) {
-  for (int a = 0; a < 3; ++a) {
-    double inv = 1.0 / d[a];
-    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 Image render_reference(const std::filesystem::path& manifest_file, const ReferenceOptions& options,
@@ -294,8 +281,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   for (const auto& od : m.overlays) {
     OverlayGeometry o;
     o.image = read_image(dir / od.file);
-    for (std::size_t i = 0; i < o.image.rgba.size(); i += 4)
-      for (int k = 0; k < 3; ++k) o.image.rgba[i + std::size_t(k)] = float(srgb_to_linear(o.image.rgba[i + std::size_t(k)]));
+    decode_srgb(o.image);
     o.x0 = int(std::lround(od.rect[0] * width)), o.x1 = int(std::lround(od.rect[2] * width));
     o.y0 = int(std::lround(od.rect[1] * height)), o.y1 = int(std::lround(od.rect[3] * height));
     overlays.push_back(std::move(o));

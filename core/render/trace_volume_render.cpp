@@ -24,18 +24,6 @@ openvdb::GridBase::Ptr read_grid(openvdb::io::File& file, const std::string& pat
   }
 }
 
-// Ray-box slab test; false when the ray misses [t0, t1].
-bool clip_to_box(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t1) {
-  for (int a = 0; a < 3; ++a) {
-    const double inv = 1.0 / d[a];
-    double ta = (box.min[a] - o[a]) * inv, tb = (box.max[a] - o[a]) * inv;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-    if (t0 > t1) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc) : desc_(desc) {
@@ -121,8 +109,7 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   texture_ = read_image(dir / desc.appearance);
   if (texture_.width % desc.slices != 0)
     throw InputError((dir / desc.appearance).string(), "", "width is not a multiple of " + std::to_string(desc.slices) + " slices");
-  for (std::size_t i = 0; i < texture_.rgba.size(); i += 4)
-    for (int k = 0; k < 3; ++k) texture_.rgba[i + std::size_t(k)] = float(srgb_to_linear(texture_.rgba[i + std::size_t(k)]));
+  decode_srgb(texture_);
 }
 
 void TraceVolumeMarcher::shade(std::size_t n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const {
@@ -164,7 +151,7 @@ void TraceVolumeMarcher::shade(std::size_t n, double alpha, Point3 p, Vec3 eye, 
 void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
                                Rgb& radiance) const {
   double t0 = 0, t1 = t_max;
-  if (!clip_to_box(box_, o, d, t0, t1)) return;
+  if (!clip_ray(box_, o, d, t0, t1)) return;
   const DenseVolume& dv = alpha_;
   const double step = dv.voxel * (step_voxels > 0 ? step_voxels : desc_.step_voxels);
   const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};

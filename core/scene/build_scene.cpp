@@ -327,8 +327,7 @@ BuiltTraceVolume build_trace_volume(const TraceVolumeLookSpec& look, const Curve
     if (image.width % look.appearance_slices != 0)
       throw InputError(look.appearance, "", "image width " + std::to_string(image.width) + " is not a multiple of " +
                                                 std::to_string(look.appearance_slices) + " slices");
-    for (std::size_t i = 0; i < image.rgba.size(); i += 4)
-      for (int k = 0; k < 3; ++k) image.rgba[i + std::size_t(k)] = float(srgb_to_linear(image.rgba[i + std::size_t(k)]));
+    decode_srgb(image);
     out.appearance.image = std::move(image);
     out.appearance.slices = look.appearance_slices;
     out.appearance.stripes = look.line.stripes;
@@ -336,10 +335,7 @@ BuiltTraceVolume build_trace_volume(const TraceVolumeLookSpec& look, const Curve
   const LightDesc light = spec.lights.empty() ? LightDesc{} : spec.lights.front();
   ThickLineParams params = look.line;
   params.light = normalize(-light.direction);
-  TraceVolumeGrids which;
-  which.trace_id2 = out.appearance.slices > 1;
-  which.normal = look.cue != DepthCue::none;
-  which.speed = look.speed_range.has_value();
+  const TraceVolumeGrids which = trace_volume_grids(look);  // the plan's rule (scene/plan.h)
   const VoxelLattice lattice = VoxelLattice::covering(bounds, look.voxel_size, "trace volume");
   out.volume = voxelize_trace_volume(lines, params, lattice, which, progress);
 

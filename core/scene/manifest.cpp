@@ -58,6 +58,15 @@ const char* to_string(DepthCue c) {
   return "none";
 }
 
+bool parse_depth_cue(const std::string& name, DepthCue& cue) {
+  for (DepthCue c : {DepthCue::none, DepthCue::lighting, DepthCue::silhouette, DepthCue::tone})
+    if (name == to_string(c)) {
+      cue = c;
+      return true;
+    }
+  return false;
+}
+
 namespace {
 
 // Reads typed values out of JSON, naming the file and key path on any mismatch.
@@ -476,10 +485,8 @@ Manifest read_manifest(const std::filesystem::path& file) {
       if (!(v.step_voxels > 0)) r.fail(where + "step_voxels", "must be positive");
       const auto& cue = r.at(o, "depth_cue", where);
       const std::string type = r.string(cue, "type", where + "depth_cue.");
-      const DepthCue cues[] = {DepthCue::none, DepthCue::lighting, DepthCue::silhouette, DepthCue::tone};
-      const auto found = std::find_if(std::begin(cues), std::end(cues), [&](DepthCue kind) { return type == to_string(kind); });
-      if (found == std::end(cues)) r.fail(where + "depth_cue.type", "unknown cue '" + type + "' (none, lighting, silhouette, tone)");
-      v.cue = *found;
+      if (!parse_depth_cue(type, v.cue))
+        r.fail(where + "depth_cue.type", "unknown cue '" + type + "' (none, lighting, silhouette, tone)");
       v.light = r.vec(cue, "light", where + "depth_cue.");
       if (!(length(v.light) > 0)) r.fail(where + "depth_cue.light", "must not be zero");
       v.light = normalize(v.light);

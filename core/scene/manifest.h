@@ -126,6 +126,7 @@ struct VolumeDesc {
 // absorption * a and emitted radiance emission * a * colour per world unit.
 enum class DepthCue { none, lighting, silhouette, tone };
 const char* to_string(DepthCue c);
+bool parse_depth_cue(const std::string& name, DepthCue& cue);  // none, lighting, silhouette, tone
 
 struct TraceVolumeDesc {
   std::string name;

@@ -59,6 +59,14 @@ std::vector<std::string> Plan::files() const {
   return {all.begin(), all.end()};
 }
 
+TraceVolumeGrids trace_volume_grids(const TraceVolumeLookSpec& look) {
+  TraceVolumeGrids which;
+  which.trace_id2 = appearance_slices(look.appearance, look.appearance_slices) > 1;
+  which.normal = look.cue != DepthCue::none;
+  which.speed = look.speed_range.has_value();
+  return which;
+}
+
 Plan plan_scene(const SceneSpec& spec) {
   Plan plan;
   // Which looks use which streamline set.
@@ -149,8 +157,8 @@ Plan plan_scene(const SceneSpec& spec) {
   for (const auto& look : spec.trace_volumes) {
     // The grids a look reads: the tuple and coverage always; the second identifier
     // for 3D textures, normals for a depth cue, speed for the speed transfer.
-    const bool id2 = appearance_slices(look.appearance, look.appearance_slices) > 1;
-    const bool normal = look.cue != DepthCue::none, speed = look.speed_range.has_value();
+    const TraceVolumeGrids which = trace_volume_grids(look);
+    const bool id2 = which.trace_id2, normal = which.normal, speed = which.speed;
     std::vector<std::string> grids{"trace_id", "trace_param", "alpha"};
     if (id2) grids.push_back("trace_id2");
     if (normal) grids.push_back("normal");

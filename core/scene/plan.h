@@ -5,6 +5,7 @@
 #pragma once
 
 #include "scene/scene_spec.h"
+#include "volume/trace_volume.h"
 
 #include <string>
 #include <vector>
@@ -39,6 +40,10 @@ struct SurfaceLookNames {
   std::vector<std::string> sections, arrows, line_arrows;
 };
 SurfaceLookNames surface_look_names(const SceneSpec& spec);
+
+// The optional grids a trace_volume look reads: trace_id2 for a 3D texture, the
+// normal for a depth cue, speed for the speed window.
+TraceVolumeGrids trace_volume_grids(const TraceVolumeLookSpec& look);
 
 Plan plan_scene(const SceneSpec& spec);
 std::string format_plan(const Plan& plan);

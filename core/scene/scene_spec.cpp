@@ -251,8 +251,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
   v.appearance_slices = int(r.number(t, "appearance_slices", 1, path, 1, 256));
   v.appearance_size = int(r.number(t, "appearance_size", v.appearance_size, path, 16, 4096));
   const std::string cue = r.string(t, "depth_cue", "none", path, {"none", "lighting", "silhouette", "tone"});
-  v.cue = cue == "lighting" ? DepthCue::lighting : cue == "silhouette" ? DepthCue::silhouette
-          : cue == "tone"   ? DepthCue::tone : DepthCue::none;
+  parse_depth_cue(cue, v.cue);  // one of the names just checked
   v.k_diffuse = r.number(t, "k_diffuse", v.k_diffuse, path, 0, 100);
   v.specular = r.triple(t, "specular", v.specular, path);
   v.shininess = r.number(t, "shininess", v.shininess, path, 0, 10000);

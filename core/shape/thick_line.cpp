@@ -149,15 +149,9 @@ ThickLineBundle make_thick_line_bundle(const CurveSet& medial, const ThickLinePa
         out.trace_id2.push_back(float(trace_id2_of(bb / p.radius)));
         out.trace_param.push_back(float(trace_param_of(s[i], p.segment_length)));
         out.alpha.push_back(float(radial_alpha(rho, p.radius, p.edge) * along_alpha(s[i], s[n - 1], p.end_fade)));
-        Vec3 normal;
-        if (p.normal == NormalMode::light_tangent || !(rho > 0)) {
-          // The normal in the L-T plane closest to L (Zockler, Stalling & Hege 1996).
-          normal = light - f.tangent[i] * dot(light, f.tangent[i]);
-          normal = length(normal) > 1e-9 ? normalize(normal) : f.u[i];
-        } else {
-          normal = offset / rho;
-        }
-        out.normal.push_back(normal);
+        out.normal.push_back(p.normal == NormalMode::light_tangent || !(rho > 0)
+                                 ? light_tangent_normal(light, f.tangent[i], f.u[i])
+                                 : offset / rho);
       }
       out.strips.offsets.push_back(std::uint32_t(out.strips.positions.size()));
       out.strips.seeds.push_back(medial.seeds[c]);

@@ -69,6 +69,14 @@ double radial_alpha(double r, double radius, double edge);
 // total length `total`); 1 when end_fade is 0.
 double along_alpha(double l, double total, double end_fade);
 
+// The illuminated-streamline normal (Zockler, Stalling & Hege 1996): the unit
+// vector of the L-T plane perpendicular to the unit tangent t, towards the unit
+// light vector; `fallback` when L is along t.
+inline Vec3 light_tangent_normal(Vec3 light, Vec3 t, Vec3 fallback) {
+  const Vec3 n = light - t * dot(light, t);
+  return length(n) > 1e-9 ? normalize(n) : fallback;
+}
+
 // The stripe of each curve, in [0, stripes).
 std::vector<int> curve_stripes(const CurveSet& curves, const ThickLineParams& p);
 

@@ -272,13 +272,9 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               if (alpha > 0) put(leaves.alpha, alpha);
               if (which.speed) put(leaves.speed, ch.speed0 * (1 - t) + ch.speed1 * t);
               if (which.normal) {
-                Vec3 n;
-                if (p.normal == NormalMode::light_tangent || !(r > 1e-6)) {
-                  n = light - dhat * dot(light, dhat);
-                  n = length(n) > 1e-9 ? normalize(n) : u;
-                } else {
-                  n = off / r;
-                }
+                const Vec3 n = p.normal == NormalMode::light_tangent || !(r > 1e-6)
+                                   ? light_tangent_normal(light, dhat, u)
+                                   : off / r;
                 if (!leaves.normal) leaves.normal = new Vec3Leaf(origin, openvdb::Vec3s(0.0f), false);
                 leaves.normal->setValueOn(ijk, openvdb::Vec3s(float(n.x), float(n.y), float(n.z)));
               }

@@ -47,8 +47,8 @@ struct TraceVolume {
   openvdb::FloatGrid::Ptr trace_id, trace_id2, trace_param, alpha, speed;
   openvdb::Vec3SGrid::Ptr normal;
   double max_speed = 0;  // over the lines' points
-  long long active_voxels = 0;
-  long long segments = 0;
+  long long active_voxels = 0;  // voxels with alpha > 0
+  long long segments = 0;       // chords voxelized after simplifying the lines
   double voxel = 0;
 
   openvdb::GridPtrVec grids() const;  // the grids made, in a fixed order
