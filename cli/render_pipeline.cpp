@@ -103,6 +103,20 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
                                          {"file_bytes", ec ? 0 : (long long)bytes}});
     }
   }
+  // Each isosurface: its level among the quantity's values, and the band stored.
+  if (!built.isosurfaces.empty()) {
+    report["isosurfaces"] = ordered_json::array();
+    for (const auto& iso : built.isosurfaces) {
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(out / "isosurfaces" / (iso.name + ".vdb"), ec);
+      report["isosurfaces"].push_back({{"name", iso.name},
+                                       {"level", iso.grid.level},
+                                       {"value_range", {iso.value_min, iso.value_max}},
+                                       {"inside_voxels", iso.grid.inside_voxels},
+                                       {"stored_voxels", iso.grid.stored_voxels},
+                                       {"file_bytes", ec ? 0 : (long long)bytes}});
+    }
+  }
   // Each scalar volume: how much of its lattice is stored, and the file it made.
   report["volumes"] = ordered_json::array();
   for (const auto& v : built.volumes) {

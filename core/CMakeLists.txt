@@ -42,6 +42,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   volume/resampling_error.cpp
   volume/streamline_density.cpp
   volume/trace_volume.cpp
+  volume/isosurface_volume.cpp
   scene/manifest.cpp
   scene/scene_spec.cpp
   scene/build_scene.cpp
@@ -50,6 +51,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   render/compare.cpp
   render/raycaster.cpp
   render/trace_volume_render.cpp
+  render/isosurface_render.cpp
   render/curvilinear_volume.cpp
   render/color_bar.cpp
 )

@@ -131,6 +131,13 @@ Manifest export_scene(const SceneSpec& spec, const BuiltScene& built, const std:
     m.trace_volumes.push_back(d);
   }
 
+  for (const auto& b : built.isosurfaces) {
+    IsosurfaceDesc d = b.desc;
+    d.file = "isosurfaces/" + b.name + ".vdb";
+    write_vdb(out_dir / d.file, {b.grid.grid});
+    m.isosurfaces.push_back(d);
+  }
+
   for (const auto& b : built.meshes) m.meshes.push_back(write_mesh(out_dir, b.name, "meshes/" + b.name + ".bin", b.mesh, shading));
   for (const auto& g : built.glyphs) {
     GlyphsDesc d;

@@ -154,10 +154,12 @@ struct Df3Volume {
 
 // Dense df3 files over a grid's active region padded by one background voxel on
 // every side, axes permuted to POV-Ray's (x, z, y) order; `value` gives each
-// voxel's number in [0, 1], stored in 16 bits. POV-Ray puts sample m of n at unit
-// coordinate m/n (measured), so the df3 unit cube spans index [start, start + n).
+// voxel's number in [0, 1], stored in `bits` = 8, 16 or 32 bits (big-endian
+// integers over their full range; POV-Ray tells the depth from the file's size).
+// POV-Ray puts sample m of n at unit coordinate m/n (measured), so the df3 unit
+// cube spans index [start, start + n).
 template <typename Value>
-Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, Value value) {
+Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, int bits, Value value) {
   Df3Volume out;
   openvdb::CoordBBox bbox = grid.evalActiveVoxelBoundingBox();
   if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
@@ -168,18 +170,20 @@ Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, Value
 
   // POV axes: px = world x, py = world z, pz = world y.
   const int nx = dim.x(), ny = dim.z(), nz = dim.y();
-  out.bytes.reserve(6 + 2 * std::size_t(nx) * ny * nz);
-  auto put16 = [&](unsigned v) {
-    out.bytes.push_back(char((v >> 8) & 0xff));
-    out.bytes.push_back(char(v & 0xff));
+  const int bytes_per_value = bits / 8;
+  const double full = bits == 32 ? 4294967295.0 : bits == 16 ? 65535.0 : 255.0;
+  out.bytes.reserve(6 + std::size_t(bytes_per_value) * nx * ny * nz);
+  auto put = [&](std::uint32_t v, int bytes) {
+    for (int b = bytes - 1; b >= 0; --b) out.bytes.push_back(char((v >> (8 * b)) & 0xff));
   };
-  put16(unsigned(nx));
-  put16(unsigned(ny));
-  put16(unsigned(nz));
+  put(std::uint32_t(nx), 2);
+  put(std::uint32_t(ny), 2);
+  put(std::uint32_t(nz), 2);
   for (int pz = 0; pz < nz; ++pz)
     for (int py = 0; py < ny; ++py)
       for (int px = 0; px < nx; ++px)
-        put16(unsigned(std::lround(std::clamp(value(lo + openvdb::Coord(px, pz, py)), 0.0, 1.0) * 65535.0)));
+        put(std::uint32_t(std::llround(std::clamp(value(lo + openvdb::Coord(px, pz, py)), 0.0, 1.0) * full)),
+            bytes_per_value);
   openvdb::Vec3d a = grid.indexToWorld(lo.asVec3d()), b = grid.indexToWorld((lo + dim).asVec3d());
   out.box_min = {a.x(), a.y(), a.z()};
   out.box_max = {b.x(), b.y(), b.z()};
@@ -191,6 +195,7 @@ Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, Value
 std::filesystem::path write_povray_scene(const Manifest& m, const std::filesystem::path& scene_dir) {
   const std::filesystem::path dir = scene_dir / "povray";
   const bool emissive = m.render.validation;
+  const int bits = m.render.df3_bits;
   std::ostringstream pov;
   pov << "// POV-Ray 3.7 scene written by flowscene from manifest.json ('" << m.scene_name << "').\n"
       << "// Render from this folder: povray +Iscene.pov +Oout.png +W" << m.render.width << " +H" << m.render.height
@@ -200,6 +205,14 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       << "global_settings { assumed_gamma 1.0 max_trace_level 16 ambient_light rgb 1 }\n"
       << "#include \"flowscene.inc\"\n\n";
   const CameraDesc& c = m.camera;
+  if (c.aperture_radius > 0 && !c.orthographic) {
+    // POV-Ray's aperture behaves as a lens of half its size in diameter (measured:
+    // blur discs of A |1/F - 1/d| / 2 on the unit image plane), so aperture = 4 r.
+    const Camera camera(c, m.render.width, m.render.height);
+    pov << "#declare FS_Aperture = " << pov_number(4.0 * c.aperture_radius) << ";\n"
+        << "#declare FS_FocalPoint = " << pov_vec(c.position + camera.forward() * c.focus()) << ";\n"
+        << "#declare FS_BlurSamples = " << std::clamp(4 * m.render.samples, 64, 256) << ";\n";
+  }
   if (c.shift_x == 0 && c.shift_y == 0) {
     pov << (c.orthographic ? "FS_OrthoCamera(" : "FS_Camera(") << pov_vec(c.position) << ", " << pov_vec(c.look_at)
         << ", " << pov_vec(c.up) << ", " << (c.orthographic ? c.ortho_width : c.fov_deg) << ", "
@@ -277,7 +290,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
     auto u_of_value = [&](double value) { return (value - lo) / (hi - lo); };
     const std::string df3_name = id + ".df3";
-    Df3Volume df3 = make_df3(*grid, path, [&](const openvdb::Coord& ijk) { return u_of_value(acc.getValue(ijk)); });
+    Df3Volume df3 = make_df3(*grid, path, bits, [&](const openvdb::Coord& ijk) { return u_of_value(acc.getValue(ijk)); });
     write_file_atomic(dir / df3_name, df3.bytes);
     const double voxel = grid->voxelSize()[0];
     const double diagonal = length(df3.box_max - df3.box_min);
@@ -308,7 +321,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     std::string channel_files[3];
     for (int k = 0; k < 3; ++k) {
       channel_files[k] = id + "_" + "rgb"[k] + ".df3";
-      Df3Volume ch = make_df3(*grid, path, [&](const openvdb::Coord& ijk) {
+      Df3Volume ch = make_df3(*grid, path, bits, [&](const openvdb::Coord& ijk) {
         return v.transfer.absorption_at(t_of(ijk)) * double(cacc.getValue(ijk)[k]);
       });
       write_file_atomic(dir / channel_files[k], ch.bytes);
@@ -347,7 +360,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     // Every df3 spans the box of trace_id (the lines and their shell), so one unit
     // cube maps them all.
     auto write_channel = [&](const std::string& suffix, const std::function<double(const openvdb::Coord&)>& value) {
-      box = make_df3(*shape, path, value);
+      box = make_df3(*shape, path, bits, value);
       write_file_atomic(dir / (id + "_" + suffix + ".df3"), box.bytes);
       return "\"" + id + "_" + suffix + ".df3\"";
     };
@@ -394,6 +407,56 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
         << pov_number(tv.speed_low) << ", " << pov_number(tv.speed_high) << ", FS_" << id << "_Clip, "
         << tv.clip_planes.size() << ", " << pov_vec(c.position) << ", " << (c.orthographic ? "true" : "false") << ", "
         << pov_vec(camera.forward()) << ", " << pov_number(voxel) << ")\n";
+  }
+
+  // Isosurfaces: the grid as a df3 of u = (value - lo) / (hi - lo), and POV-Ray's
+  // isosurface object where the trilinear u equals the level's u.
+  for (const auto& iso : m.isosurfaces) {
+    openvdb::initialize();
+    const std::string path = (scene_dir / iso.file).string();
+    openvdb::FloatGrid::Ptr grid;
+    try {
+      openvdb::io::File file(path);
+      file.open();
+      grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(iso.grid));
+      file.close();
+    } catch (const openvdb::Exception& e) {
+      throw InputError(path, "grid '" + iso.grid + "'", e.what());
+    }
+    if (!grid) throw InputError(path, "grid '" + iso.grid + "'", "not a float grid");
+    double lo = grid->background(), hi = lo;
+    for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
+    if (!(hi > iso.level && lo < iso.level)) throw InputError(path, "grid '" + iso.grid + "'", "the level is outside the values");
+    auto acc = grid->getConstAccessor();
+    auto u_at = [&](const openvdb::Coord& ijk) { return (double(acc.getValue(ijk)) - lo) / (hi - lo); };
+    const std::string id = povray_identifier(iso.name);
+    const std::string df3_name = "isosurface_" + id + ".df3";
+    const Df3Volume df3 = make_df3(*grid, path, bits, u_at);
+    write_file_atomic(dir / df3_name, df3.bytes);
+    // max_gradient bounds |grad u| in the isosurface's unit cube, where one voxel
+    // along an axis is 1/n of it: each component of the trilinear gradient is a
+    // blend of neighbour differences along its axis, so the largest such
+    // difference per axis times that axis's n bounds it (with a margin: POV-Ray
+    // misses parts of the surface where the bound is too low).
+    openvdb::CoordBBox bbox = grid->evalActiveVoxelBoundingBox();
+    bbox.expand(1);
+    const openvdb::Coord lo_ijk = bbox.min(), dim = bbox.dim();
+    double gmax[3] = {0, 0, 0};
+    for (int k = 0; k < dim.z(); ++k)
+      for (int j = 0; j < dim.y(); ++j)
+        for (int i = 0; i < dim.x(); ++i) {
+          const openvdb::Coord q = lo_ijk + openvdb::Coord(i, j, k);
+          const double u = u_at(q);
+          gmax[0] = std::max(gmax[0], std::fabs(u_at(q.offsetBy(1, 0, 0)) - u) * dim.x());
+          gmax[1] = std::max(gmax[1], std::fabs(u_at(q.offsetBy(0, 1, 0)) - u) * dim.y());
+          gmax[2] = std::max(gmax[2], std::fabs(u_at(q.offsetBy(0, 0, 1)) - u) * dim.z());
+        }
+    // POV-Ray's unit cube axes: x, then world z, then world y (make_df3).
+    pov << "FS_Isosurface(\"" << df3_name << "\", " << pov_vec(df3.box_min) << ", " << pov_vec(df3.box_max) << ", <"
+        << dim.x() << ", " << dim.z() << ", " << dim.y() << ">, " << pov_number((iso.level - lo) / (hi - lo)) << ", "
+        << pov_number(1.1 * std::sqrt(gmax[0] * gmax[0] + gmax[1] * gmax[1] + gmax[2] * gmax[2]) + 1e-6) << ", " << pov_rgb(iso.color) << ", "
+        << (iso.shading == Shading::emission ? "true" : "false") << ", " << pov_number(iso.specular) << ", "
+        << pov_number(iso.shininess) << ")\n";
   }
 
   for (const auto& md : m.meshes) {

@@ -13,6 +13,9 @@
 //   FS_OrthoCamera(Location, LookAt, Sky, Width, Aspect)
 //       An orthographic camera: parallel rays from the plane through Location,
 //       the picture Width world units across; Aspect: image width / height.
+//   FS_FocalBlur()
+//       Inside the cameras: depth of field when FS_Aperture, FS_FocalPoint and
+//       FS_BlurSamples are declared before them.
 //   FS_CameraVectors(Location, Direction, Right, Up, Orthographic)
 //       A camera given by its vectors (written for a shifted lens): Direction to
 //       the picture's centre, Right and Up spanning the picture.
@@ -22,6 +25,12 @@
 //       [Offsets[i], Offsets[i+1]); Emissive: true for validation (emission only),
 //       false for diffuse shading. Each segment is a linear sphere_sweep whose
 //       pigment interpolates the two end colours along the segment.
+//   FS_Isosurface(File, BoxMin, BoxMax, Dims, Level, MaxGradient, Colour, Emissive, Specular, Shininess)
+//       The surface where the trilinear value of a df3 (u in [0, 1], spanning
+//       BoxMin..BoxMax as FS_TransferVolume's) equals Level; Dims: its sample
+//       counts; MaxGradient: a bound on |grad u| in the df3's unit cube; Colour:
+//       rgb; Emissive: true for validation; otherwise lit as the tubes with a
+//       Blinn-Phong highlight Specular * (N.H)^Shininess.
 //   FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
 //       File: df3 file name holding u in [0, 1], the grid value normalized over the
 //       data's whole extent (the color_maps place the manifest's transfer entries
@@ -43,7 +52,7 @@
 //                  SpeedLow, SpeedHigh, ClipArray, ClipCount, EyeLocation, Orthographic, ViewDirection, Voxel)
 //       A trace volume with deferred appearance (seed 003): the look is computed
 //       per media sample from the grids, as scene/manifest.h (TraceVolumeDesc)
-//       states. File*: 16-bit df3 file names, "" for an absent grid (no FileId2:
+//       states. File*: df3 file names (8, 16 or 32 bits), "" for an absent grid (no FileId2:
 //       w = 0.5; no normal: no depth cue; no FileSpeed: T = 1), each spanning
 //       BoxMin..BoxMax like FS_TransferVolume's: trace_id, trace_param, alpha,
 //       trace_id2 as they are, the normal's POV-Ray x, y, z components as
@@ -77,6 +86,18 @@
 
 #include "transforms.inc"
 
+// Depth of field, when the scene declares FS_Aperture (POV-Ray's aperture: twice
+// the lens's diameter, measured), FS_FocalPoint (on the view axis at the focus
+// distance: POV-Ray focuses on the plane through it facing the camera) and
+// FS_BlurSamples (lens rays per pixel, a fixed count: too few show as ghosts).
+#macro FS_FocalBlur()
+  #ifdef (FS_Aperture)
+    aperture FS_Aperture
+    blur_samples FS_BlurSamples, FS_BlurSamples
+    focal_point FS_FocalPoint
+  #end
+#end
+
 #macro FS_Camera(Location, LookAt, Sky, FovDeg, Aspect)
   camera {
     perspective
@@ -86,6 +107,7 @@
     sky Sky
     angle FovDeg
     look_at LookAt
+    FS_FocalBlur()
   }
 #end
 
@@ -111,6 +133,7 @@
     direction Direction
     right Right
     up Up
+    #if (!Orthographic) FS_FocalBlur() #end
   }
 #end
 
@@ -158,6 +181,32 @@
       #end
       #local I = I + 1;
     #end
+  }
+#end
+
+// An isosurface (scene/manifest.h, IsosurfaceDesc) over a df3 of u in [0, 1]:
+// inside (POV-Ray's function < 0) where the trilinear u exceeds Level. The
+// container keeps half a voxel inside the padding voxels, away from the last
+// cell, which POV-Ray blends towards the first. MaxGradient bounds |grad u| in the
+// unit cube; Dims: the df3's sample counts (POV-Ray axes).
+#macro FS_Isosurface(File, BoxMin, BoxMax, Dims, Level, MaxGradient, Colour, Emissive, Specular, Shininess)
+  #local FS_U = function { pattern { density_file df3 File interpolate 1 } }
+  isosurface {
+    function { Level - FS_U(x, y, z) }
+    threshold 0
+    contained_by { box { <0.5, 0.5, 0.5> / Dims, (Dims - <1.5, 1.5, 1.5>) / Dims } }
+    max_gradient MaxGradient
+    accuracy 1e-4
+    texture {
+      pigment { color Colour }
+      #if (Emissive)
+        finish { emission 1 ambient 0 diffuse 0 specular 0 }
+      #else
+        finish { emission 0 ambient 0.12 diffuse 0.85 specular Specular roughness 1 / Shininess }
+      #end
+    }
+    scale BoxMax - BoxMin
+    translate BoxMin
   }
 #end
 

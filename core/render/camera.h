@@ -19,6 +19,21 @@
 
 namespace flowscene {
 
+// (u, v) in [0, 1)^2 onto the unit disc by Shirley & Chiu's concentric map
+// ("A low distortion map between disk and square", 1997): a stratified grid of
+// (u, v) stays stratified on the disc.
+inline void concentric_disc(double u, double v, double& x, double& y) {
+  const double a = 2 * u - 1, b = 2 * v - 1;
+  if (a == 0 && b == 0) {
+    x = y = 0;
+    return;
+  }
+  double r, phi;
+  if (std::fabs(a) > std::fabs(b)) r = a, phi = std::numbers::pi / 4 * (b / a);
+  else r = b, phi = std::numbers::pi / 2 - std::numbers::pi / 4 * (a / b);
+  x = r * std::cos(phi), y = r * std::sin(phi);
+}
+
 struct CameraRay {
   Point3 origin;
   Vec3 direction;  // unit length
@@ -27,7 +42,12 @@ struct CameraRay {
 class Camera {
  public:
   Camera(const CameraDesc& desc, int width, int height)
-      : origin_(desc.position), width_(width), height_(height), orthographic_(desc.orthographic) {
+      : origin_(desc.position),
+        width_(width),
+        height_(height),
+        orthographic_(desc.orthographic),
+        aperture_(desc.orthographic ? 0.0 : desc.aperture_radius),
+        focus_(desc.focus()) {
     forward_ = normalize(desc.look_at - desc.position);
     right_ = normalize(cross(forward_, desc.up));
     up_ = cross(right_, forward_);
@@ -39,6 +59,20 @@ class Camera {
   }
 
   bool orthographic() const { return orthographic_; }
+  bool depth_of_field() const { return aperture_ > 0; }
+
+  // Through a thin lens (CameraDesc): the ray from lens point (lens_u, lens_v) in
+  // [0, 1)^2 (mapped onto the aperture disc) through the point of the focus plane
+  // that the pinhole ray through (px, py) meets. Without an aperture, ray(px, py).
+  CameraRay ray(double px, double py, double lens_u, double lens_v) const {
+    const CameraRay pinhole = ray(px, py);
+    if (aperture_ <= 0) return pinhole;
+    const Point3 focus_point = origin_ + pinhole.direction * (focus_ / dot(pinhole.direction, forward_));
+    double x, y;
+    concentric_disc(lens_u, lens_v, x, y);
+    const Point3 lens_point = origin_ + (right_ * x + up_ * y) * aperture_;
+    return {lens_point, normalize(focus_point - lens_point)};
+  }
 
   // The ray through image position (px, py) in pixels from the top-left.
   CameraRay ray(double px, double py) const {
@@ -79,6 +113,7 @@ class Camera {
   double half_width_ = 1, offset_x_ = 0, offset_y_ = 0;
   int width_, height_;
   bool orthographic_ = false;
+  double aperture_ = 0, focus_ = 1;
 };
 
 }  // namespace flowscene

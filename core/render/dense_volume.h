@@ -41,10 +41,11 @@ struct DenseVolume {
   std::vector<float> values;
   std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
   std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
-  bool background_shows = false;     // does the value 0 (outside the array) show?
+  bool background_shows = false;     // does the value outside the array show?
+  float outside = 0.0f;              // what the grid reads outside the array (its background)
 
   float at(int i, int j, int k) const {
-    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return 0.0f;
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return outside;
     return values[std::size_t(i) + std::size_t(nx) * (std::size_t(j) + std::size_t(ny) * std::size_t(k))];
   }
   // Trilinear at dense index position (x, y, z) of value(i, j, k): voxel centres

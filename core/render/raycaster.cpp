@@ -3,11 +3,13 @@
 #include "render/camera.h"
 #include "render/dense_volume.h"
 #include "render/emission_absorption.h"
+#include "render/isosurface_render.h"
 #include "render/trace_volume_render.h"
 #include "scene/manifest.h"
 #include "shape/colormap.h"
 #include "shape/mesh.h"
 #include "util/errors.h"
+#include "util/hash.h"
 
 #include <embree3/rtcore.h>
 #include <openvdb/openvdb.h>
@@ -15,6 +17,7 @@
 #include <openvdb/tools/Interpolation.h>
 #include <tbb/parallel_for.h>
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -66,18 +69,16 @@ struct OverlayGeometry {
 };
 
 // A direction within a sun's disc of angular diameter angle_deg around `centre`:
-// (u, v) in [0, 1)^2 mapped onto the disc by Shirley & Chiu's concentric map, so a
-// stratified grid of (u, v) stays stratified on the disc.
+// (u, v) in [0, 1)^2 mapped onto the disc by the concentric map (render/camera.h),
+// so a stratified grid of (u, v) stays stratified on the disc.
 Vec3 disc_direction(Vec3 centre, double angle_deg, double u, double v) {
-  const double a = 2 * u - 1, b = 2 * v - 1;
-  double r = 0, phi = 0;
-  if (a == 0 && b == 0) return centre;
-  if (std::fabs(a) > std::fabs(b)) r = a, phi = std::numbers::pi / 4 * (b / a);
-  else r = b, phi = std::numbers::pi / 2 - std::numbers::pi / 4 * (a / b);
-  const double radius = std::tan(angle_deg * std::numbers::pi / 360.0) * r;
+  double x, y;
+  concentric_disc(u, v, x, y);
+  if (x == 0 && y == 0) return centre;
+  const double radius = std::tan(angle_deg * std::numbers::pi / 360.0);
   Vec3 e1, e2;
   frame_around(centre, e1, e2);
-  return normalize(centre + (e1 * std::cos(phi) + e2 * std::sin(phi)) * radius);
+  return normalize(centre + (e1 * x + e2 * y) * radius);
 }
 
 struct VolumeGeometry {
@@ -264,6 +265,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   for (const auto& vd : m.volumes) volumes.push_back(load_volume(dir, vd));
   std::vector<TraceVolumeMarcher> trace_volumes;
   for (const auto& td : m.trace_volumes) trace_volumes.emplace_back(dir, td);
+  std::vector<IsosurfaceMarcher> isosurfaces;
+  for (const auto& id : m.isosurfaces) isosurfaces.emplace_back(dir, id);
   std::vector<MeshGeometry> meshes;
   for (const auto& md : m.meshes) meshes.push_back({to_mesh(read_mesh_file(dir / md.file, md), md.face_colors), md.shading});
   for (const auto& gd : m.glyphs) {
@@ -309,7 +312,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   auto t_render = Clock::now();
   Camera camera(m.camera, width, height);
   const Rgb bg = m.render.background;
-  const int aa = pixel_grid_side(m.render.samples, options.aa_max);
+  // A lens needs more rays per pixel than antialiasing alone: up to 8 x 8.
+  const int aa = pixel_grid_side(m.render.samples, camera.depth_of_field() ? std::max(options.aa_max, 8) : options.aa_max);
   std::vector<Vec3> light_dirs;
   for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
   const double scene_scale = std::max(length(m.bounds.extent()), 1e-12);  // for shadow-ray offsets
@@ -321,6 +325,22 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   struct RaySample {
     Rgb radiance;
     double see_through;
+  };
+  // Does a surface (Embree's or an isosurface) lie along the shadow ray from `from`?
+  auto occluded = [&](Point3 from, Vec3 towards) {
+    RTCRay shadow{};
+    shadow.org_x = float(from.x), shadow.org_y = float(from.y), shadow.org_z = float(from.z);
+    shadow.dir_x = float(towards.x), shadow.dir_y = float(towards.y), shadow.dir_z = float(towards.z);
+    shadow.tnear = 0.0f;
+    shadow.tfar = std::numeric_limits<float>::infinity();
+    shadow.mask = ~0u;
+    RTCIntersectContext shadow_ctx;
+    rtcInitIntersectContext(&shadow_ctx);
+    rtcOccluded1(embree.scene(), &shadow_ctx, &shadow);
+    if (shadow.tfar < 0) return true;  // Embree marks an occluded ray with tfar = -inf
+    for (const auto& iso : isosurfaces)
+      if (iso.first_hit(from, towards, 0.0, std::numeric_limits<double>::infinity())) return true;
+    return false;
   };
   // disc_u, disc_v in [0, 1): where on each sun's disc this ray's shadow ray aims.
   auto trace = [&](Point3 o, Vec3 d, double disc_u, double disc_v) -> RaySample {
@@ -337,11 +357,15 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
 
     Rgb surface = bg;
     double t_surface = std::numeric_limits<double>::infinity();
+    bool hit_surface = false;
+    Rgb albedo{0, 0, 0};
+    Shading shading = Shading::emission;
+    Vec3 normal{0, 0, 1};
+    double specular = 0, shininess = 1;
     if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID) {
+      hit_surface = true;
       t_surface = rh.ray.tfar;
       const Hit& hit = by_geom_id[rh.hit.geomID];
-      Rgb albedo;
-      Shading shading;
       if (hit.curve) {
         const CurveGeometry& g = *hit.curve;
         const std::uint32_t v0 = g.source(g.segment_start[rh.hit.primID]);
@@ -361,12 +385,23 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         }
         shading = hit.mesh->shading;
       }
+      normal = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
+    }
+    // Isosurfaces in front of the first Embree surface take its place.
+    for (const auto& iso : isosurfaces)
+      if (auto h = iso.first_hit(o, d, 0.0, t_surface)) {
+        hit_surface = true;
+        t_surface = h->t;
+        albedo = iso.desc().color, shading = iso.desc().shading, normal = h->normal;
+        specular = iso.desc().specular, shininess = iso.desc().shininess;
+      }
+    if (hit_surface) {
       if (shading == Shading::emission) {
         surface = albedo;
       } else {
-        Vec3 n = normalize(Vec3{rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z});
+        Vec3 n = normal;
         if (dot(n, d) > 0) n = -n;
-        double light = 0.12;
+        double light = 0.12, highlight = 0;
         // Each sun lights the point unless a surface lies between: a shadow ray to a
         // point of its disc (angle_deg across; the volumes' own shadows are left to
         // Blender and POV-Ray).
@@ -378,19 +413,14 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
           const Vec3 towards = m.lights[l].soft_shadows()
                                    ? disc_direction(light_dirs[l], m.lights[l].angle_deg, disc_u, disc_v)
                                    : light_dirs[l];
-          RTCRay shadow{};
-          shadow.org_x = float(from.x), shadow.org_y = float(from.y), shadow.org_z = float(from.z);
-          shadow.dir_x = float(towards.x), shadow.dir_y = float(towards.y), shadow.dir_z = float(towards.z);
-          shadow.tnear = 0.0f;
-          shadow.tfar = std::numeric_limits<float>::infinity();
-          shadow.mask = ~0u;
-          RTCIntersectContext shadow_ctx;
-          rtcInitIntersectContext(&shadow_ctx);
-          rtcOccluded1(embree.scene(), &shadow_ctx, &shadow);
-          if (shadow.tfar < 0) continue;  // Embree marks an occluded ray with tfar = -inf
+          if (occluded(from, towards)) continue;
           light += m.lights[l].intensity * 0.85 * cosine;
+          // Blinn-Phong highlight (isosurfaces): H halfway between the light and the eye.
+          if (specular > 0)
+            highlight += m.lights[l].intensity * specular *
+                         std::pow(std::max(0.0, dot(n, normalize(light_dirs[l] - d))), shininess);
         }
-        for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light;
+        for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light + highlight;
       }
     }
 
@@ -456,7 +486,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       }
     }
     for (const auto& tv : trace_volumes) tv.march(o, d, t_surface, options.step_voxels, transmittance, radiance);
-    const bool background = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID;
+    const bool background = !hit_surface;
     if (!(background && transparent))
       for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];
     return {radiance, background ? transmittance : 0.0};
@@ -467,11 +497,25 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   std::mutex progress_mutex;
   tbb::parallel_for(0, height, [&](int y) {
     for (int x = 0; x < width; ++x) {
+      // Lens points: one per stratum of an aa x aa grid over the lens, strata dealt
+      // to the pixel's rays in an order shuffled per pixel (Fisher-Yates on a hash),
+      // so where a ray crosses the pixel says nothing of where it crosses the lens
+      // (a fixed pairing shrinks or skews the blur), jittered within the stratum.
+      std::array<int, 64> lens_stratum{};
+      if (camera.depth_of_field()) {
+        for (int k = 0; k < aa * aa; ++k) lens_stratum[std::size_t(k)] = k;
+        for (int k = aa * aa - 1; k > 0; --k)
+          std::swap(lens_stratum[std::size_t(k)],
+                    lens_stratum[std::size_t(std::min(k, int(hash01(x, y, k, 0x1e45) * (k + 1))))]);
+      }
       Rgb sum{0, 0, 0};
       double see_through = 0;
       for (int sy = 0; sy < aa; ++sy)
         for (int sx = 0; sx < aa; ++sx) {
-          const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa);
+          const int stratum = lens_stratum[std::size_t(sy * aa + sx)];
+          const double lens_u = (stratum % aa + hash01(x, y, stratum, 0x1e46)) / aa;
+          const double lens_v = (stratum / aa + hash01(x, y, stratum, 0x1e47)) / aa;
+          const CameraRay ray = camera.ray(x + (sx + 0.5) / aa, y + (sy + 0.5) / aa, lens_u, lens_v);
           // Each sub-pixel ray aims its shadow rays at another point of the suns'
           // discs (stratified, rows reversed so disc and pixel positions do not
           // correlate): over the pixel the shadows soften by the discs' size.

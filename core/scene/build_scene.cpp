@@ -265,6 +265,24 @@ BuiltOverlay color_bar_overlay(const std::string& name, ColorBarSpec bar, const 
   return o;
 }
 
+BuiltIsosurface build_isosurface(const Field& field, const IsosurfaceLookSpec& look, const std::string& name,
+                                 Shading shading, const ProgressCallback& progress) {
+  QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt, progress);
+  BuiltIsosurface out;
+  out.name = name;
+  out.value_min = q.min, out.value_max = q.max;
+  const double level = look.level ? *look.level : q.min + *look.level_fraction * (q.max - q.min);
+  out.grid = make_isosurface_grid(q.lattice, q.value, q.valid, level, name);
+  out.desc.name = name;
+  out.desc.grid = name;
+  out.desc.level = level;
+  out.desc.color = look.color;
+  out.desc.shading = shading;
+  out.desc.specular = look.specular, out.desc.shininess = look.shininess;
+  out.desc.step_voxels = look.step_voxels;
+  return out;
+}
+
 void build_sections(const Field& field, const SceneSpec& spec, BuiltScene& out) {
   const SurfaceLookNames names = surface_look_names(spec);
   int bars = int(out.overlays.size());
@@ -482,6 +500,10 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     out.volumes.push_back(std::move(v));
   }
   timer.done("volume");
+  for (std::size_t i = 0; i < spec.isosurfaces.size(); ++i)
+    out.isosurfaces.push_back(build_isosurface(*field, spec.isosurfaces[i], surface_names.isosurfaces[i],
+                                               spec.render.validation ? Shading::emission : Shading::diffuse, progress));
+  if (!spec.isosurfaces.empty()) timer.done("isosurface");
   for (const auto& look : spec.trace_volumes)
     out.trace_volumes.push_back(build_trace_volume(look, curves_of(look.streamlines).first, out.bounds, spec, progress));
   if (!spec.trace_volumes.empty()) timer.done("trace volume");

@@ -15,6 +15,7 @@
 #include "trace/curve_set.h"
 #include "util/progress.h"
 #include "volume/resampling_error.h"
+#include "volume/isosurface_volume.h"
 #include "volume/trace_volume.h"
 
 #include <openvdb/openvdb.h>
@@ -89,6 +90,14 @@ struct BuiltTraceVolume {
   long long lines = 0;
 };
 
+// An isosurface look: its banded grid and how it is drawn (files not yet named).
+struct BuiltIsosurface {
+  std::string name;
+  IsosurfaceGrid grid;
+  IsosurfaceDesc desc;
+  double value_min = 0, value_max = 0;  // the quantity's range over the lattice
+};
+
 struct BuiltScene {
   std::shared_ptr<const Field> field;  // the scene's field, for checks after export
   Bounds3 bounds;
@@ -96,6 +105,7 @@ struct BuiltScene {
   openvdb::FloatGrid::Ptr density;  // null when no density look
   std::vector<BuiltVolume> volumes;  // one per scalar_volume look
   std::vector<BuiltTraceVolume> trace_volumes;
+  std::vector<BuiltIsosurface> isosurfaces;
   std::vector<BuiltMesh> meshes;      // sections
   std::vector<BuiltGlyphs> glyphs;    // arrows, cones along lines
   std::vector<BuiltOverlay> overlays;  // colour bars

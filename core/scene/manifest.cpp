@@ -198,6 +198,8 @@ std::string manifest_to_json(const Manifest& m) {
                  {"fov_horizontal_deg", m.camera.fov_deg}};
   if (m.camera.orthographic) j["camera"]["ortho_width"] = m.camera.ortho_width;
   if (m.camera.shift_x != 0 || m.camera.shift_y != 0) j["camera"]["shift"] = {m.camera.shift_x, m.camera.shift_y};
+  if (m.camera.aperture_radius > 0)
+    j["camera"]["depth_of_field"] = {{"aperture_radius", m.camera.aperture_radius}, {"focus_distance", m.camera.focus()}};
   j["lights"] = ordered_json::array();
   for (const auto& l : m.lights)
     j["lights"].push_back({{"type", "sun"},
@@ -212,6 +214,7 @@ std::string manifest_to_json(const Manifest& m) {
                  {"validation", m.render.validation}};
   if (m.render.transparent) j["render"]["transparent"] = true;
   if (m.render.print_inverted) j["render"]["print_inverted"] = true;
+  if (m.render.df3_bits != 16) j["render"]["df3_bits"] = m.render.df3_bits;
   j["curves"] = ordered_json::array();
   for (const auto& c : m.curves) {
     CurvesLayout l = curves_layout(c.curves, c.points);
@@ -281,6 +284,19 @@ std::string manifest_to_json(const Manifest& m) {
         j["trace_volumes"].back()["tuple_atlas"] = atlas;
       }
     }
+  }
+  if (!m.isosurfaces.empty()) {
+    j["isosurfaces"] = ordered_json::array();
+    for (const auto& v : m.isosurfaces)
+      j["isosurfaces"].push_back({{"name", v.name},
+                                  {"file", v.file},
+                                  {"grid", v.grid},
+                                  {"level", v.level},
+                                  {"color", to_json(v.color)},
+                                  {"shading", to_string(v.shading)},
+                                  {"specular", v.specular},
+                                  {"shininess", v.shininess},
+                                  {"step_voxels", v.step_voxels}});
   }
   auto mesh_json = [](const MeshDesc& d) {
     const MeshLayout l = mesh_layout(d);
@@ -365,6 +381,15 @@ Manifest read_manifest(const std::filesystem::path& file) {
       r.fail("camera.shift", "expected 2 numbers");
     m.camera.shift_x = sh[0].get<double>(), m.camera.shift_y = sh[1].get<double>();
   }
+  if (c.contains("depth_of_field")) {
+    const auto& dof = c.at("depth_of_field");
+    m.camera.aperture_radius = r.number(dof, "aperture_radius", "camera.depth_of_field.");
+    m.camera.focus_distance = r.number(dof, "focus_distance", "camera.depth_of_field.");
+    if (!(m.camera.aperture_radius >= 0) || !(m.camera.focus_distance > 0))
+      r.fail("camera.depth_of_field", "needs aperture_radius >= 0 and focus_distance > 0");
+    if (m.camera.orthographic && m.camera.aperture_radius > 0)
+      r.fail("camera.depth_of_field", "depth of field needs a perspective camera");
+  }
   if (m.camera.orthographic) {
     m.camera.ortho_width = r.number(c, "ortho_width", "camera.");
     if (!(m.camera.ortho_width > 0)) r.fail("camera.ortho_width", "must be positive");
@@ -388,6 +413,11 @@ Manifest read_manifest(const std::filesystem::path& file) {
   if (rd.contains("print_inverted")) {
     if (!rd.at("print_inverted").is_boolean()) r.fail("render.print_inverted", "expected true or false");
     m.render.print_inverted = rd.at("print_inverted").get<bool>();
+  }
+  if (rd.contains("df3_bits")) {
+    const double bits = r.number(rd, "df3_bits", "render.");
+    if (bits != 8 && bits != 16 && bits != 32) r.fail("render.df3_bits", "must be 8, 16 or 32");
+    m.render.df3_bits = int(bits);
   }
   if (rd.contains("transparent")) {
     if (!rd.at("transparent").is_boolean()) r.fail("render.transparent", "expected true or false");
@@ -530,6 +560,23 @@ Manifest read_manifest(const std::filesystem::path& file) {
         if (!(v.atlas_voxel > 0)) r.fail(aw + "voxel", "must be positive");
       }
       m.trace_volumes.push_back(v);
+    }
+  if (j.contains("isosurfaces"))
+    for (const auto& o : j.at("isosurfaces")) {
+      const std::string where = "isosurfaces[].";
+      IsosurfaceDesc v;
+      v.name = r.string(o, "name", where);
+      v.file = r.string(o, "file", where);
+      v.grid = r.string(o, "grid", where);
+      v.level = r.number(o, "level", where);
+      v.color = r.triple(o, "color", where);
+      v.shading = shading(o, where);
+      v.specular = r.number(o, "specular", where);
+      v.shininess = r.number(o, "shininess", where);
+      if (!(v.specular >= 0) || !(v.shininess >= 1)) r.fail(where + "specular", "needs specular >= 0 and shininess >= 1");
+      v.step_voxels = r.number(o, "step_voxels", where);
+      if (!(v.step_voxels > 0)) r.fail(where + "step_voxels", "must be positive");
+      m.isosurfaces.push_back(v);
     }
   if (j.contains("overlays"))
     for (const auto& o : j.at("overlays")) {

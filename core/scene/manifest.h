@@ -32,6 +32,15 @@ struct CameraDesc {
   // Lens shift (Blender's shift_x, shift_y): the picture moves across the image
   // plane by these fractions of its larger side, the view axis staying put.
   double shift_x = 0, shift_y = 0;
+  // Depth of field (perspective only): a thin lens, a disc of this radius (world
+  // units) around `position` in the image plane, focused on the plane at
+  // focus_distance along the view (0: through look_at). A point at depth z then
+  // blurs into a disc of diameter 2 aperture_radius |z - focus| / z on the focus
+  // plane, in every renderer (Blender's aperture radius is focal_length / (2
+  // f-stop); POV-Ray's `aperture` is twice the lens's diameter, measured).
+  double aperture_radius = 0;
+  double focus_distance = 0;
+  double focus() const { return focus_distance > 0 ? focus_distance : distance(position, look_at); }
 };
 
 struct LightDesc {
@@ -162,6 +171,24 @@ struct TraceVolumeDesc {
   double atlas_voxel = 0;
 };
 
+// An isosurface of a scalar grid: where the trilinear interpolant of the grid
+// (inactive voxels read its background, which lies below the level) equals
+// `level`. The reference finds it by ray marching at step_voxels refined by
+// bisection (seed 000); Blender meshes it (Volume to Mesh), POV-Ray draws an
+// isosurface object over the grid's df3. Shaded as the other surfaces (emission
+// in validation mode) with normals from the grid's gradient, plus, when lit, a
+// Blinn-Phong highlight: specular * intensity * max(N.H, 0)^shininess per sun.
+struct IsosurfaceDesc {
+  std::string name;
+  std::string file;  // .vdb, relative to the manifest
+  std::string grid;
+  double level = 0;
+  Rgb color{0.8, 0.8, 0.8};  // linear RGB
+  Shading shading = Shading::emission;
+  double specular = 0.25, shininess = 40;
+  double step_voxels = 0.5;
+};
+
 // A triangle mesh (sections, boxes). The binary file holds, little-endian and in
 // this order: positions (float32 x3, vertices), triangles (uint32 x3, triangles),
 // color (float32 x3, linear RGB, per triangle or per vertex).
@@ -212,6 +239,10 @@ struct RenderDesc {
   // (1 - the stored sRGB value), so dark backgrounds print white and bright
   // structures keep their contrast (red -> cyan, green -> magenta, blue -> yellow).
   bool print_inverted = false;
+  // POV-Ray's df3 files hold 8, 16 or 32 bits per value: 8 bits quarter the files
+  // and band smooth volumes (a step of 1/255 of the value range), 32 bits match
+  // the float grids.
+  int df3_bits = 16;
 };
 
 struct Manifest {
@@ -223,6 +254,7 @@ struct Manifest {
   std::vector<CurvesDesc> curves;
   std::vector<VolumeDesc> volumes;
   std::vector<TraceVolumeDesc> trace_volumes;
+  std::vector<IsosurfaceDesc> isosurfaces;
   std::vector<MeshDesc> meshes;
   std::vector<GlyphsDesc> glyphs;
   std::vector<OverlayDesc> overlays;

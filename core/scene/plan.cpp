@@ -50,6 +50,7 @@ SurfaceLookNames surface_look_names(const SceneSpec& spec) {
   for (const auto& s : spec.sections) out.sections.push_back(unique(s.name.empty() ? "section_" + plane_suffix(s.plane) : s.name));
   for (const auto& a : spec.arrows) out.arrows.push_back(unique(a.name.empty() ? "arrows_" + plane_suffix(a.plane) : a.name));
   for (const auto& l : spec.line_arrows) out.line_arrows.push_back(unique("cones_" + l.streamlines));
+  for (const auto& i : spec.isosurfaces) out.isosurfaces.push_back(unique(i.name.empty() ? "iso_" + i.quantity : i.name));
   return out;
 }
 
@@ -215,15 +216,27 @@ Plan plan_scene(const SceneSpec& spec) {
   for (std::size_t i = 0; i < spec.line_arrows.size(); ++i)
     glyph_step(surface.line_arrows[i], "cones every " + std::to_string(spec.line_arrows[i].spacing) + " of arc length",
                "line_arrows on '" + spec.line_arrows[i].streamlines + "'");
+  for (std::size_t i = 0; i < spec.isosurfaces.size(); ++i) {
+    const auto& look = spec.isosurfaces[i];
+    const std::string& name = surface.isosurfaces[i];
+    std::ostringstream d;
+    d << look.quantity << " = ";
+    if (look.level) d << *look.level;
+    else d << "min + " << *look.level_fraction << " (max - min)";
+    d << ", voxel " << look.voxel_size << ", only the voxels within two of its inside";
+    plan.steps.push_back({"isosurface " + name, d.str(), {"isosurface " + name},
+                          {"isosurfaces/" + name + ".vdb", "povray/isosurface_" + povray_identifier(name) + ".df3"}});
+  }
   if (spec.box) plan.steps.push_back({"curves box", "the domain's 12 edges", {"box"}, curves_files("box")});
 
   plan.steps.push_back({"scene", "manifest and POV-Ray scene", {"every renderer"},
                         {"manifest.json", "povray/scene.pov", "povray/flowscene.inc"}});
 
   const bool any_volume =
-      spec.density || !spec.scalar_volumes.empty() || !spec.vector_volumes.empty() || !spec.trace_volumes.empty();
+      spec.density || !spec.scalar_volumes.empty() || !spec.vector_volumes.empty() || !spec.trace_volumes.empty() ||
+      !spec.isosurfaces.empty();
   plan.left_out.push_back(std::string("velocity grid: not written, ") +
-                          (any_volume ? "volume looks store only their own quantity" : "no look samples it"));
+                          (any_volume ? "volume and isosurface looks store only their own quantity" : "no look samples it"));
   if (spec.render.validation) plan.left_out.push_back("shading normals and lights: validation mode draws emission only");
   return plan;
 }

@@ -34,10 +34,11 @@ std::string povray_identifier(const std::string& name);
 std::vector<std::string> volume_look_names(const SceneSpec& spec);
 
 // Names of the surface looks, in look order and unique in the scene: sections
-// (their `name`, or section_x/_y/_z/_plane), arrows (arrows_x ...) and line
-// arrows (cones_SET), with _2, _3 ... for repeats.
+// (their `name`, or section_x/_y/_z/_plane), arrows (arrows_x ...), line
+// arrows (cones_SET) and isosurfaces (their `name`, or iso_QUANTITY), with _2,
+// _3 ... for repeats.
 struct SurfaceLookNames {
-  std::vector<std::string> sections, arrows, line_arrows;
+  std::vector<std::string> sections, arrows, line_arrows, isosurfaces;
 };
 SurfaceLookNames surface_look_names(const SceneSpec& spec);
 

@@ -287,6 +287,29 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
   return v;
 }
 
+IsosurfaceLookSpec parse_isosurface(const SceneReader& r, const toml::table& t, const std::string& path) {
+  r.check_keys(t, path, {"type", "name", "quantity", "level", "level_fraction", "voxel_size", "color", "specular",
+                         "shininess", "step_voxels"});
+  IsosurfaceLookSpec v;
+  v.name = r.string(t, "name", "", path);
+  v.quantity = r.string(t, "quantity", v.quantity, path);
+  try {
+    parse_quantity(v.quantity);
+  } catch (const UsageError& e) {
+    r.fail(*t.get("quantity"), path + "quantity", e.what());
+  }
+  if (t.get("level") && t.get("level_fraction"))
+    r.fail(*t.get("level_fraction"), path + "level_fraction", "give either level or level_fraction");
+  if (t.get("level")) v.level = r.number(t, "level", 0, path, -1e30, 1e30);
+  else v.level_fraction = r.number(t, "level_fraction", 0.5, path, 1e-6, 1 - 1e-6);
+  v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
+  v.color = r.triple(t, "color", v.color, path);
+  v.specular = r.number(t, "specular", v.specular, path, 0, 10);
+  v.shininess = r.number(t, "shininess", v.shininess, path, 1, 10000);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  return v;
+}
+
 SectionLookSpec parse_section(const SceneReader& r, const toml::table& t, const std::string& path) {
   r.check_keys(t, path, {"type", "name", "axis", "position", "origin", "normal", "animate", "quantity", "colormap",
                          "coloring", "bands", "levels", "range", "resolution", "contour_lines", "line_radius",
@@ -501,11 +524,15 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       const auto& t = r.table(*arr->get(i), path);
       std::string type = r.string(t, "type", "", path,
                                   {"tube", "density_volume", "scalar_volume", "vector_volume", "section", "arrows",
-                                   "line_arrows", "box", "trace_volume", "bundle"});
+                                   "line_arrows", "box", "trace_volume", "bundle", "isosurface"});
       if (type.empty())
         r.fail(*arr->get(i), path + "type",
                "every look needs a type (tube, density_volume, scalar_volume, vector_volume, section, arrows, "
-               "line_arrows, box, trace_volume, bundle)");
+               "line_arrows, box, trace_volume, bundle, isosurface)");
+      if (type == "isosurface") {
+        s.isosurfaces.push_back(parse_isosurface(r, t, path));
+        continue;
+      }
       if (type == "section") {
         s.sections.push_back(parse_section(r, t, path));
         continue;
@@ -603,7 +630,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
   if (const toml::node* n = root.get("camera")) {
     const auto& t = r.table(*n, "camera");
     r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "focal_length", "sensor_width", "projection",
-                                "ortho_width", "shift"});
+                                "ortho_width", "shift", "aperture_radius", "fstop", "focus_distance"});
     s.camera.position = r.point(t, "position", s.camera.position, "camera.");
     s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
     auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
@@ -632,6 +659,21 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       if (!(std::fabs(s.camera.shift_x) <= 10 && std::fabs(s.camera.shift_y) <= 10))
         r.fail(*shift_node, "camera.shift", "values must lie within [-10, 10]");
     }
+    // Depth of field: a lens radius in world units, or Blender's f-stop of the
+    // camera's focal length (millimetres as thousandths of a world unit, as Blender
+    // reads them: radius = focal_length / 1000 / (2 fstop)).
+    if (t.get("aperture_radius") && t.get("fstop"))
+      r.fail(*t.get("fstop"), "camera.fstop", "give either aperture_radius or fstop");
+    if (t.get("aperture_radius")) s.camera.aperture_radius = r.number(t, "aperture_radius", 0, "camera.", 0, 1e30);
+    if (t.get("fstop")) {
+      const double sensor = t.get("sensor_width") ? r.number(t, "sensor_width", 36, "camera.", 1, 1000) : 36.0;
+      const double focal_mm = 0.5 * sensor / std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
+      s.camera.aperture_radius = focal_mm / 1000.0 / (2.0 * r.number(t, "fstop", 2.8, "camera.", 0.01, 1e6));
+    }
+    if (t.get("focus_distance")) s.camera.focus_distance = r.number(t, "focus_distance", 1, "camera.", 1e-12, 1e30);
+    if (s.camera.orthographic && s.camera.aperture_radius > 0)
+      r.fail(*t.get(t.get("fstop") ? "fstop" : "aperture_radius"), "camera.aperture_radius",
+             "depth of field needs a perspective camera");
     if (distance(s.camera.position, s.camera.look_at) == 0 ||
         length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)
       r.fail(t, "camera", "position, look_at and up must span a view (distinct points, up not along the view)");
@@ -659,7 +701,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
   if (const toml::node* n = root.get("render")) {
     const auto& t = r.table(*n, "render");
     r.check_keys(t, "render.", {"width", "height", "resolution", "background", "samples", "validation",
-                                "simplify_pixels", "transparent", "print_inverted"});
+                                "simplify_pixels", "transparent", "print_inverted", "df3_bits"});
     // Presets for video and print; width and height, when given too, win.
     const std::string preset =
         r.string(t, "resolution", "", "render.", {"720p", "1080p", "1440p", "4k", "a4_300dpi", "a5_300dpi"});
@@ -674,6 +716,11 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     s.render.validation = r.boolean(t, "validation", s.render.validation, "render.");
     s.render.transparent = r.boolean(t, "transparent", s.render.transparent, "render.");
     s.render.print_inverted = r.boolean(t, "print_inverted", s.render.print_inverted, "render.");
+    if (const toml::node* bits = t.get("df3_bits")) {
+      s.render.df3_bits = int(r.number(t, "df3_bits", 16, "render.", 8, 32));
+      if (s.render.df3_bits != 8 && s.render.df3_bits != 16 && s.render.df3_bits != 32)
+        r.fail(*bits, "render.df3_bits", "must be 8, 16 or 32");
+    }
     s.simplify_pixels = r.number(t, "simplify_pixels", s.simplify_pixels, "render.", 0, 100);
   }
   return s;

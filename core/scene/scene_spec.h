@@ -129,6 +129,21 @@ struct TraceVolumeLookSpec {
   bool animate = false;    // with render --frames N: frame f shifts v by (f - 1) / N, one period over the animation
 };
 
+// An isosurface of a derived quantity (field/derived_quantities.h): the surface
+// where the quantity, sampled on a lattice and interpolated trilinearly, equals
+// the level (scene/manifest.h, IsosurfaceDesc). The level is given as a value or
+// as a fraction of the way from the lattice's smallest to its largest value.
+struct IsosurfaceLookSpec {
+  std::string name;  // default iso_QUANTITY (made unique)
+  std::string quantity = "speed";
+  std::optional<double> level;           // in the quantity's units
+  std::optional<double> level_fraction;  // in (0, 1): min + f (max - min)
+  double voxel_size = 1.0 / 64;          // world units
+  Rgb color{0.85, 0.55, 0.3};            // linear RGB
+  double specular = 0.25, shininess = 40;  // Blinn-Phong highlight when lit
+  double step_voxels = 0.5;              // the reference's march step
+};
+
 // Thick-line bundles as geometry (seed 003, fig 3.11): each line of a streamline
 // set becomes the satellite strips of its swept mask (shape/thick_line.h), drawn
 // as thin tubes in every renderer.
@@ -216,6 +231,7 @@ struct SceneSpec {
   std::vector<VectorVolumeLookSpec> vector_volumes;
   std::vector<TraceVolumeLookSpec> trace_volumes;
   std::vector<BundleLookSpec> bundles;
+  std::vector<IsosurfaceLookSpec> isosurfaces;
   std::vector<SectionLookSpec> sections;
   std::vector<ArrowsLookSpec> arrows;
   std::vector<LineArrowsLookSpec> line_arrows;

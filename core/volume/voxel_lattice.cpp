@@ -31,9 +31,10 @@ namespace {
 // fixed order, so the tree does not depend on how values were computed.
 template <typename GridT, typename Keep>
 typename GridT::Ptr sparse_grid(const VoxelLattice& lattice, const std::vector<typename GridT::ValueType>& values,
-                                const std::string& name, const Keep& keep) {
+                                const std::string& name, const Keep& keep,
+                                typename GridT::ValueType background = typename GridT::ValueType(0)) {
   openvdb::initialize();
-  auto grid = GridT::create(typename GridT::ValueType(0));
+  auto grid = GridT::create(background);
   grid->setName(name);
   grid->setTransform(lattice.transform());
   auto acc = grid->getAccessor();
@@ -58,6 +59,14 @@ openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std
 openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
                                           const std::string& name, float threshold) {
   return sparse_float_grid(lattice, values, name, [threshold](std::size_t, float v) { return std::fabs(v) > threshold; });
+}
+
+openvdb::FloatGrid::Ptr sparse_level_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name, float background,
+                                          const std::function<bool(std::size_t)>& keep) {
+  auto grid = sparse_grid<openvdb::FloatGrid>(lattice, values, name, keep, background);
+  grid->setGridClass(openvdb::GRID_UNKNOWN);
+  return grid;
 }
 
 openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,

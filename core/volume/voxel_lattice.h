@@ -48,6 +48,12 @@ openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std
 openvdb::FloatGrid::Ptr sparse_float_grid(const VoxelLattice& lattice, const std::vector<float>& values,
                                           const std::string& name, float threshold);
 
+// A sparse FloatGrid of a scalar whose inactive voxels read `background` (not a
+// fog volume: isosurfaces, volume/isosurface_volume.h).
+openvdb::FloatGrid::Ptr sparse_level_grid(const VoxelLattice& lattice, const std::vector<float>& values,
+                                          const std::string& name, float background,
+                                          const std::function<bool(std::size_t)>& keep);
+
 // A sparse Vec3SGrid, active where `keep` (one flag per voxel) is nonzero.
 openvdb::Vec3SGrid::Ptr sparse_vec3_grid(const VoxelLattice& lattice, const std::vector<openvdb::Vec3s>& values,
                                          const std::vector<unsigned char>& keep, const std::string& name);

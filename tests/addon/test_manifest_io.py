@@ -2,7 +2,8 @@
 
 Reads the demo scene exported by the test fixture (FLOWSCENE_EXPORTED_SCENE) and
 checks it against what the manifest promises, then feeds it broken inputs. The
-meshes, glyphs, overlays and trace volumes are read from small scenes written here.
+meshes, glyphs, overlays, trace volumes and isosurfaces are read from small scenes
+written here.
 """
 
 import array
@@ -17,8 +18,8 @@ import unittest
 import zlib
 
 from flowscene_importer.io import detail
-from flowscene_importer.io.manifest import (Camera, DepthCue, Glyphs, Mesh, Overlay, SceneReadError, TraceVolume,
-                                            TupleAtlas, load_scene)
+from flowscene_importer.io.manifest import (Camera, DepthCue, Glyphs, Isosurface, Mesh, Overlay, SceneReadError,
+                                            TraceVolume, TupleAtlas, load_scene)
 
 EXPORTED = os.environ.get("FLOWSCENE_EXPORTED_SCENE", "")
 
@@ -234,6 +235,20 @@ class ReadMeshesGlyphsOverlays(WritesManifests, unittest.TestCase):
         self.assert_refused(m, "ortho_width")
         m["camera"].update({"type": "fisheye", "ortho_width": 1})
         self.assert_refused(m, "camera.type", "fisheye")
+
+    def test_depth_of_field(self):
+        m = self.manifest()
+        self.assertEqual(self.load(m).camera.aperture_radius, 0.0)  # a pinhole unless stated
+        m["camera"]["depth_of_field"] = {"aperture_radius": 0.02, "focus_distance": 2.5}
+        scene = self.load(m)
+        self.assertEqual((scene.camera.aperture_radius, scene.camera.focus_distance), (0.02, 2.5))
+        m["camera"]["depth_of_field"] = {"aperture_radius": 0.02}
+        self.assert_refused(m, "focus_distance")
+        m["camera"]["depth_of_field"] = {"aperture_radius": -1, "focus_distance": 2}
+        self.assert_refused(m, "depth_of_field")
+        m["camera"].update({"type": "orthographic", "ortho_width": 1.5,
+                            "depth_of_field": {"aperture_radius": 0.02, "focus_distance": 2}})
+        self.assert_refused(m, "perspective")
 
     def test_good_scene(self):
         scene = self.load(self.manifest())
@@ -607,6 +622,104 @@ class ReadTraceVolumes(WritesManifests, unittest.TestCase):
         m = self.manifest()
         m["trace_volumes"] = self.entry()
         self.assert_refused(m, "key 'trace_volumes' should be list")
+
+
+
+class ReadIsosurfaces(WritesManifests, unittest.TestCase):
+    """isosurfaces[] (core/scene/manifest.h, IsosurfaceDesc), from scenes written here.
+    The reader checks that the .vdb exists but does not open it (Blender does)."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp()
+        os.makedirs(os.path.join(self.dir, "isosurfaces"))
+        with open(os.path.join(self.dir, "isosurfaces", "iso_vorticity.vdb"), "wb") as f:
+            f.write(b"not read by the io layer")
+
+    def tearDown(self):
+        shutil.rmtree(self.dir)
+
+    def entry(self):
+        """A diffuse isosurface as core/scene/manifest.cpp writes it."""
+        return {"name": "iso_vorticity", "file": "isosurfaces/iso_vorticity.vdb", "grid": "iso_vorticity",
+                "level": 8, "color": [0.85, 0.5, 0.3], "shading": "diffuse", "specular": 0.25,
+                "shininess": 40.0, "step_voxels": 0.5}
+
+    def manifest(self, *entries):
+        return {"format": "flowscene-scene", "manifest_version": 1, "scene_name": "iso",
+                "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]},
+                "camera": {"type": "perspective", "position": [1.9, -1.5, 1.25], "look_at": [0.5, 0.5, 0.45],
+                           "up": [0, 0, 1], "fov_horizontal_deg": 38},
+                "lights": [{"type": "sun", "direction": [-0.5, 0.8, -1], "color": [1, 1, 1], "intensity": 3}],
+                "render": {"width": 64, "height": 48, "background": [0, 0, 0], "samples": 4, "validation": False},
+                "curves": [], "volumes": [], "isosurfaces": list(entries or [self.entry()])}
+
+    def test_good_entry(self):
+        scene = self.load(self.manifest())
+        self.assertEqual(len(scene.isosurfaces), 1)
+        iso = scene.isosurfaces[0]
+        self.assertIsInstance(iso, Isosurface)
+        self.assertEqual(iso.path, os.path.join(self.dir, "isosurfaces", "iso_vorticity.vdb"))
+        self.assertTrue(os.path.isabs(iso.path))
+        self.assertEqual((iso.name, iso.grid, iso.shading), ("iso_vorticity", "iso_vorticity", "diffuse"))
+        self.assertEqual((iso.level, iso.specular, iso.shininess, iso.step_voxels), (8.0, 0.25, 40.0, 0.5))
+        self.assertIsInstance(iso.level, float)  # written as an integer, read as a number
+        self.assertEqual(iso.color, (0.85, 0.5, 0.3))
+
+    def test_emission_and_no_highlight(self):
+        e = dict(self.entry(), name="validation", shading="emission", specular=0, shininess=1, level=-0.5)
+        second = dict(self.entry(), name="second")
+        iso, iso2 = self.load(self.manifest(e, second)).isosurfaces
+        self.assertEqual((iso.name, iso.shading, iso.specular, iso.shininess, iso.level),
+                         ("validation", "emission", 0.0, 1.0, -0.5))
+        self.assertEqual(iso2.name, "second")
+
+    def test_old_manifest_without_isosurfaces(self):
+        m = self.manifest()
+        del m["isosurfaces"]
+        self.assertEqual(self.load(m).isosurfaces, [])
+
+    def test_missing_keys(self):
+        for key in ("name", "file", "grid", "level", "color", "shading", "specular", "shininess", "step_voxels"):
+            with self.subTest(key=key):
+                e = self.entry()
+                del e[key]
+                self.assert_refused(self.manifest(self.entry(), e), f"isosurfaces[1]: key '{key}' missing")
+
+    def test_bad_values(self):
+        for key, value, fragments in [
+                ("name", 3, ("key 'name' should be str",)),
+                ("grid", None, ("key 'grid' should be str",)),
+                ("level", "8", ("key 'level' should be float",)),
+                ("level", True, ("key 'level' should be float",)),
+                ("level", float("nan"), ("key 'level' must be a finite number",)),
+                ("color", [0.85, 0.5], ("key 'color' should be 3 numbers",)),
+                ("color", "orange", ("key 'color' should be list",)),
+                ("shading", "glossy", ("unknown shading 'glossy'",)),
+                ("shading", 1, ("key 'shading' should be str",)),
+                ("specular", -0.1, ("key 'specular' must not be negative",)),
+                ("specular", float("nan"), ("key 'specular' must not be negative",)),
+                ("shininess", 0.5, ("key 'shininess' must be at least 1",)),
+                ("shininess", "40", ("key 'shininess' should be float",)),
+                ("step_voxels", 0, ("key 'step_voxels' must be positive",)),
+                ("step_voxels", -0.5, ("key 'step_voxels' must be positive",))]:
+            with self.subTest(key=key, value=value):
+                e = self.entry()
+                e[key] = value
+                self.assert_refused(self.manifest(e), "isosurfaces[0]", *fragments)
+
+    def test_missing_file(self):
+        e = self.entry()
+        e["file"] = "isosurfaces/absent.vdb"
+        self.assert_refused(self.manifest(e), "absent.vdb", "isosurface file missing", "isosurfaces[0] key 'file'")
+        e["file"] = "isosurfaces"  # a folder is no .vdb
+        self.assert_refused(self.manifest(e), "isosurface file missing")
+
+    def test_isosurfaces_must_be_a_list(self):
+        m = self.manifest()
+        m["isosurfaces"] = self.entry()
+        self.assert_refused(m, "key 'isosurfaces' should be list")
+        m["isosurfaces"] = ["isosurfaces/iso_vorticity.vdb"]
+        self.assert_refused(m, "isosurfaces[0]: key 'name' missing")
 
 
 if __name__ == "__main__":

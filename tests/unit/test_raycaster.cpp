@@ -83,6 +83,47 @@ TEST(Reference, EmissiveTubeColourAndWidth) {
   EXPECT_NEAR(covered, 2 * half_width_px, 1.0);
 }
 
+// Depth of field: the tube lies at depth d = 3.5 behind a lens of radius r focused
+// at f. Each point blurs into a disc of diameter 2 r |d - f| / d on the focus
+// plane (CameraDesc); across the tube the picture is then the tube's band
+// convolved with the disc's marginal, whose variance is R^2 / 4 for a disc of
+// radius R. Focused on the tube the band stays sharp.
+TEST(Reference, DepthOfFieldBlursByTheThinLensDisc) {
+  ScratchDir dir("flowscene_dof");
+  const int size = 101;
+  const float color[3] = {0.8f, 0.4f, 0.1f};
+  const float radius = 0.02f;
+  write_straight_tube(dir.path() / "curves/tube.bin", radius, color);
+  const double d = 3.5, r = 0.15;  // blur discs of 3 to 8 pixels radius: far above the sampling's grain
+  // Variance (pixels^2) of the red excess over the background down the middle column.
+  auto profile_variance = [&](double focus) {
+    Manifest m = base_manifest(size);
+    m.render.samples = 64;
+    m.camera.aperture_radius = r, m.camera.focus_distance = focus;
+    m.curves.push_back({"tube", "curves/tube.bin", 1, 3, Shading::emission});
+    std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+    const Image img = render_reference(dir.path() / "manifest.json", {});
+    double w = 0, mean = 0, second = 0;
+    for (int y = 0; y < size; ++y)
+      for (int x = size / 2 - 2; x <= size / 2 + 2; ++x) {
+        const double e = img.pixel(x, y)[0] - 0.1;
+        w += e, mean += e * (y + 0.5), second += e * (y + 0.5) * (y + 0.5);
+      }
+    mean /= w;
+    return second / w - mean * mean;
+  };
+  const double pixels_per_unit_at = size / (2.0 * std::tan(15.0 * std::numbers::pi / 180.0));  // times 1 / depth
+  const double band_px = 2 * radius / d * pixels_per_unit_at;
+  const double sharp = profile_variance(d);
+  EXPECT_NEAR(sharp, band_px * band_px / 12 + 1.0 / 12, 0.15);  // the band and the pixel's box
+  for (double focus : {1.75, 2.5, 6.0}) {
+    // The blur disc's radius in pixels: 2 r |d - f| / d across at the focus plane, seen from distance f.
+    const double blur_radius_px = r * std::fabs(d - focus) / d / focus * pixels_per_unit_at;
+    const double expected = sharp + blur_radius_px * blur_radius_px / 4;
+    EXPECT_NEAR(profile_variance(focus), expected, 0.06 * expected) << "focus " << focus;
+  }
+}
+
 // One sun's shadows: a diffuse tube in front of a diffuse wall, lit from above
 // and in front, shades the wall where the tube hides the sun: there the wall gets
 // the ambient 0.12 alone, elsewhere 0.12 + 0.85 I cos (docs/manifest.md).

@@ -8,6 +8,7 @@ whose geometry-nodes modifier instances the glyph shape on every point; overlays
 are image planes parented to the camera that cover their rect of the picture;
 volumes are VDB objects with an emission-absorption material, trace volumes VDB
 objects whose material looks their appearance texture up (blender/trace_volume.py);
+isosurfaces are meshes that geometry nodes extract from their VDB at render time;
 camera, lights and world follow the manifest. Validation scenes use emission-only materials so that
 Cycles' image can be compared with flowscene's reference ray caster.
 """
@@ -427,6 +428,145 @@ def build_volume(volume, collection):
     return obj
 
 
+def _highlight_strength(tree, lights, specular, shininess):
+    """Shader nodes summing the shared model's Blinn-Phong highlight over the suns:
+    specular * intensity * max(N.H, 0)^shininess where N.L > 0, H = normalize(L + E),
+    L towards the sun, E towards the eye. Geometry's Normal (flipped towards the ray
+    on back faces, as the reference flips its normal) and Incoming (towards the
+    camera) are world-space unit vectors. Returns the sum's output socket."""
+    nodes, links = tree.nodes, tree.links
+
+    def math(operation, a, b):
+        node = nodes.new("ShaderNodeMath")
+        node.operation = operation
+        for socket, value in zip(node.inputs, (a, b)):
+            if isinstance(value, bpy.types.NodeSocket):
+                links.new(value, socket)
+            else:
+                socket.default_value = value
+        return node.outputs["Value"]
+
+    geometry = nodes.new("ShaderNodeNewGeometry")
+    total = None
+    for light in lights:
+        towards = (-Vector(light.direction)).normalized()
+        half = nodes.new("ShaderNodeVectorMath")
+        half.operation = "ADD"
+        half.inputs[0].default_value = towards
+        links.new(geometry.outputs["Incoming"], half.inputs[1])
+        unit_half = nodes.new("ShaderNodeVectorMath")
+        unit_half.operation = "NORMALIZE"
+        links.new(half.outputs["Vector"], unit_half.inputs[0])
+        n_dot_h = nodes.new("ShaderNodeVectorMath")
+        n_dot_h.operation = "DOT_PRODUCT"
+        links.new(geometry.outputs["Normal"], n_dot_h.inputs[0])
+        links.new(unit_half.outputs["Vector"], n_dot_h.inputs[1])
+        n_dot_l = nodes.new("ShaderNodeVectorMath")
+        n_dot_l.operation = "DOT_PRODUCT"
+        links.new(geometry.outputs["Normal"], n_dot_l.inputs[0])
+        n_dot_l.inputs[1].default_value = towards
+        lit = math("GREATER_THAN", n_dot_l.outputs["Value"], 0.0)  # 1 where the sun reaches the front
+        term = math("POWER", math("MAXIMUM", n_dot_h.outputs["Value"], 0.0), shininess)
+        term = math("MULTIPLY", math("MULTIPLY", term, lit), specular * light.intensity)
+        total = term if total is None else math("ADD", total, term)
+    return total
+
+
+def _isosurface_material(iso, lights):
+    """Emission of the colour (validation), or the shared diffuse model: a Principled
+    BSDF as _color_material makes it (no specular layer; the suns and the world's
+    0.12 give albedo * (0.12 + 0.85 intensity cos)) plus the Blinn-Phong highlight as
+    a white Emission whose strength the nodes compute per sun. Both sides drawn."""
+    mat = bpy.data.materials.new(f"{iso.name} isosurface")
+    mat.use_nodes = True
+    mat.use_backface_culling = False
+    tree = mat.node_tree
+    nodes, links = tree.nodes, tree.links
+    nodes.clear()
+    out = nodes.new("ShaderNodeOutputMaterial")
+    if iso.shading == "emission":
+        shader = nodes.new("ShaderNodeEmission")
+        shader.inputs["Color"].default_value = (*iso.color, 1.0)
+        shader.inputs["Strength"].default_value = 1.0
+        links.new(shader.outputs["Emission"], out.inputs["Surface"])
+        return mat
+    bsdf = nodes.new("ShaderNodeBsdfPrincipled")
+    bsdf.inputs["Base Color"].default_value = (*iso.color, 1.0)
+    bsdf.inputs["Roughness"].default_value = 0.45
+    bsdf.inputs["Specular"].default_value = 0.0
+    if iso.specular > 0 and lights:
+        # An emission knows no shadows: unlike the reference's, this highlight also
+        # shows where another surface shadows the sun.
+        highlight = nodes.new("ShaderNodeEmission")
+        highlight.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
+        # Not a light source: sampled as one, every emitting triangle would compete
+        # with the suns for light samples and leave the whole picture noisier
+        # (measured at 16 samples: 31.8 dB against the reference, 33.5 dB without).
+        mat.cycles.sample_as_light = False
+        links.new(_highlight_strength(tree, lights, iso.specular, iso.shininess), highlight.inputs["Strength"])
+        add = nodes.new("ShaderNodeAddShader")
+        links.new(bsdf.outputs["BSDF"], add.inputs[0])
+        links.new(highlight.outputs["Emission"], add.inputs[1])
+        links.new(add.outputs["Shader"], out.inputs["Surface"])
+    else:
+        links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+    return mat
+
+
+def _isosurface_node_group(name, volume_object, level, material):
+    """Geometry nodes: the volume object's grid -> the mesh of its `level` isosurface
+    at the file's own voxels (Adaptivity 0: no simplification), smooth, with the
+    material. Volume to Mesh follows the grid's trilinear isosurface to ~5% of a voxel."""
+    ng, nodes, links, group_in, group_out = _geometry_group(name)
+    volume = nodes.new("GeometryNodeObjectInfo")
+    # The volume as stored, without its object's transform: the mesh object's own
+    # location moves it (measured: with "RELATIVE" a fresh depsgraph may evaluate the
+    # tree before the volume object's transform and leave the mesh unmoved).
+    volume.transform_space = "ORIGINAL"
+    volume.inputs["Object"].default_value = volume_object
+    to_mesh = nodes.new("GeometryNodeVolumeToMesh")
+    to_mesh.resolution_mode = "GRID"
+    to_mesh.inputs["Threshold"].default_value = level
+    to_mesh.inputs["Adaptivity"].default_value = 0.0
+    smooth = nodes.new("GeometryNodeSetShadeSmooth")
+    set_material = nodes.new("GeometryNodeSetMaterial")
+    set_material.inputs["Material"].default_value = material
+    links.new(volume.outputs["Geometry"], to_mesh.inputs["Volume"])
+    links.new(to_mesh.outputs["Mesh"], smooth.inputs["Geometry"])
+    links.new(smooth.outputs["Geometry"], set_material.inputs["Geometry"])
+    links.new(set_material.outputs["Geometry"], group_out.inputs["Geometry"])
+    return ng
+
+
+def build_isosurface(iso, collection, lights=()):
+    """A mesh object whose geometry-nodes modifier meshes the `level` isosurface of
+    the .vdb, held by a volume object hidden from render and viewport. The mesh, not
+    a modifier on the volume object: that renders too, but to_mesh() fails on it.
+    Both objects sit half a voxel back: Blender's mesh, like its volume samples,
+    lies half a voxel up from where OpenVDB and the reference put the voxels.
+    `lights` are the scene's suns, for the highlight. Returns the mesh object."""
+    data = bpy.data.volumes.new(f"{iso.name} grid")
+    data.filepath = iso.path
+    volume_obj = bpy.data.objects.new(f"{iso.name} grid", data)
+    shift_half_voxel_back(volume_obj, data, iso.grid)
+    volume_obj.hide_render = True
+    collection.objects.link(volume_obj)
+    try:
+        volume_obj.hide_set(True)
+    except RuntimeError:  # the collection is not in the active view layer
+        pass
+
+    material = _isosurface_material(iso, lights)
+    mesh = bpy.data.meshes.new(iso.name)
+    mesh.materials.append(material)
+    obj = bpy.data.objects.new(iso.name, mesh)
+    obj.location = volume_obj.location
+    modifier = obj.modifiers.new("flowscene isosurface", "NODES")
+    modifier.node_group = _isosurface_node_group(f"{iso.name} isosurface", volume_obj, iso.level, material)
+    collection.objects.link(obj)
+    return obj
+
+
 def _look_at_matrix(position, look_at, up):
     """World matrix of an object at `position` whose -Z looks at `look_at`, +Y towards `up`."""
     eye, target, up = Vector(position), Vector(look_at), Vector(up)
@@ -448,6 +588,13 @@ def build_camera(scene, camera, collection):
         data.type = "ORTHO"
         data.ortho_scale = camera.ortho_width  # across the picture, as sensor fit Horizontal
     data.shift_x, data.shift_y = camera.shift
+    if camera.aperture_radius > 0 and not camera.orthographic:
+        # Cycles' lens is a disc of radius lens / 1000 / (2 f-stop) world units
+        # (lens in millimetres, measured), focused on the plane at focus_distance.
+        data.dof.use_dof = True
+        data.dof.focus_distance = camera.focus_distance
+        data.dof.aperture_fstop = data.lens / 1000.0 / (2.0 * camera.aperture_radius)
+        data.dof.aperture_blades = 0  # a round disc, as the other renderers'
     extent = (Vector(scene.bounds_max) - Vector(scene.bounds_min)).length
     data.clip_start = 1e-4 * extent
     data.clip_end = 1e3 * extent + (Vector(camera.position) - Vector(camera.look_at)).length
@@ -513,6 +660,8 @@ def build_scene(bl_scene, scene):
             build_trace_volume(trace, collection)
     for mesh in scene.meshes:
         build_mesh(mesh, collection)
+    for iso in scene.isosurfaces:
+        build_isosurface(iso, collection, [] if scene.render.validation else scene.lights)
     for glyphs in scene.glyphs:
         build_glyphs(glyphs, collection)
     bl_scene.camera = build_camera(scene, scene.camera, collection)

@@ -31,6 +31,8 @@ class Camera:
     orthographic: bool = False
     ortho_width: float = 1.0  # world units across the picture (orthographic)
     shift: tuple = (0.0, 0.0)  # lens shift, fractions of the picture's larger side (Blender's shift_x, shift_y)
+    aperture_radius: float = 0.0  # depth of field: the lens disc's radius, world units (0: a pinhole)
+    focus_distance: float = 1.0  # the plane in focus, world units along the view
 
 
 @dataclass
@@ -191,6 +193,23 @@ class Glyphs:
 
 
 @dataclass
+class Isosurface:
+    """The surface where the trilinear interpolant of a float grid equals `level`:
+    inside is above the level, and inactive voxels read the grid's background, which
+    lies below it. Diffuse surfaces add a Blinn-Phong highlight per sun,
+    specular * intensity * max(N.H, 0)^shininess where N.L > 0."""
+    name: str
+    path: str  # absolute path of the .vdb (it holds only this grid)
+    grid: str
+    level: float
+    color: tuple  # linear RGB
+    shading: str  # "emission" (validation) or "diffuse"
+    specular: float  # >= 0; 0: no highlight
+    shininess: float  # >= 1
+    step_voxels: float  # the reference's ray-march step, in voxels
+
+
+@dataclass
 class Overlay:
     """An image drawn over the picture: rect = (x0, y0, x1, y1) as fractions of the
     picture's width and height, (0, 0) at the top left."""
@@ -225,6 +244,7 @@ class Scene:
     meshes: list = field(default_factory=list)
     glyphs: list = field(default_factory=list)
     overlays: list = field(default_factory=list)
+    isosurfaces: list = field(default_factory=list)
 
 
 def _get(obj, key, kind, where):
@@ -525,6 +545,29 @@ def _read_trace_volume(folder: str, entry: dict, where: str) -> TraceVolume:
                                                f"{where}.tuple_atlas") if "tuple_atlas" in entry else None)
 
 
+def _read_isosurface(folder: str, entry: dict, where: str) -> Isosurface:
+    """One isosurfaces[] entry, checked as the C++ reader checks it (core/scene/manifest.cpp),
+    plus that the .vdb exists (Blender opens it)."""
+    name = _get(entry, "name", str, where)
+    path = os.path.join(folder, _get(entry, "file", str, where))
+    if not os.path.isfile(path):
+        raise SceneReadError(f"{path}: isosurface file missing ({where} key 'file')")
+    level = _get(entry, "level", float, where)
+    if not math.isfinite(level):
+        raise SceneReadError(f"{where}: key 'level' must be a finite number")
+    specular = _get(entry, "specular", float, where)
+    if not specular >= 0:
+        raise SceneReadError(f"{where}: key 'specular' must not be negative")
+    shininess = _get(entry, "shininess", float, where)
+    if not shininess >= 1:
+        raise SceneReadError(f"{where}: key 'shininess' must be at least 1")
+    step_voxels = _get(entry, "step_voxels", float, where)
+    if not step_voxels > 0:
+        raise SceneReadError(f"{where}: key 'step_voxels' must be positive")
+    return Isosurface(name, path, _get(entry, "grid", str, where), level, _triple(entry, "color", where),
+                      _shading(entry, where), specular, shininess, step_voxels)
+
+
 def _optional_list(root, key, where) -> list:
     return _get(root, key, list, where) if key in root else []
 
@@ -558,6 +601,14 @@ def load_scene(manifest_path: str) -> Scene:
         if not (isinstance(shift, list) and len(shift) == 2 and all(isinstance(v, (int, float)) for v in shift)):
             raise SceneReadError(f"{where}: camera.shift: expected 2 numbers")
         camera.shift = (float(shift[0]), float(shift[1]))
+    if "depth_of_field" in cam:
+        dof = _get(cam, "depth_of_field", dict, "camera")
+        camera.aperture_radius = _get(dof, "aperture_radius", float, "camera.depth_of_field")
+        camera.focus_distance = _get(dof, "focus_distance", float, "camera.depth_of_field")
+        if not (camera.aperture_radius >= 0 and camera.focus_distance > 0):
+            raise SceneReadError(f"{where}: camera.depth_of_field: needs aperture_radius >= 0 and focus_distance > 0")
+        if projection == "orthographic" and camera.aperture_radius > 0:
+            raise SceneReadError(f"{where}: camera.depth_of_field: needs a perspective camera")
     if projection == "orthographic":
         camera.orthographic = True
         camera.ortho_width = _get(cam, "ortho_width", float, "camera")
@@ -606,5 +657,7 @@ def load_scene(manifest_path: str) -> Scene:
         scene.glyphs.append(_read_glyphs(folder, entry, f"glyphs[{i}]"))
     for i, entry in enumerate(_optional_list(root, "overlays", where)):
         scene.overlays.append(_read_overlay(folder, entry, f"overlays[{i}]"))
+    for i, entry in enumerate(_optional_list(root, "isosurfaces", where)):
+        scene.isosurfaces.append(_read_isosurface(folder, entry, f"isosurfaces[{i}]"))
     return scene
 
