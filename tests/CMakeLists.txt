@@ -59,6 +59,8 @@ add_test(NAME cli.accuracy_render
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/accuracy_render.sh ${FLOWSCENE_BIN} ${TEST_WORK}/accuracy_render ${Python3_EXECUTABLE})
 add_test(NAME cli.print_inverted
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/print_inverted.sh ${FLOWSCENE_BIN} ${TEST_WORK}/print_inverted ${Python3_EXECUTABLE})
+add_test(NAME cli.df3_bits
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/df3_bits.sh ${FLOWSCENE_BIN} ${TEST_WORK}/df3_bits ${Python3_EXECUTABLE})
 add_test(NAME cli.histogram
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/histogram.sh ${FLOWSCENE_BIN} ${TEST_WORK}/histogram ${Python3_EXECUTABLE})
 add_test(NAME cli.export_only_used
@@ -71,7 +73,7 @@ add_test(NAME cli.plan_matches_export
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plan_matches_export.sh ${FLOWSCENE_BIN} ${TEST_WORK}/plan
           ${PROJECT_SOURCE_DIR}/examples)
 set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.frames cli.export_only_used
-                     cli.curvilinear cli.accuracy_render cli.print_inverted
+                     cli.curvilinear cli.accuracy_render cli.print_inverted cli.df3_bits
                      cli.plan_matches_export cli.trace_volume PROPERTIES LABELS cli)
 
 # The exported demo scene, shared by the add-on tests and the determinism check.
