@@ -34,6 +34,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   shape/contour_bands.cpp
   shape/section.cpp
   shape/thick_line.cpp
+  shape/ribbon.cpp
   shape/appearance_texture.cpp
   volume/voxel_lattice.cpp
   volume/lic.cpp

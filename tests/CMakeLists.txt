@@ -23,6 +23,7 @@ add_executable(flowscene_unit_tests
   unit/test_plot3d.cpp
   unit/test_trace_volume.cpp
   unit/test_isosurface.cpp
+  unit/test_ribbon.cpp
 )
 target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
 # test_field_io: real files from ../shared/data (skipped when absent), zlib to write compressed VTI blocks.

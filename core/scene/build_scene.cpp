@@ -13,6 +13,7 @@
 #include "shape/vector_color.h"
 #include "volume/lic.h"
 #include "volume/quantity_volume.h"
+#include "shape/ribbon.h"
 #include "field/curvilinear_grid.h"
 #include "volume/speed_density.h"
 #include "volume/streamline_density.h"
@@ -461,6 +462,17 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
                                               : colormap_linear(look.colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
     out.glyphs.push_back({surface_names.line_arrows[i], cone_shape(12, look.radius),
                           arrows_along_curves(c, colors, look.spacing, look.length)});
+  }
+  for (std::size_t i = 0; i < spec.ribbons.size(); ++i) {
+    const RibbonLookSpec& look = spec.ribbons[i];
+    const CurveSet& c = curves_of(look.streamlines).first;
+    double max_speed = 0;
+    for (double v : c.speed) max_speed = std::max(max_speed, v);
+    std::vector<Rgb> colors(c.points());
+    for (std::size_t k = 0; k < c.points(); ++k)
+      colors[k] = look.color_by == "constant" ? look.color
+                                              : colormap_linear(look.colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
+    out.meshes.push_back({surface_names.ribbons[i], make_stream_ribbons(*field, c, colors, {look.width, look.twist}).mesh});
   }
   timer.done("trace");
 

@@ -51,6 +51,7 @@ SurfaceLookNames surface_look_names(const SceneSpec& spec) {
   for (const auto& a : spec.arrows) out.arrows.push_back(unique(a.name.empty() ? "arrows_" + plane_suffix(a.plane) : a.name));
   for (const auto& l : spec.line_arrows) out.line_arrows.push_back(unique("cones_" + l.streamlines));
   for (const auto& i : spec.isosurfaces) out.isosurfaces.push_back(unique(i.name.empty() ? "iso_" + i.quantity : i.name));
+  for (const auto& r : spec.ribbons) out.ribbons.push_back(unique("ribbon_" + r.streamlines));
   return out;
 }
 
@@ -89,6 +90,8 @@ Plan plan_scene(const SceneSpec& spec) {
     if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("trace_volume " + look.name);
   for (const auto& look : spec.bundles)
     if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("bundle of '" + look.streamlines + "'");
+  for (const auto& look : spec.ribbons)
+    if (auto s = set_index(look.streamlines); s < users.size()) users[s].push_back("ribbon of '" + look.streamlines + "'");
 
   plan.steps.push_back({"field", spec.field, {"every look"}, {}});
   for (std::size_t i = 0; i < spec.streamlines.size(); ++i) {
@@ -226,6 +229,15 @@ Plan plan_scene(const SceneSpec& spec) {
     d << ", voxel " << look.voxel_size << ", only the voxels within two of its inside";
     plan.steps.push_back({"isosurface " + name, d.str(), {"isosurface " + name},
                           {"isosurfaces/" + name + ".vdb", "povray/isosurface_" + povray_identifier(name) + ".df3"}});
+  }
+  for (std::size_t i = 0; i < spec.ribbons.size(); ++i) {
+    const auto& look = spec.ribbons[i];
+    const std::string& name = surface.ribbons[i];
+    std::ostringstream d;
+    d << "stream ribbons of width " << look.width << (look.twist ? ", twisting with the streamwise vorticity" : ", untwisted")
+      << ", colour by " << look.color_by;
+    plan.steps.push_back({"mesh " + name, d.str(), {"ribbon of '" + look.streamlines + "'"},
+                          {"meshes/" + name + ".bin", "povray/mesh_" + povray_identifier(name) + ".inc"}});
   }
   if (spec.box) plan.steps.push_back({"curves box", "the domain's 12 edges", {"box"}, curves_files("box")});
 

@@ -35,10 +35,10 @@ std::vector<std::string> volume_look_names(const SceneSpec& spec);
 
 // Names of the surface looks, in look order and unique in the scene: sections
 // (their `name`, or section_x/_y/_z/_plane), arrows (arrows_x ...), line
-// arrows (cones_SET) and isosurfaces (their `name`, or iso_QUANTITY), with _2,
-// _3 ... for repeats.
+// arrows (cones_SET), isosurfaces (their `name`, or iso_QUANTITY) and ribbons
+// (ribbon_SET), with _2, _3 ... for repeats.
 struct SurfaceLookNames {
-  std::vector<std::string> sections, arrows, line_arrows, isosurfaces;
+  std::vector<std::string> sections, arrows, line_arrows, isosurfaces, ribbons;
 };
 SurfaceLookNames surface_look_names(const SceneSpec& spec);
 

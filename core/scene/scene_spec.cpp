@@ -524,11 +524,26 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       const auto& t = r.table(*arr->get(i), path);
       std::string type = r.string(t, "type", "", path,
                                   {"tube", "density_volume", "scalar_volume", "vector_volume", "section", "arrows",
-                                   "line_arrows", "box", "trace_volume", "bundle", "isosurface"});
+                                   "line_arrows", "box", "trace_volume", "bundle", "isosurface", "ribbon"});
       if (type.empty())
         r.fail(*arr->get(i), path + "type",
                "every look needs a type (tube, density_volume, scalar_volume, vector_volume, section, arrows, "
-               "line_arrows, box, trace_volume, bundle, isosurface)");
+               "line_arrows, box, trace_volume, bundle, isosurface, ribbon)");
+      if (type == "ribbon") {
+        r.check_keys(t, path, {"type", "streamlines", "width", "twist", "color_by", "colormap", "color"});
+        RibbonLookSpec v;
+        v.streamlines = r.string(t, "streamlines", "", path);
+        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
+                         [&](const auto& set) { return set.name == v.streamlines; }))
+          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.width = r.number(t, "width", v.width, path, 1e-9, 1e9);
+        v.twist = r.boolean(t, "twist", v.twist, path);
+        v.color_by = r.string(t, "color_by", v.color_by, path, {"speed", "constant"});
+        v.colormap = colormap_key(r, t, v.colormap, path);
+        v.color = r.triple(t, "color", v.color, path);
+        s.ribbons.push_back(v);
+        continue;
+      }
       if (type == "isosurface") {
         s.isosurfaces.push_back(parse_isosurface(r, t, path));
         continue;

@@ -144,6 +144,17 @@ struct IsosurfaceLookSpec {
   double step_voxels = 0.5;              // the reference's march step
 };
 
+// Stream ribbons (shape/ribbon.h): a strip of `width` along each line of a
+// streamline set, twisting with the streamwise vorticity, drawn as triangles.
+struct RibbonLookSpec {
+  std::string streamlines;
+  double width = 0.02;  // world units
+  bool twist = true;    // false: no twist (the rotation-minimizing frame)
+  std::string color_by = "speed";  // speed | constant
+  std::string colormap = "viridis";
+  Rgb color{0.8, 0.8, 0.8};
+};
+
 // Thick-line bundles as geometry (seed 003, fig 3.11): each line of a streamline
 // set becomes the satellite strips of its swept mask (shape/thick_line.h), drawn
 // as thin tubes in every renderer.
@@ -232,6 +243,7 @@ struct SceneSpec {
   std::vector<TraceVolumeLookSpec> trace_volumes;
   std::vector<BundleLookSpec> bundles;
   std::vector<IsosurfaceLookSpec> isosurfaces;
+  std::vector<RibbonLookSpec> ribbons;
   std::vector<SectionLookSpec> sections;
   std::vector<ArrowsLookSpec> arrows;
   std::vector<LineArrowsLookSpec> line_arrows;
