@@ -145,6 +145,11 @@
   #end
 #end
 
+// The position along a segment, clamped to [0, 1): one function for every
+// segment (each `function` block compiles another, and POV-Ray holds at most about
+// a million), its colour_map replaced per segment.
+#declare FS_AlongSegment = pigment { function { min(max(z, 0), 0.999999) } }
+
 // One tube segment; the colour runs linearly from C0 at P0 to C1 at P1 and is held
 // constant over the end caps.
 #macro FS_TubeSegment(P0, R0, C0, P1, R1, C1, Emissive)
@@ -155,7 +160,7 @@
       linear_spline 2, P0, R0, P1, R1
       texture {
         pigment {
-          function { min(max(z, 0), 0.999999) }
+          FS_AlongSegment
           color_map { [0 color C0] [1 color C1] }
           scale <1, 1, L>
           Reorient_Trans(z, Axis)

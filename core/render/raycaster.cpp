@@ -322,6 +322,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   // (or the background, unless it is transparent) attenuated by the volumes'
   // transmittance; see_through is what of the background shows (0 behind a surface).
   const bool transparent = m.render.transparent;
+  const SurfaceStyle& style = m.render.style;
   struct RaySample {
     Rgb radiance;
     double see_through;
@@ -396,11 +397,13 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         specular = iso.desc().specular, shininess = iso.desc().shininess;
       }
     if (hit_surface) {
-      if (shading == Shading::emission) {
+      Vec3 n = normal;  // facing the eye: every renderer shades both sides alike
+      if (dot(n, d) > 0) n = -n;
+      if (style.tone) {
+        surface = style.toned(albedo, dot(n, style.light));
+      } else if (shading == Shading::emission) {
         surface = albedo;
       } else {
-        Vec3 n = normal;
-        if (dot(n, d) > 0) n = -n;
         double light = 0.12, highlight = 0;
         // Each sun lights the point unless a surface lies between: a shadow ray to a
         // point of its disc (angle_deg across; the volumes' own shadows are left to
@@ -421,6 +424,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
                          std::pow(std::max(0.0, dot(n, normalize(light_dirs[l] - d))), shininess);
         }
         for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light + highlight;
+      }
+      if (style.silhouette) {
+        const double s = style.edge_weight(dot(n, d));
+        for (int k = 0; k < 3; ++k) surface[k] = s * surface[k] + (1 - s) * style.silhouette_color[k];
       }
     }
 

@@ -215,6 +215,15 @@ std::string manifest_to_json(const Manifest& m) {
   if (m.render.transparent) j["render"]["transparent"] = true;
   if (m.render.print_inverted) j["render"]["print_inverted"] = true;
   if (m.render.df3_bits != 16) j["render"]["df3_bits"] = m.render.df3_bits;
+  if (m.render.style.any()) {
+    const SurfaceStyle& st = m.render.style;
+    ordered_json style;
+    if (st.tone)
+      style["tone"] = {{"warm", to_json(st.warm)}, {"cool", to_json(st.cool)}, {"alpha", st.alpha},
+                       {"beta", st.beta}, {"light", to_json(st.light)}};
+    if (st.silhouette) style["silhouette"] = {{"power", st.silhouette_power}, {"color", to_json(st.silhouette_color)}};
+    j["render"]["surface_style"] = style;
+  }
   j["curves"] = ordered_json::array();
   for (const auto& c : m.curves) {
     CurvesLayout l = curves_layout(c.curves, c.points);
@@ -418,6 +427,32 @@ Manifest read_manifest(const std::filesystem::path& file) {
     const double bits = r.number(rd, "df3_bits", "render.");
     if (bits != 8 && bits != 16 && bits != 32) r.fail("render.df3_bits", "must be 8, 16 or 32");
     m.render.df3_bits = int(bits);
+  }
+  if (rd.contains("surface_style")) {
+    const auto& st = rd.at("surface_style");
+    SurfaceStyle& style = m.render.style;
+    const std::string w = "render.surface_style.";
+    if (!st.is_object()) r.fail("render.surface_style", "expected an object");
+    if (st.contains("tone")) {
+      const auto& t = st.at("tone");
+      style.tone = true;
+      style.warm = r.triple(t, "warm", w + "tone.");
+      style.cool = r.triple(t, "cool", w + "tone.");
+      style.alpha = r.number(t, "alpha", w + "tone.");
+      style.beta = r.number(t, "beta", w + "tone.");
+      style.light = r.vec(t, "light", w + "tone.");
+      if (!(length(style.light) > 0)) r.fail(w + "tone.light", "must not be zero");
+      style.light = normalize(style.light);
+      if (!(style.alpha >= 0 && style.alpha <= 1 && style.beta >= 0 && style.beta <= 1))
+        r.fail(w + "tone.alpha", "alpha and beta must lie in [0, 1]");
+    }
+    if (st.contains("silhouette")) {
+      const auto& t = st.at("silhouette");
+      style.silhouette = true;
+      style.silhouette_power = r.number(t, "power", w + "silhouette.");
+      style.silhouette_color = r.triple(t, "color", w + "silhouette.");
+      if (!(style.silhouette_power > 0)) r.fail(w + "silhouette.power", "must be positive");
+    }
   }
   if (rd.contains("transparent")) {
     if (!rd.at("transparent").is_boolean()) r.fail("render.transparent", "expected true or false");

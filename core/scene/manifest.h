@@ -10,6 +10,7 @@
 #include "util/vec3.h"
 
 #include <array>
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -227,6 +228,35 @@ struct OverlayDesc {
   std::array<double, 4> rect{0, 0, 1, 1};
 };
 
+// Illustration styles for every surface (tubes, meshes, glyphs, isosurfaces),
+// computed from the shading normal N, the unit vector L towards `light` and E
+// towards the eye, with C the surface's colour:
+//   tone (Gooch, Gooch, Shirley & Cohen, "A non-photorealistic lighting model for
+//   automatic technical illustration", SIGGRAPH 1998), unlit and shadowless:
+//     w = (1 + N.L) / 2,  C' = w (warm + beta C) + (1 - w) (cool + alpha C)
+//   silhouettes (seed 003, eq 3.6), after the tone or the diffuse light:
+//     s = |N.E|^p,  C'' = s C' + (1 - s) silhouette_color
+// Both are functions of the normal alone, so validation mode keeps them.
+struct SurfaceStyle {
+  bool tone = false;
+  Rgb warm{0.4, 0.4, 0.0}, cool{0.0, 0.0, 0.4};  // the paper's yellow and blue
+  double alpha = 0.2, beta = 0.6;                // the paper's values
+  Vec3 light{0, 0, 1};                           // unit, towards the light
+  bool silhouette = false;
+  double silhouette_power = 2;                   // p: the larger, the wider the outline
+  Rgb silhouette_color{0, 0, 0};
+  bool any() const { return tone || silhouette; }
+  // The tone colour of albedo c for a normal with n.l = n_dot_l.
+  Rgb toned(const Rgb& c, double n_dot_l) const {
+    const double w = 0.5 * (1 + n_dot_l);
+    Rgb out;
+    for (int k = 0; k < 3; ++k) out[k] = w * (warm[k] + beta * c[k]) + (1 - w) * (cool[k] + alpha * c[k]);
+    return out;
+  }
+  // The silhouette weight s of eq 3.6 for n.e = n_dot_e.
+  double edge_weight(double n_dot_e) const { return std::pow(std::fabs(n_dot_e), silhouette_power); }
+};
+
 struct RenderDesc {
   int width = 320, height = 240;
   Rgb background{0, 0, 0};
@@ -243,6 +273,7 @@ struct RenderDesc {
   // and band smooth volumes (a step of 1/255 of the value range), 32 bits match
   // the float grids.
   int df3_bits = 16;
+  SurfaceStyle style;
 };
 
 struct Manifest {

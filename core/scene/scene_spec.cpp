@@ -475,7 +475,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     throw InputError(source, "line " + std::to_string(e.source().begin.line), std::string(e.description()));
   }
   SceneReader r(source);
-  r.check_keys(root, "", {"name", "field", "streamlines", "looks", "camera", "light", "render"});
+  r.check_keys(root, "", {"name", "field", "streamlines", "looks", "camera", "light", "render", "style"});
 
   SceneSpec s;
   s.name = r.string(root, "name", s.name, "");
@@ -712,6 +712,30 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     }
   }
 
+
+  // Illustration styles for every surface (scene/manifest.h, SurfaceStyle); the
+  // tone's light is the scene's first sun, or one above the camera's left.
+  if (const toml::node* n = root.get("style")) {
+    const auto& t = r.table(*n, "style");
+    r.check_keys(t, "style.", {"tone", "warm", "cool", "alpha", "beta", "silhouette", "silhouette_power",
+                               "silhouette_color"});
+    SurfaceStyle& st = s.render.style;
+    st.tone = r.boolean(t, "tone", false, "style.");
+    st.warm = r.triple(t, "warm", st.warm, "style.");
+    st.cool = r.triple(t, "cool", st.cool, "style.");
+    st.alpha = r.number(t, "alpha", st.alpha, "style.", 0, 1);
+    st.beta = r.number(t, "beta", st.beta, "style.", 0, 1);
+    st.silhouette = r.boolean(t, "silhouette", false, "style.");
+    st.silhouette_power = r.number(t, "silhouette_power", st.silhouette_power, "style.", 0.01, 100);
+    st.silhouette_color = r.triple(t, "silhouette_color", st.silhouette_color, "style.");
+    if (!s.lights.empty()) {
+      st.light = normalize(-s.lights.front().direction);
+    } else {
+      const Vec3 f = normalize(s.camera.look_at - s.camera.position);
+      const Vec3 right = normalize(cross(f, s.camera.up)), up = cross(right, f);
+      st.light = normalize(up * 1.0 - right * 0.6 - f * 0.5);
+    }
+  }
 
   if (const toml::node* n = root.get("render")) {
     const auto& t = r.table(*n, "render");

@@ -36,7 +36,10 @@ Manifest base_manifest(int size) {
   m.camera.look_at = {0.5, 0.5, 0.5};
   m.camera.up = {0, 0, 1};
   m.camera.fov_deg = 30;
-  m.render = {size, size, {0.1, 0.2, 0.3}, 1, true};
+  m.render.width = m.render.height = size;
+  m.render.background = {0.1, 0.2, 0.3};
+  m.render.samples = 1;
+  m.render.validation = true;
   return m;
 }
 
