@@ -104,10 +104,15 @@ std::string mesh_include(const std::string& id, const MeshDesc& desc, const Mesh
     texture[i] = it->second;
   }
   s << "// flowscene mesh '" << desc.name << "': " << desc.vertices << " vertices, " << t << " triangles\n";
+  // Each colour's texture declared first: a texture_list takes layered textures
+  // (the style's layers) only by name.
+  for (std::size_t k = 0; k < distinct.size(); ++k)
+    s << "#declare FS_" << id << "_T" << k << " = texture { pigment { "
+      << pov_rgb(distinct[k][0], distinct[k][1], distinct[k][2]) << " } FS_TubeFinish(" << (emissive ? "true" : "false")
+      << ") } FS_StyleLayers()\n";
   s << "#declare FS_" << id << "_Mesh = mesh2 {\n" << mesh2_body(d, true);
   s << "  texture_list { " << distinct.size();
-  for (const auto& c : distinct)
-    s << ",\n    texture { pigment { " << pov_rgb(c[0], c[1], c[2]) << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") }";
+  for (std::size_t k = 0; k < distinct.size(); ++k) s << ",\n    texture { FS_" << id << "_T" << k << " }";
   s << " }\n  face_indices { " << t;
   for (std::size_t i = 0; i < t; ++i) {
     const std::uint32_t a = d.triangles[3 * i], b = d.triangles[3 * i + 1], c = d.triangles[3 * i + 2];
@@ -141,7 +146,7 @@ std::string glyphs_include(const std::string& id, const GlyphsDesc& desc, const 
     e1 = e1 * scale, e2 = e2 * scale;
     const Vec3 e3 = axis * scale;
     s << "object { FS_" << id << "_Shape texture { pigment { " << pov_rgb(g.color[3 * i], g.color[3 * i + 1], g.color[3 * i + 2])
-      << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") } matrix <" << pov_matrix_row(e1) << ", " << pov_matrix_row(e2)
+      << " } FS_TubeFinish(" << (emissive ? "true" : "false") << ") } FS_StyleLayers() matrix <" << pov_matrix_row(e1) << ", " << pov_matrix_row(e2)
       << ", " << pov_matrix_row(e3) << ", " << pov_matrix_row(Vec3{g.position[3 * i], g.position[3 * i + 1], g.position[3 * i + 2]}) << "> }\n";
   }
   return s.str();
@@ -196,6 +201,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   const std::filesystem::path dir = scene_dir / "povray";
   const bool emissive = m.render.validation;
   const int bits = m.render.df3_bits;
+  // Surfaces draw unlit for validation and under tone shading (the tone layer
+  // takes their colour as it is).
+  const bool tone = m.render.style.tone;
   std::ostringstream pov;
   pov << "// POV-Ray 3.7 scene written by flowscene from manifest.json ('" << m.scene_name << "').\n"
       << "// Render from this folder: povray +Iscene.pov +Oout.png +W" << m.render.width << " +H" << m.render.height
@@ -250,6 +258,34 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       }
       pov << " }\n";
     }
+  const SurfaceStyle& style = m.render.style;
+  if (style.tone) {
+    // The tone layer over the slope pattern S = 0.5 + asin(N.L) / pi: entries at
+    // even S, where N.L = sin(pi (S - 1/2)) and w = (1 + N.L) / 2.
+    pov << "#declare FS_Tone = texture { pigment { slope { " << pov_vec(style.light) << " } color_map {";
+    for (int k = 0; k <= 32; ++k) {
+      const double S = k / 32.0, w = 0.5 * (1 + std::sin(std::numbers::pi * (S - 0.5)));
+      const double mk = std::min(0.999, style.alpha + (style.beta - style.alpha) * w);
+      Rgb tone_colour;
+      for (int i = 0; i < 3; ++i) tone_colour[i] = (w * style.warm[i] + (1 - w) * style.cool[i]) / (1 - mk);
+      pov << (k % 2 ? " " : "\n  ") << "[" << pov_number(S) << " rgbt <" << pov_number(tone_colour[0]) << ", " << pov_number(tone_colour[1])
+          << ", " << pov_number(tone_colour[2]) << ", " << pov_number(mk) << ">]";
+    }
+    pov << " } } finish { emission 1 ambient 0 diffuse 0 specular 0 } }\n";
+  }
+  if (style.silhouette) {
+    // The outline layer over the aoi pattern v = 1 - angle / pi in [1/2, 1] on the
+    // faces the eye sees: |N.E| = -cos(pi v), transmit s = |N.E|^p.
+    pov << "#declare FS_Silhouette = texture { pigment { aoi color_map {";
+    for (int k = 0; k <= 32; ++k) {
+      const double v = 0.5 + 0.5 * k / 32.0;
+      const double s_k = style.edge_weight(std::cos(std::numbers::pi * (1 - v)));
+      pov << (k % 2 ? " " : "\n  ") << "[" << pov_number(v) << " rgbt <" << pov_number(style.silhouette_color[0]) << ", "
+          << pov_number(style.silhouette_color[1]) << ", " << pov_number(style.silhouette_color[2]) << ", "
+          << pov_number(s_k) << ">]";
+    }
+    pov << " } } finish { emission 1 ambient 0 diffuse 0 specular 0 } }\n";
+  }
   pov << "\n";
 
   for (const auto& cd : m.curves) {
@@ -260,7 +296,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     pov << "#include \"" << inc << "\"\n";
     if (cd.points > 0)
       pov << "FS_Tubes(FS_" << id << "_P, FS_" << id << "_R, FS_" << id << "_C, FS_" << id << "_Offsets, FS_" << id
-          << "_NCurves, " << (cd.shading == Shading::emission ? "true" : "false") << ")\n";
+          << "_NCurves, " << (cd.shading == Shading::emission || tone ? "true" : "false") << ")\n";
   }
 
   for (const auto& v : m.volumes) {
@@ -455,14 +491,15 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     pov << "FS_Isosurface(\"" << df3_name << "\", " << pov_vec(df3.box_min) << ", " << pov_vec(df3.box_max) << ", <"
         << dim.x() << ", " << dim.z() << ", " << dim.y() << ">, " << pov_number((iso.level - lo) / (hi - lo)) << ", "
         << pov_number(1.1 * std::sqrt(gmax[0] * gmax[0] + gmax[1] * gmax[1] + gmax[2] * gmax[2]) + 1e-6) << ", " << pov_rgb(iso.color) << ", "
-        << (iso.shading == Shading::emission ? "true" : "false") << ", " << pov_number(iso.specular) << ", "
+        << (iso.shading == Shading::emission || tone ? "true" : "false") << ", " << pov_number(iso.specular) << ", "
         << pov_number(iso.shininess) << ")\n";
   }
 
   for (const auto& md : m.meshes) {
     const std::string id = povray_identifier(md.name);
     const std::string inc = "mesh_" + id + ".inc";
-    write_file_atomic(dir / inc, mesh_include(id, md, read_mesh_file(scene_dir / md.file, md), md.shading == Shading::emission));
+    write_file_atomic(dir / inc,
+                      mesh_include(id, md, read_mesh_file(scene_dir / md.file, md), md.shading == Shading::emission || tone));
     pov << "#include \"" << inc << "\"\nobject { FS_" << id << "_Mesh }\n";
   }
   for (const auto& gd : m.glyphs) {
@@ -470,7 +507,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     const std::string inc = "glyphs_" + id + ".inc";
     write_file_atomic(dir / inc, glyphs_include(id, gd, read_mesh_file(scene_dir / gd.shape.file, gd.shape),
                                                 read_glyphs_file(scene_dir / gd.file, gd.instances),
-                                                gd.shading == Shading::emission));
+                                                gd.shading == Shading::emission || tone));
     pov << "#include \"" << inc << "\"\n";
   }
   if (!m.overlays.empty()) {

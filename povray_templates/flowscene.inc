@@ -31,6 +31,9 @@
 //       counts; MaxGradient: a bound on |grad u| in the df3's unit cube; Colour:
 //       rgb; Emissive: true for validation; otherwise lit as the tubes with a
 //       Blinn-Phong highlight Specular * (N.H)^Shininess.
+//   FS_StyleLayers()
+//       After a surface's texture: the tone and silhouette layers the scene
+//       declares (FS_Tone, FS_Silhouette), if any.
 //   FS_TransferVolume(File, BoxMin, BoxMax, AbsorptionMap, EmissionMap, Samples)
 //       File: df3 file name holding u in [0, 1], the grid value normalized over the
 //       data's whole extent (the color_maps place the manifest's transfer entries
@@ -145,6 +148,19 @@
   #end
 #end
 
+// The scene's illustration style (scene/manifest.h, SurfaceStyle) as texture
+// layers over a surface's own texture, when the scene declares FS_Tone and/or
+// FS_Silhouette. A layer of colour c and transmit t over a lower one L gives
+// (1 - t) c + t L (measured), so both formulas, linear in the lower colour, are
+// exact: tone: c = T(w) / (1 - m(w)), t = m(w) over the unlit colour C, giving
+// T + m C with T = w warm + (1 - w) cool and m = alpha + (beta - alpha) w; the
+// silhouette: c = silhouette colour, t = s. The scene writes their color_maps over
+// the `slope` (0.5 + asin(N.L) / pi) and `aoi` (1 - angle(N, E) / pi) patterns.
+#macro FS_StyleLayers()
+  #ifdef (FS_Tone) texture { FS_Tone } #end
+  #ifdef (FS_Silhouette) texture { FS_Silhouette } #end
+#end
+
 // The position along a segment, clamped to [0, 1): one function for every
 // segment (each `function` block compiles another, and POV-Ray holds at most about
 // a million), its colour_map replaced per segment.
@@ -168,6 +184,7 @@
         }
         FS_TubeFinish(Emissive)
       }
+      FS_StyleLayers()
     }
   #end
 #end
@@ -178,7 +195,7 @@
     #while (I < NCurves)
       #local K = Offsets[I];
       #if (Offsets[I + 1] - K = 1)
-        sphere { P[K], R[K] texture { pigment { color C[K] } FS_TubeFinish(Emissive) } }
+        sphere { P[K], R[K] texture { pigment { color C[K] } FS_TubeFinish(Emissive) } FS_StyleLayers() }
       #end
       #while (K < Offsets[I + 1] - 1)
         FS_TubeSegment(P[K], R[K], C[K], P[K + 1], R[K + 1], C[K + 1], Emissive)
@@ -210,6 +227,7 @@
         finish { emission 0 ambient 0.12 diffuse 0.85 specular Specular roughness 1 / Shininess }
       #end
     }
+    FS_StyleLayers()
     scale BoxMax - BoxMin
     translate BoxMin
   }

@@ -84,7 +84,76 @@ def _tube_node_group(name, material, sides):
     return ng
 
 
-def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY"):
+def _styled(mat, color_socket, shader_socket, style):
+    """The scene's illustration style (io.manifest.SurfaceStyle) over a surface
+    shader: tone shading replaces it by an Emission of w (warm + beta C) + (1 - w)
+    (cool + alpha C), w = (1 + N.L)/2; silhouettes mix it with an Emission of the
+    silhouette colour by s = |N.E|^p. Geometry's Normal (world space, the smooth
+    one on smooth faces, turned to face the viewer) and Incoming (towards the eye)
+    give N and E. Returns the shader socket to use."""
+    if style is None or not (style.tone or style.silhouette):
+        return shader_socket
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    # Emitting surfaces are not light sources here: sampled as lights, they compete
+    # with the suns for samples and leave the picture noisier.
+    mat.cycles.sample_as_light = False
+    geometry = nodes.new("ShaderNodeNewGeometry")
+
+    def dot(vector_socket, constant=None):
+        node = nodes.new("ShaderNodeVectorMath")
+        node.operation = "DOT_PRODUCT"
+        links.new(vector_socket, node.inputs[0])
+        if constant is None:
+            links.new(geometry.outputs["Incoming"], node.inputs[1])
+        else:
+            node.inputs[1].default_value = constant
+        return node.outputs["Value"]
+
+    def math_node(operation, a, b=None, c=None):
+        node = nodes.new("ShaderNodeMath")
+        node.operation = operation
+        for i, v in enumerate((a, b, c)):
+            if v is None:
+                continue
+            if isinstance(v, (int, float)):
+                node.inputs[i].default_value = v
+            else:
+                links.new(v, node.inputs[i])
+        return node.outputs["Value"]
+
+    if style.tone:
+        w = math_node("MULTIPLY_ADD", dot(geometry.outputs["Normal"], style.light), 0.5, 0.5)
+        parts = []
+        for scale, offset in ((style.alpha, style.cool), (style.beta, style.warm)):
+            part = nodes.new("ShaderNodeVectorMath")  # scale * C + offset
+            part.operation = "MULTIPLY_ADD"
+            links.new(color_socket, part.inputs[0])
+            part.inputs[1].default_value = (scale, scale, scale)
+            part.inputs[2].default_value = offset
+            parts.append(part.outputs["Vector"])
+        mix = nodes.new("ShaderNodeMixRGB")  # (1 - w) cool part + w warm part
+        mix.blend_type = "MIX"
+        links.new(w, mix.inputs["Fac"])
+        links.new(parts[0], mix.inputs["Color1"])
+        links.new(parts[1], mix.inputs["Color2"])
+        toned = nodes.new("ShaderNodeEmission")
+        toned.inputs["Strength"].default_value = 1.0
+        links.new(mix.outputs["Color"], toned.inputs["Color"])
+        shader_socket = toned.outputs["Emission"]
+    if style.silhouette:
+        s = math_node("POWER", math_node("ABSOLUTE", dot(geometry.outputs["Normal"])), style.silhouette_power)
+        outline = nodes.new("ShaderNodeEmission")
+        outline.inputs["Color"].default_value = (*style.silhouette_color, 1.0)
+        outline.inputs["Strength"].default_value = 1.0
+        mix = nodes.new("ShaderNodeMixShader")  # (1 - s) outline + s surface
+        links.new(s, mix.inputs["Fac"])
+        links.new(outline.outputs["Emission"], mix.inputs[1])
+        links.new(shader_socket, mix.inputs[2])
+        shader_socket = mix.outputs["Shader"]
+    return shader_socket
+
+
+def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY", style=None):
     """A material whose colour is an attribute: Emission of strength 1 (the stored
     colour, unlit) or a Principled BSDF with it as base colour and no specular
     layer: the shared diffuse model (docs/manifest.md), so a light behind the
@@ -102,21 +171,22 @@ def _color_material(name, shading, attribute_name, attribute_type="GEOMETRY"):
         shader = nodes.new("ShaderNodeEmission")
         shader.inputs["Strength"].default_value = 1.0
         links.new(attr.outputs["Color"], shader.inputs["Color"])
-        links.new(shader.outputs["Emission"], out.inputs["Surface"])
+        surface = shader.outputs["Emission"]
     else:
         shader = nodes.new("ShaderNodeBsdfPrincipled")
         shader.inputs["Roughness"].default_value = 0.45
         shader.inputs["Specular"].default_value = 0.0
         links.new(attr.outputs["Color"], shader.inputs["Base Color"])
-        links.new(shader.outputs["BSDF"], out.inputs["Surface"])
+        surface = shader.outputs["BSDF"]
+    links.new(_styled(mat, attr.outputs["Color"], surface, style), out.inputs["Surface"])
     return mat
 
 
-def _tube_material(name, shading):
-    return _color_material(name, shading, COLOR_ATTRIBUTE)
+def _tube_material(name, shading, style=None):
+    return _color_material(name, shading, COLOR_ATTRIBUTE, style=style)
 
 
-def build_curves(curves, collection, sides=24):
+def build_curves(curves, collection, sides=24, style=None):
     """One object per curve set: a mesh of edges with a tube modifier whose circle
     has `sides` sides (detail.tube_sides: what the image needs)."""
     positions = np.frombuffer(curves.positions, dtype=np.float32)
@@ -145,7 +215,7 @@ def build_curves(curves, collection, sides=24):
 
     obj = bpy.data.objects.new(curves.name, mesh)
     modifier = obj.modifiers.new("flowscene tubes", "NODES")
-    material = _tube_material(f"{curves.name} tubes", curves.shading)
+    material = _tube_material(f"{curves.name} tubes", curves.shading, style)
     modifier.node_group = _tube_node_group(f"{curves.name} tubes", material, sides)
     obj.data.materials.append(material)
     collection.objects.link(obj)
@@ -174,7 +244,7 @@ def _triangle_mesh(name, mesh):
     return data
 
 
-def build_mesh(mesh, collection):
+def build_mesh(mesh, collection, style=None):
     """One mesh object: the triangles with a FLOAT_COLOR attribute (COLOR_ATTRIBUTE)
     on the FACE or POINT domain, read by the material's Attribute node: Emission of
     strength 1 or a Principled BSDF. Cycles draws both sides (no backface culling)."""
@@ -184,7 +254,7 @@ def build_mesh(mesh, collection):
     color = data.attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", domain)
     color.data.foreach_set("color", _rgba(mesh.color, n).ravel())
     data.update()
-    data.materials.append(_color_material(f"{mesh.name} colour", mesh.shading, COLOR_ATTRIBUTE))
+    data.materials.append(_color_material(f"{mesh.name} colour", mesh.shading, COLOR_ATTRIBUTE, style=style))
     obj = bpy.data.objects.new(mesh.name, data)
     collection.objects.link(obj)
     return obj
@@ -229,7 +299,7 @@ def _glyph_node_group(name, shape_object, material):
     return ng
 
 
-def build_glyphs(glyphs, collection):
+def build_glyphs(glyphs, collection, style=None):
     """ONE object for all glyphs: a mesh of loose points carrying the attributes
     'vector' (FLOAT_VECTOR) and COLOR_ATTRIBUTE (FLOAT_COLOR), whose geometry-nodes
     modifier instances the shape object (hidden from render) on every point.
@@ -252,7 +322,7 @@ def build_glyphs(glyphs, collection):
     color = data.attributes.new(COLOR_ATTRIBUTE, "FLOAT_COLOR", "POINT")
     color.data.foreach_set("color", _rgba(glyphs.color, n).ravel())
     data.update()
-    material = _color_material(f"{glyphs.name} colour", glyphs.shading, COLOR_ATTRIBUTE, "INSTANCER")
+    material = _color_material(f"{glyphs.name} colour", glyphs.shading, COLOR_ATTRIBUTE, "INSTANCER", style)
     data.materials.append(material)
     obj = bpy.data.objects.new(glyphs.name, data)
     modifier = obj.modifiers.new("flowscene glyphs", "NODES")
@@ -472,7 +542,7 @@ def _highlight_strength(tree, lights, specular, shininess):
     return total
 
 
-def _isosurface_material(iso, lights):
+def _isosurface_material(iso, lights, style=None):
     """Emission of the colour (validation), or the shared diffuse model: a Principled
     BSDF as _color_material makes it (no specular layer; the suns and the world's
     0.12 give albedo * (0.12 + 0.85 intensity cos)) plus the Blinn-Phong highlight as
@@ -484,11 +554,13 @@ def _isosurface_material(iso, lights):
     nodes, links = tree.nodes, tree.links
     nodes.clear()
     out = nodes.new("ShaderNodeOutputMaterial")
-    if iso.shading == "emission":
+    albedo = nodes.new("ShaderNodeRGB")  # the colour as a socket, for the style's nodes
+    albedo.outputs["Color"].default_value = (*iso.color, 1.0)
+    if iso.shading == "emission" or (style is not None and style.tone):
         shader = nodes.new("ShaderNodeEmission")
         shader.inputs["Color"].default_value = (*iso.color, 1.0)
         shader.inputs["Strength"].default_value = 1.0
-        links.new(shader.outputs["Emission"], out.inputs["Surface"])
+        links.new(_styled(mat, albedo.outputs["Color"], shader.outputs["Emission"], style), out.inputs["Surface"])
         return mat
     bsdf = nodes.new("ShaderNodeBsdfPrincipled")
     bsdf.inputs["Base Color"].default_value = (*iso.color, 1.0)
@@ -507,9 +579,10 @@ def _isosurface_material(iso, lights):
         add = nodes.new("ShaderNodeAddShader")
         links.new(bsdf.outputs["BSDF"], add.inputs[0])
         links.new(highlight.outputs["Emission"], add.inputs[1])
-        links.new(add.outputs["Shader"], out.inputs["Surface"])
+        surface = add.outputs["Shader"]
     else:
-        links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
+        surface = bsdf.outputs["BSDF"]
+    links.new(_styled(mat, albedo.outputs["Color"], surface, style), out.inputs["Surface"])
     return mat
 
 
@@ -538,7 +611,7 @@ def _isosurface_node_group(name, volume_object, level, material):
     return ng
 
 
-def build_isosurface(iso, collection, lights=()):
+def build_isosurface(iso, collection, lights=(), style=None):
     """A mesh object whose geometry-nodes modifier meshes the `level` isosurface of
     the .vdb, held by a volume object hidden from render and viewport. The mesh, not
     a modifier on the volume object: that renders too, but to_mesh() fails on it.
@@ -556,7 +629,7 @@ def build_isosurface(iso, collection, lights=()):
     except RuntimeError:  # the collection is not in the active view layer
         pass
 
-    material = _isosurface_material(iso, lights)
+    material = _isosurface_material(iso, lights, style)
     mesh = bpy.data.meshes.new(iso.name)
     mesh.materials.append(material)
     obj = bpy.data.objects.new(iso.name, mesh)
@@ -647,10 +720,11 @@ def build_scene(bl_scene, scene):
     """Adds a collection named after the scene with everything the manifest holds."""
     collection = bpy.data.collections.new(f"flowscene {scene.name}")
     bl_scene.collection.children.link(collection)
+    style = scene.render.style
     for curves in scene.curves:
         if curves.point_count > 0:
             sides = detail.tube_sides(scene.camera, scene.render.width, max(curves.radius))
-            build_curves(curves, collection, sides)
+            build_curves(curves, collection, sides, style)
     for volume in scene.volumes:
         build_volume(volume, collection)
     if scene.trace_volumes:
@@ -659,11 +733,11 @@ def build_scene(bl_scene, scene):
         for trace in scene.trace_volumes:
             build_trace_volume(trace, collection)
     for mesh in scene.meshes:
-        build_mesh(mesh, collection)
+        build_mesh(mesh, collection, style)
     for iso in scene.isosurfaces:
-        build_isosurface(iso, collection, [] if scene.render.validation else scene.lights)
+        build_isosurface(iso, collection, [] if scene.render.validation else scene.lights, style)
     for glyphs in scene.glyphs:
-        build_glyphs(glyphs, collection)
+        build_glyphs(glyphs, collection, style)
     bl_scene.camera = build_camera(scene, scene.camera, collection)
     for overlay in scene.overlays:
         build_overlay(overlay, bl_scene.camera, scene)

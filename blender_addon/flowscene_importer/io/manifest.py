@@ -220,6 +220,46 @@ class Overlay:
 
 
 @dataclass
+class SurfaceStyle:
+    """Illustration styles for every surface (docs/manifest.md): tone shading (Gooch
+    1998: w = (1 + N.L)/2, C' = w (warm + beta C) + (1 - w) (cool + alpha C), unlit)
+    and silhouettes (seed 003 eq 3.6: s = |N.E|^power, C'' = s C' + (1 - s) color)."""
+    tone: bool = False
+    warm: tuple = (0.4, 0.4, 0.0)
+    cool: tuple = (0.0, 0.0, 0.4)
+    alpha: float = 0.2
+    beta: float = 0.6
+    light: tuple = (0.0, 0.0, 1.0)  # unit, towards the light
+    silhouette: bool = False
+    silhouette_power: float = 2.0
+    silhouette_color: tuple = (0.0, 0.0, 0.0)
+
+
+def _read_style(obj, where) -> SurfaceStyle:
+    style = SurfaceStyle()
+    if "tone" in obj:
+        tone = _get(obj, "tone", dict, where)
+        w = f"{where}.tone"
+        style.tone = True
+        style.warm, style.cool = _triple(tone, "warm", w), _triple(tone, "cool", w)
+        style.alpha, style.beta = _get(tone, "alpha", float, w), _get(tone, "beta", float, w)
+        light = _triple(tone, "light", w)
+        norm = math.sqrt(sum(c * c for c in light))
+        if not (0 <= style.alpha <= 1 and 0 <= style.beta <= 1) or not norm > 0:
+            raise SceneReadError(f"{w}: needs alpha and beta in [0, 1] and a nonzero light")
+        style.light = tuple(c / norm for c in light)
+    if "silhouette" in obj:
+        sil = _get(obj, "silhouette", dict, where)
+        w = f"{where}.silhouette"
+        style.silhouette = True
+        style.silhouette_power = _get(sil, "power", float, w)
+        style.silhouette_color = _triple(sil, "color", w)
+        if not style.silhouette_power > 0:
+            raise SceneReadError(f"{w}: key 'power' must be positive")
+    return style
+
+
+@dataclass
 class RenderSettings:
     width: int
     height: int
@@ -227,6 +267,7 @@ class RenderSettings:
     samples: int
     validation: bool
     transparent: bool = False  # RGBA output, alpha = coverage
+    style: SurfaceStyle = field(default_factory=SurfaceStyle)
 
 
 @dataclass
@@ -620,6 +661,8 @@ def load_scene(manifest_path: str) -> Scene:
                             _get(rd, "validation", bool, "render"))
     if "transparent" in rd:
         render.transparent = _get(rd, "transparent", bool, "render")
+    if "surface_style" in rd:
+        render.style = _read_style(_get(rd, "surface_style", dict, "render"), "render.surface_style")
     bounds = _get(root, "bounds", dict, where)
     scene = Scene(_get(root, "scene_name", str, where), folder, _triple(bounds, "min", "bounds"),
                   _triple(bounds, "max", "bounds"), camera, render)
