@@ -2,7 +2,8 @@
 # The reference ray caster against OpenVDB's vdb_render on the same grid: the
 # tornado's speed density on a 256^3 lattice (44% of voxels active), 512x512
 # pixels, one ray per pixel, step 0.5 voxel, no shadows (vdb_render: no scattering
-# and no shadow gain). Prints each command and its wall-clock seconds (best of 3).
+# and no shadow gain). Prints each command and its wall-clock seconds (best of 3),
+# then the stage times each program reports.
 # Usage: bench/volume_vs_vdb_render.sh [FLOWSCENE] [WORKDIR]
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
@@ -48,3 +49,9 @@ best reference "$flowscene" reference "$work/out/manifest.json" --out "$work/ref
 # vdb_render's camera: the same position, looking at the same point, z up, 40 degrees.
 best vdb_render vdb_render "$work/out/volumes/density.vdb" "$work/vdb_render.png" -res 512x512 -step 0.5 \
   -translate 0.5,-1.6,0.5 -lookat 0.5,0.5,0.5 -up 0,0,1 -fov 40 -absorb 4,4,4 -scatter 0,0,0 -gain 0 -cpus 0
+# The stages each program reports itself: the reference's load and render, and
+# vdb_render's reading and ray-tracing (its -v timings).
+"$flowscene" reference "$work/out/manifest.json" --out "$work/reference.png" --size 512x512 --step 0.5
+vdb_render "$work/out/volumes/density.vdb" "$work/vdb_render.png" -res 512x512 -step 0.5 \
+  -translate 0.5,-1.6,0.5 -lookat 0.5,0.5,0.5 -up 0,0,1 -fov 40 -absorb 4,4,4 -scatter 0,0,0 -gain 0 -cpus 0 -v 2>&1 |
+  grep "completed in"

@@ -231,9 +231,12 @@ int run(int argc, char** argv) {
     if (ref_step < 0) throw UsageError("--step must be positive");
     options.step_voxels = ref_step;
     ProgressCallback progress = terminal_progress();
-    Image image = render_reference(ref_manifest, options, nullptr, progress);
+    ReferenceStats stats;
+    Image image = render_reference(ref_manifest, options, &stats, progress);
     finish_progress_line();
     write_image(ref_out, image);
+    std::printf("reference: load %.3f s, build %.3f s, render %.3f s, %lld rays\n", stats.load_seconds,
+                stats.build_seconds, stats.render_seconds, stats.rays);
     if (read_manifest(ref_manifest).render.print_inverted && std::filesystem::path(ref_out).extension() == ".png")
       invert_png_for_print(ref_out);
     return 0;

@@ -3,6 +3,7 @@
 // axis-aligned voxels).
 #pragma once
 
+#include "util/large_page_allocator.h"
 #include "util/vec3.h"
 
 #include <openvdb/openvdb.h>
@@ -38,7 +39,7 @@ struct DenseVolume {
   openvdb::Vec3d origin;  // world position of dense index (0, 0, 0)
   double voxel = 1;
   int nx = 0, ny = 0, nz = 0, bx = 0, by = 0, bz = 0;
-  std::vector<float> values;
+  std::vector<float, LargePageAllocator<float>> values;  // huge pages: a ray crosses many z-slices
   std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
   std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
   bool background_shows = false;     // does the value outside the array show?
@@ -75,6 +76,25 @@ struct DenseVolume {
       return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
     }
     return trilinear(x, y, z, [&](int a, int b, int c) { return double(at(a, b, c)); });
+  }
+  // sample() for positions whose eight corners are known to lie in the array.
+  double sample_inside(double x, double y, double z) const {
+    const int i = int(x), j = int(y), k = int(z);  // x, y, z >= 0: truncation is floor
+    const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
+    const float* p = &values[std::size_t(i) + sy * std::size_t(j) + sz * std::size_t(k)];
+    const double fx = x - i, fy = y - j, fz = z - k;
+    auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
+    const double c00 = lerp(p[0], p[1], fx), c10 = lerp(p[sy], p[sy + 1], fx);
+    const double c01 = lerp(p[sz], p[sz + 1], fx), c11 = lerp(p[sy + sz], p[sy + sz + 1], fx);
+    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+  }
+  // Is the block holding (x, y, z) surrounded by blocks on every side? Samples
+  // that belong to it, even rounded a voxel astray, then read inside the array.
+  bool block_interior(double x, double y, double z) const {
+    const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
+    // Rounded past its far face, a sample's corners reach voxel (i + 1) block + 1.
+    return x >= block && y >= block && z >= block && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny &&
+           (k + 1) * block + 2 <= nz;
   }
   openvdb::Vec3s color_at(int i, int j, int k) const {
     if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return openvdb::Vec3s(0.0f);

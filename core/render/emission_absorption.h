@@ -7,7 +7,10 @@
 
 #include "scene/manifest.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <vector>
 
 namespace flowscene {
 
@@ -26,5 +29,39 @@ inline void emit_and_absorb(const VolumeDesc& d, double opacity, const Rgb& emit
               d.emission * emitted[2] * d.emission_color[2]};
   emit_and_absorb(d.absorption * opacity, e, dt, transmittance, radiance);
 }
+
+// A volume's full step tabulated over t: the step's transmittance exp(-sa dt) and
+// the radiance it adds, e (1 - exp(-sa dt)) / sa, at n + 1 even t in [0, 1],
+// interpolated linearly. Exact where A(t) and E(t) are (piecewise) linear within a
+// table cell except for the exponential's curvature, which at n = 4096 changes
+// no 8-bit value; it replaces an exp and the transfer-table search per sample.
+struct StepTable {
+  static constexpr int n = 4096;
+  std::vector<float> transmittance;           // n + 1
+  std::vector<std::array<float, 3>> added;    // n + 1: per unit incoming transmittance
+
+  StepTable(const VolumeDesc& d, double dt) : transmittance(n + 1), added(n + 1) {
+    for (int i = 0; i <= n; ++i) {
+      double a;
+      Rgb e;
+      d.transfer.evaluate(double(i) / n, a, e);
+      double T = 1.0;
+      Rgb L{0, 0, 0};
+      emit_and_absorb(d, a, e, dt, T, L);
+      transmittance[std::size_t(i)] = float(T);
+      added[std::size_t(i)] = {float(L[0]), float(L[1]), float(L[2])};
+    }
+  }
+  // The step at t in [0, 1]: radiance += T * added(t), T *= transmittance(t).
+  void step(double t, double& T, Rgb& radiance) const {
+    const double x = std::clamp(t, 0.0, 1.0) * n;
+    const int i = std::min(int(x), n - 1);
+    const double f = x - i;
+    const std::size_t a = std::size_t(i), b = a + 1;
+    for (int k = 0; k < 3; ++k)
+      radiance[k] += T * (added[a][std::size_t(k)] + f * (added[b][std::size_t(k)] - added[a][std::size_t(k)]));
+    T *= transmittance[a] + f * (transmittance[b] - transmittance[a]);
+  }
+};
 
 }  // namespace flowscene

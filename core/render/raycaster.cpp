@@ -175,17 +175,41 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
   dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, 0.0f);
   const bool dense_color = vol.color && vol.color->transform() == xf;
   if (dense_color) dv.colors.assign(dv.values.size(), openvdb::Vec3s(0.0f));
-  tbb::parallel_for(0, dv.nz, [&](int k) {
-    auto a = vol.grid->getConstAccessor();  // accessors cache nodes: one per task
-    std::optional<openvdb::Vec3SGrid::ConstAccessor> c;
-    if (dense_color) c.emplace(vol.color->getConstAccessor());
-    for (int j = 0; j < dv.ny; ++j)
-      for (int i = 0; i < dv.nx; ++i) {
-        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k);
-        dv.values[n] = a.getValue(bbox.min() + openvdb::Coord(i, j, k));
-        if (c) dv.colors[n] = c->getValue(bbox.min() + openvdb::Coord(i, j, k));
-      }
+  // What an accessor reads at every voxel of the box: the background, then each
+  // active tile's value over its box, then every leaf's 512 stored values (active
+  // or not), each leaf written by one task. A sparse grid costs its leaves, not
+  // the box's voxel count.
+  const float background = vol.grid->background();
+  std::fill(dv.values.begin(), dv.values.end(), background);
+  auto index_of = [&](const openvdb::Coord& ijk) {
+    const openvdb::Coord q = ijk - bbox.min();
+    return std::size_t(q.x()) + std::size_t(dv.nx) * (std::size_t(q.y()) + std::size_t(dv.ny) * std::size_t(q.z()));
+  };
+  auto tiles = vol.grid->cbeginValueOn();
+  tiles.setMaxDepth(openvdb::FloatGrid::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only: leaf voxels below
+  for (auto it = tiles; it; ++it) {
+    openvdb::CoordBBox tile_box = it.getBoundingBox();
+    tile_box.intersect(bbox);
+    for (auto ijk = tile_box.begin(); ijk; ++ijk) dv.values[index_of(*ijk)] = *it;
+  }
+  std::vector<const openvdb::FloatTree::LeafNodeType*> leaves;
+  for (auto leaf = vol.grid->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
+  tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) {
+    const auto& leaf = *leaves[l];
+    for (openvdb::Index offset = 0; offset < leaf.SIZE; ++offset) {
+      const openvdb::Coord ijk = leaf.offsetToGlobalCoord(offset);
+      if (bbox.isInside(ijk)) dv.values[index_of(ijk)] = leaf.getValue(offset);
+    }
   });
+  if (dense_color) {  // colours by accessor: vector volumes are small
+    tbb::parallel_for(0, dv.nz, [&](int k) {
+      auto c = vol.color->getConstAccessor();
+      for (int j = 0; j < dv.ny; ++j)
+        for (int i = 0; i < dv.nx; ++i)
+          dv.colors[std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k)] =
+              c.getValue(bbox.min() + openvdb::Coord(i, j, k));
+    });
+  }
   const int B = DenseVolume::block;
   dv.background_shows = !invisible_over(vol.desc, vol.desc.normalized(0.0), vol.desc.normalized(0.0));
   dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
@@ -194,13 +218,17 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
     for (int bj = 0; bj < dv.by; ++bj)
       for (int bi = 0; bi < dv.bx; ++bi) {
         // Samples in the block read its voxels and the next one on each axis.
-        double lo = 1e300, hi = -1e300;
+        float lo = 1e30f, hi = -1e30f;
+        const bool inside = (bi + 1) * B < dv.nx && (bj + 1) * B < dv.ny && (bk + 1) * B < dv.nz;
         for (int k = bk * B; k <= bk * B + B; ++k)
-          for (int j = bj * B; j <= bj * B + B; ++j)
-            for (int i = bi * B; i <= bi * B + B; ++i) {
-              const double v = dv.at(i, j, k);
-              lo = std::min(lo, v), hi = std::max(hi, v);
+          for (int j = bj * B; j <= bj * B + B; ++j) {
+            if (inside) {  // a row of B + 1 voxels, all in the array
+              const float* row = &dv.values[std::size_t(bi * B) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k))];
+              for (int i = 0; i <= B; ++i) lo = std::min(lo, row[i]), hi = std::max(hi, row[i]);
+            } else {
+              for (int i = bi * B; i <= bi * B + B; ++i) lo = std::min(lo, dv.at(i, j, k)), hi = std::max(hi, dv.at(i, j, k));
             }
+          }
         dv.shows[std::size_t(bi) + std::size_t(dv.bx) * (bj + std::size_t(dv.by) * bk)] =
             invisible_over(vol.desc, vol.desc.normalized(lo), vol.desc.normalized(hi)) ? 0 : 1;
       }
@@ -327,6 +355,61 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     Rgb radiance;
     double see_through;
   };
+  // Dense volumes without a colour grid step through a table of the full step
+  // (render/emission_absorption.h, StepTable); the others evaluate each sample.
+  auto volume_step = [&](const VolumeGeometry& vol) {
+    return vol.voxel * (options.step_voxels > 0 ? options.step_voxels : vol.desc.step_voxels);
+  };
+  std::vector<std::optional<StepTable>> step_tables(volumes.size());
+  for (std::size_t v = 0; v < volumes.size(); ++v)
+    if (volumes[v].dense && !volumes[v].color) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
+  // The same steps as the general march below (midpoints at t0 + (s + 1/2) step,
+  // the same block jumps), the last partial step evaluated exactly; block by block:
+  // once a sample's block shows, the samples up to the block's exit need no check.
+  auto march_dense = [](const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
+                        double t1, double& transmittance, Rgb& radiance) {
+    const DenseVolume& dense = *vol.dense;
+    const Vec3 io{(o.x - dense.origin.x()) / dense.voxel, (o.y - dense.origin.y()) / dense.voxel,
+                  (o.z - dense.origin.z()) / dense.voxel};
+    const Vec3 id = d / dense.voxel;
+    const double lo = vol.desc.value_min, inv_range = 1.0 / (vol.desc.value_max - vol.desc.value_min);
+    // Steps s = 0 .. count - 1 start before t1, as the general march's test.
+    long long count = (long long)std::ceil((t1 - t0) / step);
+    while (count > 0 && !(t0 + double(count - 1) * step < t1)) --count;
+    while (t0 + double(count) * step < t1) ++count;
+    auto midpoint = [&](long long s, double& dt) {
+      const double t = t0 + double(s) * step;
+      dt = std::min(step, t1 - t);
+      return t + 0.5 * dt;
+    };
+    for (long long s = 0; s < count && transmittance > 1e-4;) {
+      double dt;
+      double tm = midpoint(s, dt);
+      double x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
+      const double exit = dense.block_exit(io, id, x, y, z);
+      // The first step whose midpoint lies past this block.
+      long long end = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : count;
+      end = std::clamp(end, s + 1, count);
+      if (!dense.block_shows(x, y, z)) {
+        s = end;
+        continue;
+      }
+      const bool inside = dense.block_interior(x, y, z);
+      for (; s < end && transmittance > 1e-4; ++s) {
+        tm = midpoint(s, dt);
+        x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
+        const double tv = ((inside ? dense.sample_inside(x, y, z) : dense.sample(x, y, z)) - lo) * inv_range;
+        if (dt == step) {
+          table.step(tv, transmittance, radiance);
+        } else {
+          double opacity;
+          Rgb emitted;
+          vol.desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
+          emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
+        }
+      }
+    }
+  };
   // Does a surface (Embree's or an isosurface) lie along the shadow ray from `from`?
   auto occluded = [&](Point3 from, Vec3 towards) {
     RTCRay shadow{};
@@ -433,10 +516,15 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
 
     Rgb radiance{0, 0, 0};
     double transmittance = 1.0;
-    for (const auto& vol : volumes) {
+    for (std::size_t v = 0; v < volumes.size(); ++v) {
+      const VolumeGeometry& vol = volumes[v];
       double t0 = 0, t1 = t_surface;
       if (!clip_ray(vol.world_box, o, d, t0, t1)) continue;
-      const double step = vol.voxel * (options.step_voxels > 0 ? options.step_voxels : vol.desc.step_voxels);
+      const double step = volume_step(vol);
+      if (step_tables[v]) {
+        march_dense(vol, *step_tables[v], step, o, d, t0, t1, transmittance, radiance);
+        continue;
+      }
       auto acc = vol.grid->getConstAccessor();
       openvdb::tools::GridSampler<openvdb::FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(
           acc, vol.grid->transform());
@@ -500,10 +588,17 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   };
 
   Image image(width, height);
-  std::atomic<int> rows_done{0};
+  std::atomic<int> tiles_done{0};
   std::mutex progress_mutex;
-  tbb::parallel_for(0, height, [&](int y) {
-    for (int x = 0; x < width; ++x) {
+  // Square tiles rather than rows: neighbouring rays read neighbouring voxels, so
+  // a tile's rays share the cache (256^3 volumes do not fit in it). Each pixel is
+  // computed the same way whichever thread takes its tile.
+  constexpr int tile = 8;
+  const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
+  tbb::parallel_for(0, tiles_x * tiles_y, [&](int tile_index) {
+    const int tx = tile_index % tiles_x, ty = tile_index / tiles_x;
+    for (int y = ty * tile; y < std::min(height, ty * tile + tile); ++y)
+    for (int x = tx * tile; x < std::min(width, tx * tile + tile); ++x) {
       // Lens points: one per stratum of an aa x aa grid over the lens, strata dealt
       // to the pixel's rays in an order shuffled per pixel (Fisher-Yates on a hash),
       // so where a ray crosses the pixel says nothing of where it crosses the lens
@@ -547,10 +642,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         px[3] = a;
       }
     }
-    int done = ++rows_done;
+    int done = ++tiles_done;
     if (progress) {
       std::lock_guard lock(progress_mutex);
-      progress("reference", double(done) / height);
+      progress("reference", double(done) / (tiles_x * tiles_y));
     }
   });
   if (stats) {
