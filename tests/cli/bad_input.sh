@@ -100,6 +100,24 @@ expect_fail 1 "missing.q: no such file" "$flowscene" info '../grid.xyz?q=missing
 expect_fail 1 "missing.png: cannot read image" "$flowscene" compare missing.png missing2.png
 expect_fail 1 "manifest.json: cannot open manifest" "$flowscene" reference manifest.json --out x.png
 
+# The surface looks, the lens and the styles: each mistake named by file, line and key.
+printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "isosurface"\nquantity = "speed"\nlevel = 99.0\n' >"$work/../isohigh.toml"
+expect_fail 2 "isosurface 'iso_speed': level 99 is outside the values' range" "$flowscene" render ../isohigh.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "isosurface"\nlevel = 0.5\nlevel_fraction = 0.5\n' >"$work/../isoboth.toml"
+expect_fail 1 "isoboth.toml:line 5, key 'looks\[0\].level_fraction': give either level or level_fraction" \
+  "$flowscene" render ../isoboth.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[camera]\naperture_radius = 0.1\nfstop = 2.8\n' >"$work/../lens.toml"
+expect_fail 1 "lens.toml:line 4, key 'camera.fstop': give either aperture_radius or fstop" "$flowscene" render ../lens.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[camera]\nprojection = "orthographic"\naperture_radius = 0.1\n' >"$work/../orthodof.toml"
+expect_fail 1 "orthodof.toml:line 4, key 'camera.aperture_radius': depth of field needs a perspective camera" \
+  "$flowscene" render ../orthodof.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[render]\ndf3_bits = 12\n' >"$work/../bits.toml"
+expect_fail 1 "bits.toml:line 3, key 'render.df3_bits': must be 8, 16 or 32" "$flowscene" render ../bits.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "ribbon"\nstreamlines = "nope"\n' >"$work/../ribbon.toml"
+expect_fail 1 "ribbon.toml:line 2, key 'looks\[0\].streamlines': no streamline set named 'nope'" "$flowscene" render ../ribbon.toml --out out
+printf 'field = "builtin:tornado?res=16"\n[style]\ntonne = true\n' >"$work/../style.toml"
+expect_fail 1 "style.toml:line 3, key 'style.tonne': unknown key \(did you mean 'tone'\?\)" "$flowscene" render ../style.toml --out out
+
 total=$(grep -c '^expect_fail ' "$0")
 echo "$((total - failures)) passed, $failures failed"
 [ "$failures" -eq 0 ]
