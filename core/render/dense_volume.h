@@ -7,6 +7,7 @@
 #include "util/vec3.h"
 
 #include <openvdb/openvdb.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -27,6 +28,40 @@ inline bool clip_ray(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t
     if (t0 > t1) return false;
   }
   return true;
+}
+
+// Every voxel of `box` as an accessor would read it, into `out` (x fastest,
+// already sized to the box): the background, then each active tile's value over
+// its part of the box, then every leaf's stored values (active or not), the leaves
+// copied in parallel, each by one task. A sparse grid costs its leaves, not the
+// box's voxel count. (Inactive tiles are taken to hold the background, as every
+// grid flowscene writes does.)
+template <typename GridT, typename Array>
+void copy_to_dense(const GridT& grid, const openvdb::CoordBBox& box, Array& out) {
+  const openvdb::Coord dim = box.dim();
+  auto index_of = [&](const openvdb::Coord& ijk) {
+    const openvdb::Coord q = ijk - box.min();
+    return std::size_t(q.x()) + std::size_t(dim.x()) * (std::size_t(q.y()) + std::size_t(dim.y()) * std::size_t(q.z()));
+  };
+  std::fill(out.begin(), out.end(), grid.background());
+  auto tiles = grid.cbeginValueOn();
+  tiles.setMaxDepth(GridT::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only: leaf voxels below
+  for (auto it = tiles; it; ++it) {
+    openvdb::CoordBBox tile_box = it.getBoundingBox();
+    tile_box.intersect(box);
+    if (tile_box.empty()) continue;
+    for (auto ijk = tile_box.begin(); ijk; ++ijk) out[index_of(*ijk)] = *it;
+  }
+  std::vector<const typename GridT::TreeType::LeafNodeType*> leaves;
+  for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
+  tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) {
+    const auto& leaf = *leaves[l];
+    if (!box.hasOverlap(leaf.getNodeBoundingBox())) return;
+    for (openvdb::Index offset = 0; offset < leaf.SIZE; ++offset) {
+      const openvdb::Coord ijk = leaf.offsetToGlobalCoord(offset);
+      if (box.isInside(ijk)) out[index_of(ijk)] = leaf.getValue(offset);
+    }
+  });
 }
 
 // A float grid's active region (padded by one voxel) as a dense array, with the

@@ -41,13 +41,7 @@ IsosurfaceMarcher::IsosurfaceMarcher(const std::filesystem::path& manifest_dir, 
   dv.origin = xf.indexToWorld(bbox.min().asVec3d());
   dv.outside = grid->background();
   dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, dv.outside);
-  tbb::parallel_for(0, dv.nz, [&](int k) {
-    auto a = grid->getConstAccessor();
-    for (int j = 0; j < dv.ny; ++j)
-      for (int i = 0; i < dv.nx; ++i)
-        dv.values[std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k)] =
-            a.getValue(bbox.min() + openvdb::Coord(i, j, k));
-  });
+  copy_to_dense(*grid, bbox, dv.values);
   // A block can hold the surface only if some value a sample in it reads (its
   // voxels and the next one on each axis) reaches the level.
   const int B = DenseVolume::block;

@@ -175,41 +175,8 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
   dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, 0.0f);
   const bool dense_color = vol.color && vol.color->transform() == xf;
   if (dense_color) dv.colors.assign(dv.values.size(), openvdb::Vec3s(0.0f));
-  // What an accessor reads at every voxel of the box: the background, then each
-  // active tile's value over its box, then every leaf's 512 stored values (active
-  // or not), each leaf written by one task. A sparse grid costs its leaves, not
-  // the box's voxel count.
-  const float background = vol.grid->background();
-  std::fill(dv.values.begin(), dv.values.end(), background);
-  auto index_of = [&](const openvdb::Coord& ijk) {
-    const openvdb::Coord q = ijk - bbox.min();
-    return std::size_t(q.x()) + std::size_t(dv.nx) * (std::size_t(q.y()) + std::size_t(dv.ny) * std::size_t(q.z()));
-  };
-  auto tiles = vol.grid->cbeginValueOn();
-  tiles.setMaxDepth(openvdb::FloatGrid::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only: leaf voxels below
-  for (auto it = tiles; it; ++it) {
-    openvdb::CoordBBox tile_box = it.getBoundingBox();
-    tile_box.intersect(bbox);
-    for (auto ijk = tile_box.begin(); ijk; ++ijk) dv.values[index_of(*ijk)] = *it;
-  }
-  std::vector<const openvdb::FloatTree::LeafNodeType*> leaves;
-  for (auto leaf = vol.grid->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
-  tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) {
-    const auto& leaf = *leaves[l];
-    for (openvdb::Index offset = 0; offset < leaf.SIZE; ++offset) {
-      const openvdb::Coord ijk = leaf.offsetToGlobalCoord(offset);
-      if (bbox.isInside(ijk)) dv.values[index_of(ijk)] = leaf.getValue(offset);
-    }
-  });
-  if (dense_color) {  // colours by accessor: vector volumes are small
-    tbb::parallel_for(0, dv.nz, [&](int k) {
-      auto c = vol.color->getConstAccessor();
-      for (int j = 0; j < dv.ny; ++j)
-        for (int i = 0; i < dv.nx; ++i)
-          dv.colors[std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k)] =
-              c.getValue(bbox.min() + openvdb::Coord(i, j, k));
-    });
-  }
+  copy_to_dense(*vol.grid, bbox, dv.values);
+  if (dense_color) copy_to_dense(*vol.color, bbox, dv.colors);
   const int B = DenseVolume::block;
   dv.background_shows = !invisible_over(vol.desc, vol.desc.normalized(0.0), vol.desc.normalized(0.0));
   dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;

@@ -70,24 +70,12 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   if (id2) id2_.assign(count, 0.0f);
   if (speed) speed_.assign(count, 0.0f);
   if (normal) normal_.assign(count, openvdb::Vec3s(0.0f));
-  tbb::parallel_for(0, dv.nz, [&](int k) {
-    auto a = alpha->getConstAccessor(), ia = id->getConstAccessor(), pa = param->getConstAccessor();
-    std::optional<openvdb::FloatGrid::ConstAccessor> i2, sa;
-    std::optional<openvdb::Vec3SGrid::ConstAccessor> na;
-    if (id2) i2.emplace(id2->getConstAccessor());
-    if (speed) sa.emplace(speed->getConstAccessor());
-    if (normal) na.emplace(normal->getConstAccessor());
-    for (int j = 0; j < dv.ny; ++j)
-      for (int i = 0; i < dv.nx; ++i) {
-        const openvdb::Coord ijk = bbox.min() + openvdb::Coord(i, j, k);
-        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (j + std::size_t(dv.ny) * k);
-        dv.values[n] = a.getValue(ijk);
-        id_[n] = ia.getValue(ijk), param_[n] = pa.getValue(ijk);
-        if (i2) id2_[n] = i2->getValue(ijk);
-        if (sa) speed_[n] = sa->getValue(ijk);
-        if (na) normal_[n] = na->getValue(ijk);
-      }
-  });
+  copy_to_dense(*alpha, bbox, dv.values);
+  copy_to_dense(*id, bbox, id_);
+  copy_to_dense(*param, bbox, param_);
+  if (id2) copy_to_dense(*id2, bbox, id2_);
+  if (speed) copy_to_dense(*speed, bbox, speed_);
+  if (normal) copy_to_dense(*normal, bbox, normal_);
   // A block shows when any voxel its samples read (its own and the next on each
   // axis) has coverage.
   const int B = DenseVolume::block;
