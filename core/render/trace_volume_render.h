@@ -35,8 +35,9 @@ class TraceVolumeMarcher {
  private:
   TraceVolumeDesc desc_;
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
-  std::vector<float> id_, id2_, param_, speed_;  // per dense voxel (empty when the look lacks the grid)
-  std::vector<openvdb::Vec3s> normal_;
+  // Per dense voxel (empty when the look lacks the grid), on huge pages as alpha's.
+  std::vector<float, LargePageAllocator<float>> id_, id2_, param_, speed_;
+  std::vector<openvdb::Vec3s, LargePageAllocator<openvdb::Vec3s>> normal_;
   Image texture_;                              // linear RGB, straight alpha
   Bounds3 box_;
 };

@@ -173,7 +173,9 @@ std::array<double, 4> sample_appearance(const Image& im, int slices, double u, d
   const int x0 = std::min(int(x), sw - 1), x1 = std::min(x0 + 1, sw - 1);
   const int yf = int(std::floor(y));
   const double fx = x - x0, fy = y - yf;
-  const int y0 = ((yf % h) + h) % h, y1 = (y0 + 1) % h;
+  // v - floor(v) in [0, 1) puts y in [-1/2, h - 1/2): yf in [-1, h - 1] wraps by one
+  // addition (what a modulo gives, without two integer divisions per sample).
+  const int y0 = yf < 0 ? yf + h : (yf >= h ? yf - h : yf), y1 = y0 + 1 == h ? 0 : y0 + 1;
   std::array<double, 4> out{};
   const float* p00 = im.pixel(slice * sw + x0, y0);
   const float* p10 = im.pixel(slice * sw + x1, y0);
