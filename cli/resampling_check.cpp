@@ -49,6 +49,9 @@ nlohmann::ordered_json check_resampling_in_images(const BuiltScene& built, const
     // The exported grid alone: a manifest with this one volume and nothing else.
     Manifest alone = manifest;
     alone.curves.clear(), alone.meshes.clear(), alone.glyphs.clear(), alone.overlays.clear();
+    alone.trace_volumes.clear(), alone.isosurfaces.clear();
+    alone.camera.aperture_radius = 0;  // a pinhole, as the cell renderer's: the lens's blur is no resampling error
+    alone.render.style = {};
     alone.volumes = {*desc};
     alone.volumes[0].file = "../" + desc->file;
     const std::filesystem::path alone_file = dir / (v.name + ".json");

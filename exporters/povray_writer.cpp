@@ -91,7 +91,8 @@ std::string mesh2_body(const MeshData& d, bool world_frame) {
 // The mesh as a POV-Ray declaration FS_<id>_Mesh with its colours in a
 // texture_list: one texture per distinct colour, per face or interpolated between
 // a triangle's vertices.
-std::string mesh_include(const std::string& id, const MeshDesc& desc, const MeshData& d, bool emissive) {
+std::string mesh_include(const std::string& id, const MeshDesc& desc, const MeshData& d, bool emissive,
+                         const SurfaceStyle& style) {
   std::ostringstream s;
   const std::size_t t = d.triangles.size() / 3, colors = d.color.size() / 3;
   std::map<std::array<float, 3>, std::size_t> index_of;
@@ -105,11 +106,14 @@ std::string mesh_include(const std::string& id, const MeshDesc& desc, const Mesh
   }
   s << "// flowscene mesh '" << desc.name << "': " << desc.vertices << " vertices, " << t << " triangles\n";
   // Each colour's texture declared first: a texture_list takes layered textures
-  // (the style's layers) only by name.
+  // (the style's layers) only by name, and a layered #declare takes its layers
+  // only written out (a macro call there is a parse error).
+  const std::string layers = std::string(style.tone ? " texture { FS_Tone }" : "") +
+                             (style.silhouette ? " texture { FS_Silhouette }" : "");
   for (std::size_t k = 0; k < distinct.size(); ++k)
     s << "#declare FS_" << id << "_T" << k << " = texture { pigment { "
       << pov_rgb(distinct[k][0], distinct[k][1], distinct[k][2]) << " } FS_TubeFinish(" << (emissive ? "true" : "false")
-      << ") } FS_StyleLayers()\n";
+      << ") }" << layers << "\n";
   s << "#declare FS_" << id << "_Mesh = mesh2 {\n" << mesh2_body(d, true);
   s << "  texture_list { " << distinct.size();
   for (std::size_t k = 0; k < distinct.size(); ++k) s << ",\n    texture { FS_" << id << "_T" << k << " }";
@@ -217,8 +221,15 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     // POV-Ray's aperture behaves as a lens of half its size in diameter (measured:
     // blur discs of A |1/F - 1/d| / 2 on the unit image plane), so aperture = 4 r.
     const Camera camera(c, m.render.width, m.render.height);
+    // POV-Ray focuses on the plane normal to its `direction` at |focal_point -
+    // location|; a shifted lens's direction leans off the view axis by theta, so
+    // the point lies F / cos(theta) along it: the same distance at the picture's
+    // centre as the reference's plane (which stays normal to the view; POV-Ray's
+    // tilts by theta).
+    const double W = m.render.width, H = m.render.height;
+    const Vec3 centre = normalize(camera.image_plane_point(0.5 * W, 0.5 * H, 1.0) - c.position);
     pov << "#declare FS_Aperture = " << pov_number(4.0 * c.aperture_radius) << ";\n"
-        << "#declare FS_FocalPoint = " << pov_vec(c.position + camera.forward() * c.focus()) << ";\n"
+        << "#declare FS_FocalPoint = " << pov_vec(c.position + centre * (c.focus() / dot(centre, camera.forward()))) << ";\n"
         << "#declare FS_BlurSamples = " << std::clamp(4 * m.render.samples, 64, 256) << ";\n";
   }
   if (c.shift_x == 0 && c.shift_y == 0) {
@@ -396,7 +407,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     // Every df3 spans the box of trace_id (the lines and their shell), so one unit
     // cube maps them all.
     auto write_channel = [&](const std::string& suffix, const std::function<double(const openvdb::Coord&)>& value) {
-      box = make_df3(*shape, path, bits, value);
+      box = make_df3(*shape, path, std::max(bits, 16), value);  // identifiers and parameters: 16 bits at least
       write_file_atomic(dir / (id + "_" + suffix + ".df3"), box.bytes);
       return "\"" + id + "_" + suffix + ".df3\"";
     };
@@ -467,7 +478,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     auto u_at = [&](const openvdb::Coord& ijk) { return (double(acc.getValue(ijk)) - lo) / (hi - lo); };
     const std::string id = povray_identifier(iso.name);
     const std::string df3_name = "isosurface_" + id + ".df3";
-    const Df3Volume df3 = make_df3(*grid, path, bits, u_at);
+    const Df3Volume df3 = make_df3(*grid, path, std::max(bits, 16), u_at);  // the surface: 16 bits at least
     write_file_atomic(dir / df3_name, df3.bytes);
     // max_gradient bounds |grad u| in the isosurface's unit cube, where one voxel
     // along an axis is 1/n of it: each component of the trilinear gradient is a
@@ -499,7 +510,8 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     const std::string id = povray_identifier(md.name);
     const std::string inc = "mesh_" + id + ".inc";
     write_file_atomic(dir / inc,
-                      mesh_include(id, md, read_mesh_file(scene_dir / md.file, md), md.shading == Shading::emission || tone));
+                      mesh_include(id, md, read_mesh_file(scene_dir / md.file, md), md.shading == Shading::emission || tone,
+                                   m.render.style));
     pov << "#include \"" << inc << "\"\nobject { FS_" << id << "_Mesh }\n";
   }
   for (const auto& gd : m.glyphs) {

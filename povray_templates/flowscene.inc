@@ -208,15 +208,15 @@
 
 // An isosurface (scene/manifest.h, IsosurfaceDesc) over a df3 of u in [0, 1]:
 // inside (POV-Ray's function < 0) where the trilinear u exceeds Level. The
-// container keeps half a voxel inside the padding voxels, away from the last
-// cell, which POV-Ray blends towards the first. MaxGradient bounds |grad u| in the
-// unit cube; Dims: the df3's sample counts (POV-Ray axes).
+// container spans the samples, first to last, and not the cell beyond the last,
+// which POV-Ray blends towards the first. MaxGradient bounds |grad u| in the unit
+// cube; Dims: the df3's sample counts (POV-Ray axes).
 #macro FS_Isosurface(File, BoxMin, BoxMax, Dims, Level, MaxGradient, Colour, Emissive, Specular, Shininess)
   #local FS_U = function { pattern { density_file df3 File interpolate 1 } }
   isosurface {
     function { Level - FS_U(x, y, z) }
     threshold 0
-    contained_by { box { <0.5, 0.5, 0.5> / Dims, (Dims - <1.5, 1.5, 1.5>) / Dims } }
+    contained_by { box { <1e-6, 1e-6, 1e-6>, (Dims - <1, 1, 1>) / Dims - <1e-6, 1e-6, 1e-6> } }
     max_gradient MaxGradient
     accuracy 1e-4
     texture {

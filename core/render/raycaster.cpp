@@ -176,9 +176,11 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
   const bool dense_color = vol.color && vol.color->transform() == xf;
   if (dense_color) dv.colors.assign(dv.values.size(), openvdb::Vec3s(0.0f));
   copy_to_dense(*vol.grid, bbox, dv.values);
+  dv.outside = vol.grid->background();
   if (dense_color) copy_to_dense(*vol.color, bbox, dv.colors);
   const int B = DenseVolume::block;
-  dv.background_shows = !invisible_over(vol.desc, vol.desc.normalized(0.0), vol.desc.normalized(0.0));
+  const double outside_t = vol.desc.normalized(dv.outside);
+  dv.background_shows = !invisible_over(vol.desc, outside_t, outside_t);
   dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
   dv.shows.assign(std::size_t(dv.bx) * dv.by * dv.bz, 1);
   tbb::parallel_for(0, dv.bz, [&](int bk) {
@@ -308,7 +310,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   Camera camera(m.camera, width, height);
   const Rgb bg = m.render.background;
   // A lens needs more rays per pixel than antialiasing alone: up to 8 x 8.
-  const int aa = pixel_grid_side(m.render.samples, camera.depth_of_field() ? std::max(options.aa_max, 8) : options.aa_max);
+  const int aa = pixel_grid_side(m.render.samples, camera.depth_of_field() ? 8 : options.aa_max);
   std::vector<Vec3> light_dirs;
   for (const auto& l : m.lights) light_dirs.push_back(normalize(-l.direction));
   const double scene_scale = std::max(length(m.bounds.extent()), 1e-12);  // for shadow-ray offsets
@@ -570,7 +572,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       // to the pixel's rays in an order shuffled per pixel (Fisher-Yates on a hash),
       // so where a ray crosses the pixel says nothing of where it crosses the lens
       // (a fixed pairing shrinks or skews the blur), jittered within the stratum.
-      std::array<int, 64> lens_stratum{};
+      std::array<int, 64> lens_stratum{};  // aa <= 8 under depth of field
       if (camera.depth_of_field()) {
         for (int k = 0; k < aa * aa; ++k) lens_stratum[std::size_t(k)] = k;
         for (int k = aa * aa - 1; k > 0; --k)

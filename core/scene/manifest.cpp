@@ -407,6 +407,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
   for (const auto& l : r.at(j, "lights", "")) {
     m.lights.push_back({r.vec(l, "direction", "lights[]."), r.triple(l, "color", "lights[]."),
                         r.number(l, "intensity", "lights[].")});
+    if (!(length(m.lights.back().direction) > 0)) r.fail("lights[].direction", "must not be zero");
     if (l.contains("angle_deg")) m.lights.back().angle_deg = r.number(l, "angle_deg", "lights[].");
   }
 
@@ -489,7 +490,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
     v.emission = r.number(vj, "emission", "volumes[].");
     v.absorption = r.number(vj, "absorption", "volumes[].");
     v.step_voxels = r.number(vj, "step_voxels", "volumes[].");
-    if (!(v.step_voxels > 0)) r.fail("volumes[].step_voxels", "must be positive");
+    if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail("volumes[].step_voxels", "must lie within 0.01 .. 100");
     m.volumes.push_back(v);
   }
   auto count = [&](const ordered_json& o, const char* key, const std::string& where) {
@@ -547,7 +548,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
       v.emission = r.number(o, "emission", where);
       v.absorption = r.number(o, "absorption", where);
       v.step_voxels = r.number(o, "step_voxels", where);
-      if (!(v.step_voxels > 0)) r.fail(where + "step_voxels", "must be positive");
+      if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
       const auto& cue = r.at(o, "depth_cue", where);
       const std::string type = r.string(cue, "type", where + "depth_cue.");
       if (!parse_depth_cue(type, v.cue))
@@ -608,9 +609,10 @@ Manifest read_manifest(const std::filesystem::path& file) {
       v.shading = shading(o, where);
       v.specular = r.number(o, "specular", where);
       v.shininess = r.number(o, "shininess", where);
-      if (!(v.specular >= 0) || !(v.shininess >= 1)) r.fail(where + "specular", "needs specular >= 0 and shininess >= 1");
+      if (!(v.specular >= 0)) r.fail(where + "specular", "must be at least 0");
+      if (!(v.shininess >= 1)) r.fail(where + "shininess", "must be at least 1");
       v.step_voxels = r.number(o, "step_voxels", where);
-      if (!(v.step_voxels > 0)) r.fail(where + "step_voxels", "must be positive");
+      if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
       m.isosurfaces.push_back(v);
     }
   if (j.contains("overlays"))

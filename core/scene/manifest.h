@@ -35,7 +35,7 @@ struct CameraDesc {
   double shift_x = 0, shift_y = 0;
   // Depth of field (perspective only): a thin lens, a disc of this radius (world
   // units) around `position` in the image plane, focused on the plane at
-  // focus_distance along the view (0: through look_at). A point at depth z then
+  // focus_distance along the view (scene files default it to look_at's depth). A point at depth z then
   // blurs into a disc of diameter 2 aperture_radius |z - focus| / z on the focus
   // plane, in every renderer (Blender's aperture radius is focal_length / (2
   // f-stop); POV-Ray's `aperture` is twice the lens's diameter, measured).
@@ -269,9 +269,9 @@ struct RenderDesc {
   // (1 - the stored sRGB value), so dark backgrounds print white and bright
   // structures keep their contrast (red -> cyan, green -> magenta, blue -> yellow).
   bool print_inverted = false;
-  // POV-Ray's df3 files hold 8, 16 or 32 bits per value: 8 bits quarter the files
-  // and band smooth volumes (a step of 1/255 of the value range), 32 bits match
-  // the float grids.
+  // POV-Ray's df3 files of volumes hold 8, 16 or 32 bits per value: 8 bits halve
+  // the files and band smooth volumes (a step of 1/255 of the value range), 32
+  // bits match the float grids. Trace volumes and isosurfaces keep 16 at least.
   int df3_bits = 16;
   SurfaceStyle style;
 };

@@ -687,8 +687,8 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     }
     if (t.get("focus_distance")) s.camera.focus_distance = r.number(t, "focus_distance", 1, "camera.", 1e-12, 1e30);
     if (s.camera.orthographic && s.camera.aperture_radius > 0)
-      r.fail(*t.get(t.get("fstop") ? "fstop" : "aperture_radius"), "camera.aperture_radius",
-             "depth of field needs a perspective camera");
+      r.fail(*t.get(t.get("fstop") ? "fstop" : "aperture_radius"),
+             t.get("fstop") ? "camera.fstop" : "camera.aperture_radius", "depth of field needs a perspective camera");
     if (distance(s.camera.position, s.camera.look_at) == 0 ||
         length(cross(s.camera.look_at - s.camera.position, s.camera.up)) == 0)
       r.fail(t, "camera", "position, look_at and up must span a view (distinct points, up not along the view)");
@@ -700,6 +700,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     LightDesc l;
     auto d = r.triple(t, "direction", {l.direction.x, l.direction.y, l.direction.z}, "light.");
     l.direction = {d[0], d[1], d[2]};
+    if (!(length(l.direction) > 0)) r.fail(*t.get("direction"), "light.direction", "must not be zero");
     l.color = r.triple(t, "color", l.color, "light.");
     l.intensity = r.number(t, "intensity", l.intensity, "light.", 0, 1e6);
     l.angle_deg = r.number(t, "angle", l.angle_deg, "light.", 0, 90);

@@ -84,6 +84,13 @@ def _tube_node_group(name, material, sides):
     return ng
 
 
+def _not_a_light(mat):
+    """Keeps an emitting material from being sampled as a light source (Blender 3.4's
+    material setting; later versions replaced it, so it is set only where it exists)."""
+    if hasattr(mat.cycles, "sample_as_light"):
+        mat.cycles.sample_as_light = False
+
+
 def _styled(mat, color_socket, shader_socket, style):
     """The scene's illustration style (io.manifest.SurfaceStyle) over a surface
     shader: tone shading replaces it by an Emission of w (warm + beta C) + (1 - w)
@@ -96,7 +103,7 @@ def _styled(mat, color_socket, shader_socket, style):
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     # Emitting surfaces are not light sources here: sampled as lights, they compete
     # with the suns for samples and leave the picture noisier.
-    mat.cycles.sample_as_light = False
+    _not_a_light(mat)
     geometry = nodes.new("ShaderNodeNewGeometry")
 
     def dot(vector_socket, constant=None):
@@ -574,7 +581,7 @@ def _isosurface_material(iso, lights, style=None):
         # Not a light source: sampled as one, every emitting triangle would compete
         # with the suns for light samples and leave the whole picture noisier
         # (measured at 16 samples: 31.8 dB against the reference, 33.5 dB without).
-        mat.cycles.sample_as_light = False
+        _not_a_light(mat)
         links.new(_highlight_strength(tree, lights, iso.specular, iso.shininess), highlight.inputs["Strength"])
         add = nodes.new("ShaderNodeAddShader")
         links.new(bsdf.outputs["BSDF"], add.inputs[0])
