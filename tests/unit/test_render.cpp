@@ -1,10 +1,12 @@
 // The reference ray caster's camera and image comparison.
 #include "render/camera.h"
 #include "render/compare.h"
+#include "render/emission_absorption.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace flowscene {
 namespace {
@@ -49,6 +51,40 @@ TEST(Camera, ProjectInvertsDirection) {
       EXPECT_NEAR(std::acos(dot(left.direction, right.direction)) * 180 / std::numbers::pi, 37, 1e-9);
     }
   }
+}
+
+// The tabulated full step (StepTable) against the exact step it replaces, over a
+// transfer table with kinks and through 200 steps of a ray: the table's linear
+// interpolation of exp(-sa dt) and of the step's radiance errs by less than 1e-6
+// of the result, far below an 8-bit step.
+TEST(StepTable, MatchesTheExactStep) {
+  VolumeDesc d;
+  d.transfer.t = {0.0, 0.3, 0.31, 0.7, 1.0};
+  d.transfer.absorption = {0.0, 0.0, 0.6, 0.2, 1.0};
+  d.transfer.emission = {Rgb{0, 0, 0}, Rgb{0, 0, 0}, Rgb{0.9, 0.4, 0.1}, Rgb{0.2, 0.8, 0.3}, Rgb{1, 1, 1}};
+  d.emission = 6, d.absorption = 9, d.emission_color = {1.0, 0.7, 0.5};
+  const double dt = 0.5 / 256;
+  const StepTable table(d, dt);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-0.1, 1.1);  // clamped beyond [0, 1], as the march's t
+  double T_table = 1, T_exact = 1;
+  Rgb L_table{0, 0, 0}, L_exact{0, 0, 0};
+  for (int s = 0; s < 200; ++s) {
+    const double t = u(rng);
+    table.step(t, T_table, L_table);
+    double a;
+    Rgb e;
+    d.transfer.evaluate(std::clamp(t, 0.0, 1.0), a, e);
+    emit_and_absorb(d, a, e, dt, T_exact, L_exact);
+  }
+  EXPECT_NEAR(T_table, T_exact, 1e-6 * T_exact + 1e-12);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(L_table[k], L_exact[k], 1e-6 * L_exact[k] + 1e-9);
+  // Where the table is zero the step changes nothing at all.
+  double T = 1;
+  Rgb L{0, 0, 0};
+  table.step(0.1, T, L);
+  EXPECT_EQ(T, 1.0);
+  EXPECT_EQ(L[0] + L[1] + L[2], 0.0);
 }
 
 TEST(Compare, KnownMetrics) {
