@@ -141,6 +141,23 @@ struct DenseVolume {
       out[c] = float(trilinear(x, y, z, [&](int i, int j, int k) { return double(color_at(i, j, k)[c]); }));
     return out;
   }
+  // Sets the block flags: a block shows when `shows_value` holds for a voxel its
+  // samples read (its own and the next one on each axis).
+  template <typename Predicate>
+  void flag_blocks_where_any(const Predicate& shows_value) {
+    bx = (nx + block - 1) / block, by = (ny + block - 1) / block, bz = (nz + block - 1) / block;
+    shows.assign(std::size_t(bx) * by * bz, 0);
+    tbb::parallel_for(0, bz, [&](int bk) {
+      for (int bj = 0; bj < by; ++bj)
+        for (int bi = 0; bi < bx; ++bi) {
+          bool any = false;
+          for (int k = bk * block; k <= bk * block + block && !any; ++k)
+            for (int j = bj * block; j <= bj * block + block && !any; ++j)
+              for (int i = bi * block; i <= bi * block + block && !any; ++i) any = shows_value(at(i, j, k));
+          shows[std::size_t(bi) + std::size_t(bx) * (bj + std::size_t(by) * bk)] = any ? 1 : 0;
+        }
+    });
+  }
   bool block_shows(double x, double y, double z) const {
     const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
     if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;

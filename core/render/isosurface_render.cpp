@@ -42,21 +42,9 @@ IsosurfaceMarcher::IsosurfaceMarcher(const std::filesystem::path& manifest_dir, 
   dv.outside = grid->background();
   dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, dv.outside);
   copy_to_dense(*grid, bbox, dv.values);
-  // A block can hold the surface only if some value a sample in it reads (its
-  // voxels and the next one on each axis) reaches the level.
-  const int B = DenseVolume::block;
-  dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
-  dv.shows.assign(std::size_t(dv.bx) * dv.by * dv.bz, 0);
-  tbb::parallel_for(0, dv.bz, [&](int bk) {
-    for (int bj = 0; bj < dv.by; ++bj)
-      for (int bi = 0; bi < dv.bx; ++bi) {
-        bool reaches = false;
-        for (int k = bk * B; k <= bk * B + B && !reaches; ++k)
-          for (int j = bj * B; j <= bj * B + B && !reaches; ++j)
-            for (int i = bi * B; i <= bi * B + B && !reaches; ++i) reaches = dv.at(i, j, k) >= desc_.level;
-        dv.shows[std::size_t(bi) + std::size_t(dv.bx) * (bj + std::size_t(dv.by) * bk)] = reaches ? 1 : 0;
-      }
-  });
+  // A block can hold the surface only if some value a sample in it reads reaches the level.
+  const double level = desc_.level;
+  dv.flag_blocks_where_any([level](float v) { return v >= level; });
   dv.background_shows = false;
   const openvdb::Vec3d hi = dv.origin + openvdb::Vec3d(dv.nx - 1, dv.ny - 1, dv.nz - 1) * dv.voxel;
   box_ = {{dv.origin.x(), dv.origin.y(), dv.origin.z()}, {hi.x(), hi.y(), hi.z()}};

@@ -76,21 +76,8 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   if (id2) copy_to_dense(*id2, bbox, id2_);
   if (speed) copy_to_dense(*speed, bbox, speed_);
   if (normal) copy_to_dense(*normal, bbox, normal_);
-  // A block shows when any voxel its samples read (its own and the next on each
-  // axis) has coverage.
-  const int B = DenseVolume::block;
-  dv.bx = (dv.nx + B - 1) / B, dv.by = (dv.ny + B - 1) / B, dv.bz = (dv.nz + B - 1) / B;
-  dv.shows.assign(std::size_t(dv.bx) * dv.by * dv.bz, 0);
-  tbb::parallel_for(0, dv.bz, [&](int bk) {
-    for (int bj = 0; bj < dv.by; ++bj)
-      for (int bi = 0; bi < dv.bx; ++bi) {
-        bool any = false;
-        for (int k = bk * B; k <= bk * B + B && !any; ++k)
-          for (int j = bj * B; j <= bj * B + B && !any; ++j)
-            for (int i = bi * B; i <= bi * B + B && !any; ++i) any = dv.at(i, j, k) > 0;
-        dv.shows[std::size_t(bi) + std::size_t(dv.bx) * (bj + std::size_t(dv.by) * bk)] = any ? 1 : 0;
-      }
-  });
+  // A block shows when any voxel its samples read has coverage.
+  dv.flag_blocks_where_any([](float v) { return v > 0; });
   const openvdb::Vec3d lo = alpha->indexToWorld(bbox.min().asVec3d()), hi = alpha->indexToWorld(bbox.max().asVec3d());
   box_ = {{lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()}};
 

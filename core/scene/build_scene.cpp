@@ -266,6 +266,18 @@ BuiltOverlay color_bar_overlay(const std::string& name, ColorBarSpec bar, const 
   return o;
 }
 
+// Per point of a curve set: `color` when color_by is "constant", else the
+// colormap over speed / max speed.
+std::vector<Rgb> point_colors(const CurveSet& c, const std::string& color_by, const std::string& colormap,
+                              const Rgb& color) {
+  double max_speed = 0;
+  for (double v : c.speed) max_speed = std::max(max_speed, v);
+  std::vector<Rgb> colors(c.points());
+  for (std::size_t k = 0; k < c.points(); ++k)
+    colors[k] = color_by == "constant" ? color : colormap_linear(colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
+  return colors;
+}
+
 BuiltIsosurface build_isosurface(const Field& field, const IsosurfaceLookSpec& look, const std::string& name,
                                  Shading shading, const ProgressCallback& progress) {
   QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt, progress);
@@ -418,13 +430,7 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
     built.curves = curves, built.stats = stats;
     const CurveSet& c = built.curves;
     built.radius.assign(c.points(), float(tube.radius));
-    double max_speed = 0;
-    for (double s : c.speed) max_speed = std::max(max_speed, s);
-    built.color.resize(c.points());
-    for (std::size_t i = 0; i < c.points(); ++i)
-      built.color[i] = tube.color_by == "constant"
-                           ? tube.color
-                           : colormap_linear(tube.colormap, max_speed > 0 ? c.speed[i] / max_speed : 0.0);
+    built.color = point_colors(c, tube.color_by, tube.colormap, tube.color);
     simplify_tubes(built, spec);
     out.tubes.push_back(std::move(built));
   }
@@ -454,24 +460,14 @@ BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) 
   for (std::size_t i = 0; i < spec.line_arrows.size(); ++i) {
     const LineArrowsLookSpec& look = spec.line_arrows[i];
     const CurveSet& c = curves_of(look.streamlines).first;
-    double max_speed = 0;
-    for (double v : c.speed) max_speed = std::max(max_speed, v);
-    std::vector<Rgb> colors(c.points());
-    for (std::size_t k = 0; k < c.points(); ++k)
-      colors[k] = look.color_by == "constant" ? look.color
-                                              : colormap_linear(look.colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
+    const std::vector<Rgb> colors = point_colors(c, look.color_by, look.colormap, look.color);
     out.glyphs.push_back({surface_names.line_arrows[i], cone_shape(12, look.radius),
                           arrows_along_curves(c, colors, look.spacing, look.length)});
   }
   for (std::size_t i = 0; i < spec.ribbons.size(); ++i) {
     const RibbonLookSpec& look = spec.ribbons[i];
     const CurveSet& c = curves_of(look.streamlines).first;
-    double max_speed = 0;
-    for (double v : c.speed) max_speed = std::max(max_speed, v);
-    std::vector<Rgb> colors(c.points());
-    for (std::size_t k = 0; k < c.points(); ++k)
-      colors[k] = look.color_by == "constant" ? look.color
-                                              : colormap_linear(look.colormap, max_speed > 0 ? c.speed[k] / max_speed : 0.0);
+    const std::vector<Rgb> colors = point_colors(c, look.color_by, look.colormap, look.color);
     out.meshes.push_back({surface_names.ribbons[i], make_stream_ribbons(*field, c, colors, {look.width, look.twist}).mesh});
   }
   timer.done("trace");
