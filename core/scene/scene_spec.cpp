@@ -222,6 +222,17 @@ std::vector<double> parse_numbers(const SceneReader& r, const toml::node& n, con
   return out;
 }
 
+// A look's `streamlines` key: the name of one of the scene's sets, else an error
+// at the key (or the look, when the key is missing).
+std::string streamline_set_key(const SceneReader& r, const toml::table& t, const std::string& path,
+                               const std::vector<StreamlineSetSpec>& sets) {
+  std::string name = r.string(t, "streamlines", "", path);
+  if (!std::any_of(sets.begin(), sets.end(), [&](const auto& set) { return set.name == name; }))
+    r.fail(t.get("streamlines") ? *t.get("streamlines") : static_cast<const toml::node&>(t), path + "streamlines",
+           "no streamline set named '" + name + "'");
+  return name;
+}
+
 TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& t, const std::string& path,
                                        const std::vector<StreamlineSetSpec>& sets) {
   r.check_keys(t, path, {"type", "name", "streamlines", "voxel_size", "radius", "segment_length", "edge", "end_fade",
@@ -230,10 +241,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
                          "silhouette_color", "warm", "cool", "speed_range", "clip_planes", "emission", "absorption",
                          "step_voxels", "param_shift", "animate"});
   TraceVolumeLookSpec v;
-  v.streamlines = r.string(t, "streamlines", "", path);
-  if (!std::any_of(sets.begin(), sets.end(), [&](const auto& set) { return set.name == v.streamlines; }))
-    r.fail(t.get("streamlines") ? *t.get("streamlines") : static_cast<const toml::node&>(t), path + "streamlines",
-           "no streamline set named '" + v.streamlines + "'");
+  v.streamlines = streamline_set_key(r, t, path, sets);
   v.name = r.string(t, "name", "trace_" + v.streamlines, path);
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
   ThickLineParams& l = v.line;
@@ -385,10 +393,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
     }
   }
   if (from_lines) {
-    v.streamlines = r.string(t, "streamlines", "", path);
-    if (!std::any_of(sets.begin(), sets.end(), [&](const auto& set) { return set.name == v.streamlines; }))
-      r.fail(t.get("streamlines") ? *t.get("streamlines") : static_cast<const toml::node&>(t), path + "streamlines",
-             "no streamline set named '" + v.streamlines + "'");
+    v.streamlines = streamline_set_key(r, t, path, sets);
     v.radius = r.number(t, "radius", v.radius, path, 1e-9, 1e9);
   }
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
@@ -532,10 +537,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       if (type == "ribbon") {
         r.check_keys(t, path, {"type", "streamlines", "width", "twist", "color_by", "colormap", "color"});
         RibbonLookSpec v;
-        v.streamlines = r.string(t, "streamlines", "", path);
-        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
-                         [&](const auto& set) { return set.name == v.streamlines; }))
-          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.streamlines = streamline_set_key(r, t, path, s.streamlines);
         v.width = r.number(t, "width", v.width, path, 1e-9, 1e9);
         v.twist = r.boolean(t, "twist", v.twist, path);
         v.color_by = r.string(t, "color_by", v.color_by, path, {"speed", "constant"});
@@ -559,10 +561,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       if (type == "line_arrows") {
         r.check_keys(t, path, {"type", "streamlines", "spacing", "length", "radius", "color_by", "colormap", "color"});
         LineArrowsLookSpec v;
-        v.streamlines = r.string(t, "streamlines", "", path);
-        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
-                         [&](const auto& set) { return set.name == v.streamlines; }))
-          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.streamlines = streamline_set_key(r, t, path, s.streamlines);
         v.spacing = r.number(t, "spacing", v.spacing, path, 1e-9, 1e9);
         v.length = r.number(t, "length", v.length, path, 1e-9, 1e9);
         v.radius = r.number(t, "radius", v.radius, path, 0.01, 10);
@@ -589,10 +588,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         r.check_keys(t, path, {"type", "streamlines", "radius", "mask_spacing", "strip_radius", "stripes", "id_hash",
                                "rng_seed", "color_by", "colormap", "color"});
         BundleLookSpec v;
-        v.streamlines = r.string(t, "streamlines", "", path);
-        if (!std::any_of(s.streamlines.begin(), s.streamlines.end(),
-                         [&](const auto& set) { return set.name == v.streamlines; }))
-          r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + v.streamlines + "'");
+        v.streamlines = streamline_set_key(r, t, path, s.streamlines);
         v.line.radius = r.number(t, "radius", 0.02, path, 1e-9, 1e9);
         v.line.mask_spacing = r.number(t, "mask_spacing", v.line.radius / 3, path, v.line.radius / 64, 1e9);
         v.strip_radius = r.number(t, "strip_radius", 0.5 * v.line.mask_spacing, path, 1e-9, 1e9);
@@ -616,10 +612,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       if (type == "tube") {
         r.check_keys(t, path, {"type", "streamlines", "radius", "color_by", "colormap", "color"});
         TubeLookSpec tube;
-        tube.streamlines = r.string(t, "streamlines", "", path);
-        bool found = std::any_of(s.streamlines.begin(), s.streamlines.end(),
-                                 [&](const auto& set) { return set.name == tube.streamlines; });
-        if (!found) r.fail(*arr->get(i), path + "streamlines", "no streamline set named '" + tube.streamlines + "'");
+        tube.streamlines = streamline_set_key(r, t, path, s.streamlines);
         tube.radius = r.number(t, "radius", tube.radius, path, 1e-9, 1e9);
         tube.color_by = r.string(t, "color_by", tube.color_by, path, {"speed", "constant"});
         tube.colormap = colormap_key(r, t, tube.colormap, path);

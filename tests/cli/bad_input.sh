@@ -114,7 +114,7 @@ expect_fail 1 "orthodof.toml:line 4, key 'camera.aperture_radius': depth of fiel
 printf 'field = "builtin:tornado?res=16"\n[render]\ndf3_bits = 12\n' >"$work/../bits.toml"
 expect_fail 1 "bits.toml:line 3, key 'render.df3_bits': must be 8, 16 or 32" "$flowscene" render ../bits.toml --out out
 printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "ribbon"\nstreamlines = "nope"\n' >"$work/../ribbon.toml"
-expect_fail 1 "ribbon.toml:line 2, key 'looks\[0\].streamlines': no streamline set named 'nope'" "$flowscene" render ../ribbon.toml --out out
+expect_fail 1 "ribbon.toml:line 4, key 'looks\[0\].streamlines': no streamline set named 'nope'" "$flowscene" render ../ribbon.toml --out out
 printf 'field = "builtin:tornado?res=16"\n[style]\ntonne = true\n' >"$work/../style.toml"
 expect_fail 1 "style.toml:line 3, key 'style.tonne': unknown key \(did you mean 'tone'\?\)" "$flowscene" render ../style.toml --out out
 
