@@ -395,6 +395,22 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       if (iso.first_hit(from, towards, 0.0, std::numeric_limits<double>::infinity())) return true;
     return false;
   };
+  // How much of a sun reaches `from` along `towards`: 0 behind a surface, else the
+  // transmittance of the volumes in between (Blender and POV-Ray let volumes shade
+  // what lies behind them too; volumes with per-voxel colour and trace volumes
+  // cast no shadow here).
+  auto sun_visibility = [&](Point3 from, Vec3 towards) {
+    if (occluded(from, towards)) return 0.0;
+    double transmittance = 1.0;
+    Rgb unused{0, 0, 0};
+    for (std::size_t v = 0; v < volumes.size() && transmittance > 1e-4; ++v) {
+      if (!step_tables[v]) continue;
+      double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+      if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
+      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
+    }
+    return transmittance;
+  };
   // disc_u, disc_v in [0, 1): where on each sun's disc this ray's shadow ray aims.
   auto trace = [&](Point3 o, Vec3 d, double disc_u, double disc_v) -> RaySample {
     RTCIntersectContext ctx;
@@ -458,8 +474,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       } else {
         double light = 0.12, highlight = 0;
         // Each sun lights the point unless a surface lies between: a shadow ray to a
-        // point of its disc (angle_deg across; the volumes' own shadows are left to
-        // Blender and POV-Ray).
+        // point of its disc (angle_deg across), dimmed by the volumes it crosses.
         const Point3 at = o + d * t_surface;
         for (std::size_t l = 0; l < light_dirs.size(); ++l) {
           const double cosine = dot(n, light_dirs[l]);
@@ -468,11 +483,12 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
           const Vec3 towards = m.lights[l].soft_shadows()
                                    ? disc_direction(light_dirs[l], m.lights[l].angle_deg, disc_u, disc_v)
                                    : light_dirs[l];
-          if (occluded(from, towards)) continue;
-          light += m.lights[l].intensity * 0.85 * cosine;
+          const double visible = sun_visibility(from, towards);
+          if (visible <= 0) continue;
+          light += m.lights[l].intensity * 0.85 * cosine * visible;
           // Blinn-Phong highlight (isosurfaces): H halfway between the light and the eye.
           if (specular > 0)
-            highlight += m.lights[l].intensity * specular *
+            highlight += m.lights[l].intensity * specular * visible *
                          std::pow(std::max(0.0, dot(n, normalize(light_dirs[l] - d))), shininess);
         }
         for (int k = 0; k < 3; ++k) surface[k] = albedo[k] * light + highlight;

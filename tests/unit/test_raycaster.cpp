@@ -198,6 +198,57 @@ TEST(Reference, SunCastsAHardShadow) {
   EXPECT_NEAR(soft.pixel(int(cx), int(cy))[0], dark, 1e-6);
 }
 
+// A sun's light through an absorbing slab: the wall behind it is lit by
+// 0.85 I cos * exp(-sigma * path) (Blender and POV-Ray let volumes shade what
+// lies behind them, and so does the reference). The slab spans y in [0.5, 0.75]
+// above the wall point, clear of the camera's ray; the sun travels down at 45
+// degrees, so its path through the slab is 0.25 sqrt(2).
+TEST(Reference, VolumesShadeTheSurfacesBehindThem) {
+  ScratchDir dir("flowscene_volume_shadow");
+  std::filesystem::create_directories(dir.path() / "meshes");
+  openvdb::initialize();
+  const double h = 0.0125;
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName("density");
+  auto xform = openvdb::math::Transform::createLinearTransform(h);
+  xform->postTranslate(openvdb::Vec3d(0.2 + 0.5 * h, 0.5 + 0.5 * h, 0.52 + 0.5 * h));
+  grid->setTransform(xform);
+  grid->fill(openvdb::CoordBBox(openvdb::Coord(0, 0, 0), openvdb::Coord(47, 19, 29)), 1.0f, true);  // 0.6 x 0.25 x 0.375
+  openvdb::io::File(dir.path().string() + "/volumes/slab.vdb").write({grid});
+
+  const int size = 101;
+  Manifest m = base_manifest(size);
+  m.render.validation = false;
+  m.lights.push_back({});
+  m.lights.back().direction = {0, 1, -1};
+  m.lights.back().intensity = 1.0;
+  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
+  m.meshes.push_back(wall);
+  const MeshLayout l = mesh_layout(wall);
+  std::string bytes(l.total, '\0');
+  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
+  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
+  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+  std::memcpy(&bytes[l.positions], pos, sizeof pos);
+  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
+  std::memcpy(&bytes[l.color], col, sizeof col);
+  std::ofstream(dir.path() / "meshes/wall.bin", std::ios::binary) << bytes;
+  const Camera cam(m.camera, size, size);
+  double px, py;
+  ASSERT_TRUE(cam.project({0.5, 0.8, 0.5}, px, py));
+  const double cosine = std::sqrt(0.5);
+  for (double sigma : {0.0, 1.0, 4.0}) {
+    VolumeDesc v;
+    v.name = "slab", v.file = "volumes/slab.vdb", v.grid = "density";
+    v.emission = 0, v.absorption = sigma, v.step_voxels = 0.25;
+    m.volumes = {v};
+    std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+    const Image img = render_reference(dir.path() / "manifest.json", {});
+    const double T = std::exp(-sigma * 0.25 * std::sqrt(2.0));
+    EXPECT_NEAR(img.pixel(int(px), int(py))[0], 0.5 * (0.12 + 0.85 * cosine * T), 2e-3) << "sigma " << sigma;
+  }
+}
+
 TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
   ScratchDir dir("flowscene_slab");
   openvdb::initialize();
