@@ -332,6 +332,11 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   std::vector<std::optional<StepTable>> step_tables(volumes.size());
   for (std::size_t v = 0; v < volumes.size(); ++v)
     if (volumes[v].dense && !volumes[v].color) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
+  // Shadow rays need only the transmittance, which a colour grid does not change:
+  // dense volumes with one get a table for them alone.
+  std::vector<std::optional<StepTable>> shadow_tables(volumes.size());
+  for (std::size_t v = 0; v < volumes.size(); ++v)
+    if (volumes[v].dense && volumes[v].color) shadow_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
   // The same steps as the general march below (midpoints at t0 + (s + 1/2) step,
   // the same block jumps), the last partial step evaluated exactly; block by block:
   // once a sample's block shows, the samples up to the block's exit need no check.
@@ -397,17 +402,17 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   };
   // How much of a sun reaches `from` along `towards`: 0 behind a surface, else the
   // transmittance of the volumes in between (Blender and POV-Ray let volumes shade
-  // what lies behind them too; volumes with per-voxel colour and trace volumes
-  // cast no shadow here).
+  // what lies behind them too; trace volumes cast no shadow here).
   auto sun_visibility = [&](Point3 from, Vec3 towards) {
     if (occluded(from, towards)) return 0.0;
     double transmittance = 1.0;
     Rgb unused{0, 0, 0};
     for (std::size_t v = 0; v < volumes.size() && transmittance > 1e-4; ++v) {
-      if (!step_tables[v]) continue;
+      const StepTable* table = step_tables[v] ? &*step_tables[v] : (shadow_tables[v] ? &*shadow_tables[v] : nullptr);
+      if (!table) continue;
       double t0 = 0, t1 = std::numeric_limits<double>::infinity();
       if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
-      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
+      march_dense(volumes[v], *table, volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
     }
     return transmittance;
   };
