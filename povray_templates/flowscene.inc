@@ -140,11 +140,14 @@
   }
 #end
 
+// Emission for validation, else the shared diffuse model (docs/manifest.md):
+// albedo (0.12 + 0.85 I cos), no highlight, as the reference and Blender's
+// specular-free Principled BSDF (a highlight here cost the demo 12 dB).
 #macro FS_TubeFinish(Emissive)
   #if (Emissive)
     finish { emission 1 ambient 0 diffuse 0 specular 0 }
   #else
-    finish { emission 0 ambient 0.12 diffuse 0.85 specular 0.15 roughness 0.02 }
+    finish { emission 0 ambient 0.12 diffuse 0.85 specular 0 }
   #end
 #end
 
