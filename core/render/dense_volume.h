@@ -163,6 +163,43 @@ struct DenseVolume {
     if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
     return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
   }
+  // The midpoint-rule samples of the ray io + t id (dense index space) over
+  // [t0, t1): step s covers [t0 + s step, min(t0 + (s + 1) step, t1)), its sample
+  // at the middle. Visits the samples in blocks that show, block by block, as
+  // visit(tm, dt, x, y, z, inside) (inside: the block is interior, sample_inside()
+  // may read it), while keep_going() holds; steps stay at t0 + s step whatever is
+  // skipped, so skipping changes no sample.
+  template <typename KeepGoing, typename Visit>
+  void march_shown(const Vec3& io, const Vec3& id, double t0, double t1, double step, const KeepGoing& keep_going,
+                   const Visit& visit) const {
+    long long count = (long long)std::ceil((t1 - t0) / step);  // steps that start before t1
+    while (count > 0 && !(t0 + double(count - 1) * step < t1)) --count;
+    while (t0 + double(count) * step < t1) ++count;
+    auto at = [&](long long s, double& dt, double& x, double& y, double& z) {
+      const double t = t0 + double(s) * step;
+      dt = std::min(step, t1 - t);
+      const double tm = t + 0.5 * dt;
+      x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
+      return tm;
+    };
+    for (long long s = 0; s < count && keep_going();) {
+      double dt, x, y, z;
+      at(s, dt, x, y, z);
+      const double exit = block_exit(io, id, x, y, z);
+      // The first step whose midpoint lies past this block.
+      long long end = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : count;
+      end = std::clamp(end, s + 1, count);
+      if (!block_shows(x, y, z)) {
+        s = end;
+        continue;
+      }
+      const bool inside = block_interior(x, y, z);
+      for (; s < end && keep_going(); ++s) {
+        const double tm = at(s, dt, x, y, z);
+        visit(tm, dt, x, y, z, inside);
+      }
+    }
+  }
   // Where the ray io + t id (dense index space) leaves the block holding (x, y, z):
   // its t, or 1e300 for a ray that never does.
   double block_exit(const Vec3& io, const Vec3& id, double x, double y, double z) const {

@@ -337,9 +337,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   std::vector<std::optional<StepTable>> shadow_tables(volumes.size());
   for (std::size_t v = 0; v < volumes.size(); ++v)
     if (volumes[v].dense && volumes[v].color) shadow_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
-  // The same steps as the general march below (midpoints at t0 + (s + 1/2) step,
-  // the same block jumps), the last partial step evaluated exactly; block by block:
-  // once a sample's block shows, the samples up to the block's exit need no check.
+  // The same steps as the general march below (DenseVolume::march_shown), the last
+  // partial step evaluated exactly.
   auto march_dense = [](const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
                         double t1, double& transmittance, Rgb& radiance) {
     const DenseVolume& dense = *vol.dense;
@@ -347,42 +346,19 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
                   (o.z - dense.origin.z()) / dense.voxel};
     const Vec3 id = d / dense.voxel;
     const double lo = vol.desc.value_min, inv_range = 1.0 / (vol.desc.value_max - vol.desc.value_min);
-    // Steps s = 0 .. count - 1 start before t1, as the general march's test.
-    long long count = (long long)std::ceil((t1 - t0) / step);
-    while (count > 0 && !(t0 + double(count - 1) * step < t1)) --count;
-    while (t0 + double(count) * step < t1) ++count;
-    auto midpoint = [&](long long s, double& dt) {
-      const double t = t0 + double(s) * step;
-      dt = std::min(step, t1 - t);
-      return t + 0.5 * dt;
-    };
-    for (long long s = 0; s < count && transmittance > 1e-4;) {
-      double dt;
-      double tm = midpoint(s, dt);
-      double x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
-      const double exit = dense.block_exit(io, id, x, y, z);
-      // The first step whose midpoint lies past this block.
-      long long end = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : count;
-      end = std::clamp(end, s + 1, count);
-      if (!dense.block_shows(x, y, z)) {
-        s = end;
-        continue;
-      }
-      const bool inside = dense.block_interior(x, y, z);
-      for (; s < end && transmittance > 1e-4; ++s) {
-        tm = midpoint(s, dt);
-        x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
-        const double tv = ((inside ? dense.sample_inside(x, y, z) : dense.sample(x, y, z)) - lo) * inv_range;
-        if (dt == step) {
-          table.step(tv, transmittance, radiance);
-        } else {
-          double opacity;
-          Rgb emitted;
-          vol.desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
-          emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
-        }
-      }
-    }
+    dense.march_shown(
+        io, id, t0, t1, step, [&] { return transmittance > 1e-4; },
+        [&](double, double dt, double x, double y, double z, bool inside) {
+          const double tv = ((inside ? dense.sample_inside(x, y, z) : dense.sample(x, y, z)) - lo) * inv_range;
+          if (dt == step) {
+            table.step(tv, transmittance, radiance);
+          } else {
+            double opacity;
+            Rgb emitted;
+            vol.desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
+            emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
+          }
+        });
   };
   // Does a surface (Embree's or an isosurface) lie along the shadow ray from `from`?
   auto occluded = [&](Point3 from, Vec3 towards) {

@@ -132,42 +132,25 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
   const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
   const Vec3 id = d / dv.voxel;
   const Vec3 eye = -d;
-  // Midpoint rule at t0 + s * step, as the other volumes (emission_absorption.h),
-  // block by block: once a sample's block shows, the samples up to its exit need
-  // no check, and inside interior blocks alpha is read without bounds checks.
-  long long count = (long long)std::ceil((t1 - t0) / step);
-  while (count > 0 && !(t0 + double(count - 1) * step < t1)) --count;
-  while (t0 + double(count) * step < t1) ++count;
-  for (long long s = 0; s < count && transmittance > 1e-4;) {
-    double t = t0 + double(s) * step, dt = std::min(step, t1 - t), tm = t + 0.5 * dt;
-    double x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
-    const double exit = dv.block_exit(io, id, x, y, z);
-    long long end = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : count;
-    end = std::clamp(end, s + 1, count);
-    if (!dv.block_shows(x, y, z)) {
-      s = end;
-      continue;
-    }
-    const bool inside = dv.block_interior(x, y, z);
-    for (; s < end && transmittance > 1e-4; ++s) {
-      t = t0 + double(s) * step, dt = std::min(step, t1 - t), tm = t + 0.5 * dt;
-      x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
-      const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
-      if (!(alpha > 0)) continue;
-      // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
-      // line its tuple too, so this never reads the background).
-      const int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
-      if (i < 0 || j < 0 || k < 0 || i >= dv.nx || j >= dv.ny || k >= dv.nz) continue;
-      const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k));
-      double a;
-      Rgb colour;
-      shade(n, alpha, o + d * tm, eye, a, colour);
-      if (!(a > 0)) continue;
-      const double f = desc_.emission * a;
-      emit_and_absorb(desc_.absorption * a, Rgb{f * colour[0], f * colour[1], f * colour[2]}, dt, transmittance,
-                      radiance);
-    }
-  }
+  // Midpoint rule at t0 + s * step, as the other volumes (DenseVolume::march_shown).
+  dv.march_shown(
+      io, id, t0, t1, step, [&] { return transmittance > 1e-4; },
+      [&](double tm, double dt, double x, double y, double z, bool inside) {
+        const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
+        if (!(alpha > 0)) return;
+        // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
+        // line its tuple too, so this never reads the background).
+        const int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
+        if (i < 0 || j < 0 || k < 0 || i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
+        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k));
+        double a;
+        Rgb colour;
+        shade(n, alpha, o + d * tm, eye, a, colour);
+        if (!(a > 0)) return;
+        const double f = desc_.emission * a;
+        emit_and_absorb(desc_.absorption * a, Rgb{f * colour[0], f * colour[1], f * colour[2]}, dt, transmittance,
+                        radiance);
+      });
 }
 
 }  // namespace flowscene

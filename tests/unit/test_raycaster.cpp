@@ -59,6 +59,22 @@ void write_straight_tube(const std::filesystem::path& file, float radius, const 
   std::ofstream(file, std::ios::binary) << bytes;
 }
 
+// The wall y = 0.8 facing the camera, two diffuse grey (0.5) triangles, written to
+// DIR/meshes/wall.bin and added to m.
+void add_grey_wall(Manifest& m, const std::filesystem::path& dir) {
+  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
+  m.meshes.push_back(wall);
+  const MeshLayout l = mesh_layout(wall);
+  std::string bytes(l.total, '\0');
+  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
+  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
+  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
+  std::memcpy(&bytes[l.positions], pos, sizeof pos);
+  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
+  std::memcpy(&bytes[l.color], col, sizeof col);
+  std::ofstream(dir / "meshes/wall.bin", std::ios::binary) << bytes;
+}
+
 TEST(Reference, EmissiveTubeColourAndWidth) {
   ScratchDir dir("flowscene_tube");
   const int size = 101;
@@ -142,18 +158,7 @@ TEST(Reference, SunCastsAHardShadow) {
   const float grey[3] = {0.5f, 0.5f, 0.5f};
   m.curves.push_back({"tube", "curves/tube.bin", 1, 3, Shading::diffuse});
   write_straight_tube(dir.path() / "curves/tube.bin", 0.05f, grey);
-  // The wall y = 0.8 facing the camera, two grey triangles.
-  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
-  m.meshes.push_back(wall);
-  const MeshLayout l = mesh_layout(wall);
-  std::string bytes(l.total, '\0');
-  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
-  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
-  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
-  std::memcpy(&bytes[l.positions], pos, sizeof pos);
-  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
-  std::memcpy(&bytes[l.color], col, sizeof col);
-  std::ofstream(dir.path() / "meshes/wall.bin", std::ios::binary) << bytes;
+  add_grey_wall(m, dir.path());
   std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
 
   const Image img = render_reference(dir.path() / "manifest.json", {});
@@ -222,17 +227,7 @@ TEST(Reference, VolumesShadeTheSurfacesBehindThem) {
   m.lights.push_back({});
   m.lights.back().direction = {0, 1, -1};
   m.lights.back().intensity = 1.0;
-  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
-  m.meshes.push_back(wall);
-  const MeshLayout l = mesh_layout(wall);
-  std::string bytes(l.total, '\0');
-  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
-  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
-  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
-  std::memcpy(&bytes[l.positions], pos, sizeof pos);
-  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
-  std::memcpy(&bytes[l.color], col, sizeof col);
-  std::ofstream(dir.path() / "meshes/wall.bin", std::ios::binary) << bytes;
+  add_grey_wall(m, dir.path());
   const Camera cam(m.camera, size, size);
   double px, py;
   ASSERT_TRUE(cam.project({0.5, 0.8, 0.5}, px, py));
