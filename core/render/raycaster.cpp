@@ -329,14 +329,11 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   auto volume_step = [&](const VolumeGeometry& vol) {
     return vol.voxel * (options.step_voxels > 0 ? options.step_voxels : vol.desc.step_voxels);
   };
+  // Every dense volume's table; camera rays use it where no colour grid changes the
+  // emission, shadow rays (transmittance only) everywhere.
   std::vector<std::optional<StepTable>> step_tables(volumes.size());
   for (std::size_t v = 0; v < volumes.size(); ++v)
-    if (volumes[v].dense && !volumes[v].color) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
-  // Shadow rays need only the transmittance, which a colour grid does not change:
-  // dense volumes with one get a table for them alone.
-  std::vector<std::optional<StepTable>> shadow_tables(volumes.size());
-  for (std::size_t v = 0; v < volumes.size(); ++v)
-    if (volumes[v].dense && volumes[v].color) shadow_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
+    if (volumes[v].dense) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
   // The same steps as the general march below (DenseVolume::march_shown), the last
   // partial step evaluated exactly.
   auto march_dense = [](const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
@@ -384,11 +381,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     double transmittance = 1.0;
     Rgb unused{0, 0, 0};
     for (std::size_t v = 0; v < volumes.size() && transmittance > 1e-4; ++v) {
-      const StepTable* table = step_tables[v] ? &*step_tables[v] : (shadow_tables[v] ? &*shadow_tables[v] : nullptr);
-      if (!table) continue;
+      if (!step_tables[v]) continue;
       double t0 = 0, t1 = std::numeric_limits<double>::infinity();
       if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
-      march_dense(volumes[v], *table, volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
+      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
     }
     return transmittance;
   };
@@ -487,7 +483,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       double t0 = 0, t1 = t_surface;
       if (!clip_ray(vol.world_box, o, d, t0, t1)) continue;
       const double step = volume_step(vol);
-      if (step_tables[v]) {
+      if (step_tables[v] && !vol.color) {
         march_dense(vol, *step_tables[v], step, o, d, t0, t1, transmittance, radiance);
         continue;
       }
