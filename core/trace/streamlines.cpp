@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <climits>
 #include <cmath>
 #include <mutex>
 #include <optional>
@@ -50,23 +51,33 @@ class LoopDetector {
  public:
   explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) { slots_.resize(64); }
 
-  void insert(const std::vector<Point3>& p, std::uint32_t j) {
+  // Segments join the table only once they are `min_age` segments old: a closure
+  // onto a younger one is refused anyway (a "loop" of fewer than 16 steps is a
+  // stall), so leaving them out keeps every lookup from walking the curve's own
+  // newest segments, which share its cells.
+  static constexpr std::size_t min_age = 16;
+
+  // Records the segment that has just become old enough, if any; call once per new point.
+  void advance(const std::vector<Point3>& p) {
+    if (p.size() < min_age + 2) return;
+    const std::uint32_t j = std::uint32_t(p.size() - 2 - min_age);
     if (2 * (used_ + 1) > slots_.size()) grow();
-    Slot& slot = find(key(p[j] + (p[j + 1] - p[j]) * 0.5));
+    const long c[3] = {cell_index(0.5 * (p[j].x + p[j + 1].x)), cell_index(0.5 * (p[j].y + p[j + 1].y)),
+                       cell_index(0.5 * (p[j].z + p[j + 1].z))};
+    for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi_[a] = std::max(hi_[a], c[a]);
+    Slot& slot = find(pack(c[0], c[1], c[2]));
     if (slot.head == 0) ++used_;
     nodes_.push_back({j, slot.head});
     slot.head = std::uint32_t(nodes_.size());
   }
 
-  // Is the newest point p.back() within tol of a segment at least `gap` segments
-  // older, heading the same way? On success `closure` is the nearest point on it
+  // Is the newest point p.back() within tol of a stored (old enough) segment,
+  // heading the same way? On success `closure` is the nearest point on it
   // and `segment` its index.
   bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, double tol, Point3& closure,
               std::size_t& segment) const {
     const std::size_t n = p.size() - 1;
-    if (n < gap + 1) return false;
     const Point3 q = p[n];
-    const Vec3 heading = normalize(p[n] - p[n - 1]);
     // The cell is at least twice the longest segment and tol is below half a cell,
     // so a segment within tol of q has its midpoint within one cell of q on every
     // axis: in the 2x2x2 block of cells nearest q.
@@ -74,7 +85,10 @@ class LoopDetector {
     for (int a = 0; a < 3; ++a) {
       double u = q[a] / cell_;
       base[a] = long(std::floor(u)) - (u - std::floor(u) < 0.5 ? 1 : 0);
+      // No stored midpoint in the block's cells on this axis: nothing to look up.
+      if (base[a] + 1 < lo_[a] || base[a] > hi_[a]) return false;
     }
+    const Vec3 heading = normalize(p[n] - p[n - 1]);
     for (long dz = 0; dz <= 1; ++dz)
       for (long dy = 0; dy <= 1; ++dy)
         for (long dx = 0; dx <= 1; ++dx) {
@@ -82,7 +96,7 @@ class LoopDetector {
           if (!slot) continue;
           for (std::uint32_t node = slot->head; node != 0; node = nodes_[node - 1].next) {
             const std::uint32_t j = nodes_[node - 1].segment;
-            if (j + 1 + gap > n || arc[n] - arc[j + 1] < 20 * tol) continue;
+            if (arc[n] - arc[j + 1] < 20 * tol) continue;
             Vec3 seg = p[j + 1] - p[j];
             double len2 = dot(seg, seg);
             if (!(len2 > 0)) continue;
@@ -109,13 +123,11 @@ class LoopDetector {
     std::uint32_t segment;
     std::uint32_t next;  // 1-based, 0 = end of chain
   };
-  static constexpr std::size_t gap = 8;
 
   long cell_index(double x) const { return long(std::floor(x / cell_)); }
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
-  std::uint64_t key(Point3 m) const { return pack(cell_index(m.x), cell_index(m.y), cell_index(m.z)); }
   static std::size_t hash(std::uint64_t k) { return std::size_t((k * 0x9E3779B97F4A7C15ull) >> 20); }
 
   Slot& find(std::uint64_t k) {
@@ -144,6 +156,8 @@ class LoopDetector {
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
   std::size_t used_ = 0;
+  // The box of cells holding stored midpoints (empty while lo_ > hi_).
+  long lo_[3] = {LONG_MAX, LONG_MAX, LONG_MAX}, hi_[3] = {LONG_MIN, LONG_MIN, LONG_MIN};
 };
 
 // One direction of one streamline. FieldT is the concrete field type when it is
@@ -405,7 +419,7 @@ class DirectionTracer {
         push(path, closure, speed, step > 0 ? dparam * distance(last, closure) / step : 0.0);
         return Termination::closed_loop;
       }
-      loops_->insert(path.points, std::uint32_t(path.points.size() - 2));
+      loops_->advance(path.points);
     }
     return std::nullopt;
   }
