@@ -59,30 +59,40 @@ void BM_SampleUniformGrid(benchmark::State& state) {
 BENCHMARK(BM_SampleUniformGrid);
 
 // Sampling as a tracer does it: each position depends on the previous sample,
-// for 1..8 independent walkers interleaved. Measured: interleaving does not pay
-// (about 50 M samples/s with one walker or eight), so a tracer that steps several
-// curves side by side gains nothing here.
+// for 1..8 independent walkers from random seeds interleaved, a tenth of a cell a
+// sample; a walker that leaves the domain stops (only samples inside count).
+// Measured on the 2-core machine: about 18 M samples/s with one walker, 24 M with
+// eight, so a tracer that steps several curves side by side would gain a third at
+// most; and an AVX-512 version that gathers eight walkers' corners at once
+// (tried, bit-identical results) ran no faster than one walker.
 void BM_SampleChain(benchmark::State& state) {
   const UniformGrid& g = tornado256();
-  const Bounds3 b = g.bounds();
+  const auto seeds = seed_random_box(g.bounds(), 2000, 1);
   const int lanes = int(state.range(0));
-  double h = 0.1 / 255;
+  const double h = 0.1 * g.spacing().x;
   long long n = 0;
-  std::vector<Point3> p(lanes);
   for (auto _ : state) {
-    for (int l = 0; l < lanes; ++l) p[l] = b.min + b.extent() * (0.3 + 0.05 * l);
-    for (int i = 0; i < 2000; ++i)
-      for (int l = 0; l < lanes; ++l) {
-        Sample s = g.sample(p[l]);
-        double sp = length(s.v);
-        p[l] = p[l] + s.v * (h / sp);
-      }
-    n += 2000 * lanes;
+    for (std::size_t s0 = 0; s0 + std::size_t(lanes) <= seeds.size(); s0 += std::size_t(lanes)) {
+      Point3 p[8];
+      bool alive[8];
+      for (int l = 0; l < lanes; ++l) p[l] = seeds[s0 + std::size_t(l)], alive[l] = true;
+      for (int i = 0; i < 400; ++i)
+        for (int l = 0; l < lanes; ++l) {
+          if (!alive[l]) continue;
+          const Sample s = g.sample(p[l]);
+          if (s.status != SampleStatus::ok) {
+            alive[l] = false;
+            continue;
+          }
+          ++n;
+          p[l] = p[l] + s.v * (h / length(s.v));
+        }
+      benchmark::DoNotOptimize(p);
+    }
   }
-  benchmark::DoNotOptimize(p.data());
   state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SampleChain)->Arg(1)->Arg(2)->Arg(4)->Arg(8);
+BENCHMARK(BM_SampleChain)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
 
 // The arithmetic floor of an RK4 streamline step on the 256^3 tornado: four
 // dependent samples and normalizations, nothing recorded. Compare with

@@ -1,6 +1,7 @@
 #include "exporters/povray_writer.h"
 
 #include "exporters/povray_template.h"  // generated: the text of povray_templates/flowscene.inc
+#include "io/vdb_file.h"
 #include "render/camera.h"
 #include "render/raycaster.h"  // pixel_grid_side
 #include "scene/plan.h"      // povray_identifier
@@ -317,7 +318,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     openvdb::FloatGrid::Ptr grid;
     openvdb::Vec3SGrid::Ptr color;
     try {
-      file.open();
+      open_for_reading(file);
       grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(v.grid));
       if (!v.color_grid.empty()) color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(v.color_grid));
       file.close();
@@ -389,7 +390,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     openvdb::io::File file(path);
     std::map<std::string, openvdb::GridBase::Ptr> grids;
     try {
-      file.open();
+      open_for_reading(file);
       for (const std::string& g : {tv.trace_id, tv.trace_param, tv.alpha, tv.trace_id2, tv.normal, tv.speed})
         if (!g.empty()) grids[g] = file.readGrid(g);
       file.close();
@@ -464,7 +465,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     openvdb::FloatGrid::Ptr grid;
     try {
       openvdb::io::File file(path);
-      file.open();
+      open_for_reading(file);
       grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(iso.grid));
       file.close();
     } catch (const openvdb::Exception& e) {

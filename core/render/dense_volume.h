@@ -30,20 +30,26 @@ inline bool clip_ray(const Bounds3& box, Point3 o, Vec3 d, double& t0, double& t
   return true;
 }
 
-// Every voxel of `box` as an accessor would read it, into `out` (x fastest,
-// already sized to the box): the background, then each active tile's value over
-// its part of the box, then every leaf's stored values (active or not), the leaves
-// copied in parallel, each by one task. A sparse grid costs its leaves, not the
-// box's voxel count. (Inactive tiles are taken to hold the background, as every
-// grid flowscene writes does.)
+// Every voxel of `box` as an accessor would read it, into `out` (x fastest, sized
+// here to the box): the background, then each active tile's value over its part
+// of the box, then every leaf's stored values (active or not). The background is
+// written and the leaves copied in parallel, so fresh pages are faulted in by
+// every core (LargePageAllocator arrays are not zeroed by resize()). A sparse grid
+// costs its leaves, not the box's voxel count. (Inactive tiles are taken to hold
+// the background, as every grid flowscene writes does.)
 template <typename GridT, typename Array>
 void copy_to_dense(const GridT& grid, const openvdb::CoordBBox& box, Array& out) {
   const openvdb::Coord dim = box.dim();
+  const std::size_t nx = std::size_t(dim.x()), nxy = nx * std::size_t(dim.y()), count = nxy * std::size_t(dim.z());
   auto index_of = [&](const openvdb::Coord& ijk) {
     const openvdb::Coord q = ijk - box.min();
-    return std::size_t(q.x()) + std::size_t(dim.x()) * (std::size_t(q.y()) + std::size_t(dim.y()) * std::size_t(q.z()));
+    return std::size_t(q.x()) + nx * std::size_t(q.y()) + nxy * std::size_t(q.z());
   };
-  std::fill(out.begin(), out.end(), grid.background());
+  out.resize(count);
+  const auto background = grid.background();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, std::size_t(1) << 16), [&](const auto& r) {
+    std::fill(out.begin() + std::ptrdiff_t(r.begin()), out.begin() + std::ptrdiff_t(r.end()), background);
+  });
   auto tiles = grid.cbeginValueOn();
   tiles.setMaxDepth(GridT::ValueOnCIter::LEAF_DEPTH - 1);  // tiles only: leaf voxels below
   for (auto it = tiles; it; ++it) {
@@ -52,17 +58,102 @@ void copy_to_dense(const GridT& grid, const openvdb::CoordBBox& box, Array& out)
     if (tile_box.empty()) continue;
     for (auto ijk = tile_box.begin(); ijk; ++ijk) out[index_of(*ijk)] = *it;
   }
-  std::vector<const typename GridT::TreeType::LeafNodeType*> leaves;
+  using Leaf = typename GridT::TreeType::LeafNodeType;
+  std::vector<const Leaf*> leaves;
   for (auto leaf = grid.tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
   tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) {
-    const auto& leaf = *leaves[l];
-    if (!box.hasOverlap(leaf.getNodeBoundingBox())) return;
+    const Leaf& leaf = *leaves[l];
+    const openvdb::CoordBBox leaf_box = leaf.getNodeBoundingBox();
+    if (!box.hasOverlap(leaf_box)) return;
+    if (box.isInside(leaf_box)) {
+      // A whole leaf: its values run z fastest (offset x*64 + y*8 + z), the array's x fastest.
+      const std::size_t base = index_of(leaf_box.min());
+      for (openvdb::Index x = 0; x < Leaf::DIM; ++x)
+        for (openvdb::Index y = 0; y < Leaf::DIM; ++y) {
+          const std::size_t row = base + x + nx * y;
+          const openvdb::Index first = (x << (2 * Leaf::LOG2DIM)) + (y << Leaf::LOG2DIM);
+          for (openvdb::Index z = 0; z < Leaf::DIM; ++z) out[row + nxy * z] = leaf.getValue(first + z);
+        }
+      return;
+    }
     for (openvdb::Index offset = 0; offset < leaf.SIZE; ++offset) {
       const openvdb::Coord ijk = leaf.offsetToGlobalCoord(offset);
       if (box.isInside(ijk)) out[index_of(ijk)] = leaf.getValue(offset);
     }
   });
 }
+
+// Nearest-voxel reads of a grid straight from its leaves, without a dense copy:
+// one pointer per 8^3 block of a box (in the grid's index space) to the block's
+// 512 values, z fastest as a leaf stores them. Blocks without a leaf point at
+// their tile's value or the background, expanded once, so a read never branches.
+// Holds the grid, whose leaves it points into.
+struct LeafIndex {
+  std::size_t block;
+  unsigned offset;
+};
+
+template <typename GridT>
+class LeafTable {
+ public:
+  using Value = typename GridT::ValueType;
+  using Leaf = typename GridT::TreeType::LeafNodeType;
+  static constexpr int dim = int(Leaf::DIM);
+  static_assert(Leaf::LOG2DIM == 3, "8^3 leaves");
+
+  LeafTable() = default;
+  LeafTable(typename GridT::ConstPtr grid, const openvdb::CoordBBox& box) : grid_(std::move(grid)) {
+    lo_ = {box.min().x() >> 3, box.min().y() >> 3, box.min().z() >> 3};
+    const openvdb::Coord hi{box.max().x() >> 3, box.max().y() >> 3, box.max().z() >> 3};
+    n_ = {hi.x() - lo_.x() + 1, hi.y() - lo_.y() + 1, hi.z() - lo_.z() + 1};
+    constant_.push_back(std::vector<Value>(Leaf::SIZE, grid_->background()));
+    blocks_.assign(std::size_t(n_.x()) * n_.y() * n_.z(), constant_[0].data());
+    std::vector<const Leaf*> leaves;
+    for (auto leaf = grid_->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
+    // Reading a value loads a delay-loaded leaf (io/vdb_file.h): in parallel here.
+    std::vector<const Value*> first(leaves.size());
+    tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) { first[l] = &leaves[l]->getFirstValue(); });
+    for (std::size_t l = 0; l < leaves.size(); ++l)
+      if (auto* b = slot(leaves[l]->origin())) *b = first[l];
+    // Tiles of leaf size or larger (active or not) over the box's blocks.
+    auto tiles = grid_->cbeginValueAll();
+    tiles.setMaxDepth(GridT::ValueAllCIter::LEAF_DEPTH - 1);
+    for (auto it = tiles; it; ++it) {
+      if (it.isVoxelValue()) continue;
+      openvdb::CoordBBox t = it.getBoundingBox();
+      if (*it == grid_->background()) continue;
+      t.intersect(openvdb::CoordBBox(openvdb::Coord(lo_.x() * 8, lo_.y() * 8, lo_.z() * 8),
+                                     openvdb::Coord((lo_.x() + n_.x()) * 8 - 1, (lo_.y() + n_.y()) * 8 - 1, (lo_.z() + n_.z()) * 8 - 1)));
+      if (t.empty()) continue;
+      constant_.push_back(std::vector<Value>(Leaf::SIZE, *it));
+      for (int z = t.min().z() >> 3; z <= t.max().z() >> 3; ++z)
+        for (int y = t.min().y() >> 3; y <= t.max().y() >> 3; ++y)
+          for (int x = t.min().x() >> 3; x <= t.max().x() >> 3; ++x)
+            if (auto* b = slot(openvdb::Coord(x << 3, y << 3, z << 3))) *b = constant_.back().data();
+    }
+  }
+
+  // Where voxel ijk (inside the box) is found: its block and its offset in it.
+  // Tables built over the same box agree on it.
+  LeafIndex where(int i, int j, int k) const {
+    const std::size_t b = std::size_t((i >> 3) - lo_.x()) +
+                          std::size_t(n_.x()) * (std::size_t((j >> 3) - lo_.y()) + std::size_t(n_.y()) * std::size_t((k >> 3) - lo_.z()));
+    return {b, unsigned((i & 7) << 6 | (j & 7) << 3 | (k & 7))};
+  }
+  const Value& operator[](const LeafIndex& w) const { return blocks_[w.block][w.offset]; }
+  bool empty() const { return !grid_; }
+
+ private:
+  const Value** slot(const openvdb::Coord& origin) {
+    const int x = (origin.x() >> 3) - lo_.x(), y = (origin.y() >> 3) - lo_.y(), z = (origin.z() >> 3) - lo_.z();
+    if (x < 0 || y < 0 || z < 0 || x >= n_.x() || y >= n_.y() || z >= n_.z()) return nullptr;
+    return &blocks_[std::size_t(x) + std::size_t(n_.x()) * (std::size_t(y) + std::size_t(n_.y()) * std::size_t(z))];
+  }
+  typename GridT::ConstPtr grid_;
+  openvdb::Coord lo_{0}, n_{0};
+  std::vector<const Value*> blocks_;
+  std::vector<std::vector<Value>> constant_;  // the background's and the tiles' blocks
+};
 
 // A float grid's active region (padded by one voxel) as a dense array, with the
 // range of values per 8^3 block. Sampling is then a trilinear lookup instead of a

@@ -64,4 +64,36 @@ struct StepTable {
   }
 };
 
+// A step of fixed length dt through a medium of opacity a in [0, 1] scaled by
+// `absorption`: emit_and_absorb's transmittance exp(-absorption a dt) and
+// radiance weight (1 - exp(-absorption a dt)) / (absorption a), tabulated at
+// n + 1 even a and interpolated linearly: one exp per table entry instead of one
+// per sample. For the trace volumes, whose sample colour comes from a texture
+// and not from a transfer table (StepTable).
+struct OpacityStepTable {
+  static constexpr int n = 4096;
+  double dt = 0;
+  std::vector<double> transmittance, weight;  // n + 1 each
+
+  OpacityStepTable(double absorption, double dt_) : dt(dt_), transmittance(n + 1), weight(n + 1) {
+    for (int i = 0; i <= n; ++i) {
+      double T = 1.0;
+      Rgb L{0, 0, 0};
+      emit_and_absorb(absorption * double(i) / n, Rgb{1, 1, 1}, dt, T, L);
+      transmittance[std::size_t(i)] = T;
+      weight[std::size_t(i)] = L[0];
+    }
+  }
+  // The step at opacity a (clamped to [0, 1]) emitting e per unit length.
+  void step(double a, const Rgb& e, double& T, Rgb& radiance) const {
+    const double x = std::clamp(a, 0.0, 1.0) * n;
+    const int i = std::min(int(x), n - 1);
+    const double f = x - i;
+    const std::size_t lo = std::size_t(i), hi = lo + 1;
+    const double w = weight[lo] + f * (weight[hi] - weight[lo]);
+    for (int k = 0; k < 3; ++k) radiance[k] += T * e[k] * w;
+    T *= transmittance[lo] + f * (transmittance[hi] - transmittance[lo]);
+  }
+};
+
 }  // namespace flowscene

@@ -1,5 +1,6 @@
 #include "render/isosurface_render.h"
 
+#include "io/vdb_file.h"
 #include "util/errors.h"
 
 #include <openvdb/io/File.h>
@@ -16,7 +17,7 @@ IsosurfaceMarcher::IsosurfaceMarcher(const std::filesystem::path& manifest_dir, 
   openvdb::FloatGrid::Ptr grid;
   try {
     openvdb::io::File file(path);
-    file.open();
+    open_for_reading(file);
     grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
     file.close();
   } catch (const openvdb::Exception& e) {
@@ -40,7 +41,6 @@ IsosurfaceMarcher::IsosurfaceMarcher(const std::filesystem::path& manifest_dir, 
   dv.voxel = grid->voxelSize()[0];
   dv.origin = xf.indexToWorld(bbox.min().asVec3d());
   dv.outside = grid->background();
-  dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, dv.outside);
   copy_to_dense(*grid, bbox, dv.values);
   // A block can hold the surface only if some value a sample in it reads reaches the level.
   const double level = desc_.level;

@@ -1,5 +1,6 @@
 #include "render/raycaster.h"
 
+#include "io/vdb_file.h"
 #include "render/camera.h"
 #include "render/dense_volume.h"
 #include "render/emission_absorption.h"
@@ -172,9 +173,7 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
   dv.nx = dim.x(), dv.ny = dim.y(), dv.nz = dim.z();
   dv.voxel = vol.voxel;
   dv.origin = xf.indexToWorld(bbox.min().asVec3d());
-  dv.values.assign(std::size_t(dv.nx) * dv.ny * dv.nz, 0.0f);
   const bool dense_color = vol.color && vol.color->transform() == xf;
-  if (dense_color) dv.colors.assign(dv.values.size(), openvdb::Vec3s(0.0f));
   copy_to_dense(*vol.grid, bbox, dv.values);
   dv.outside = vol.grid->background();
   if (dense_color) copy_to_dense(*vol.color, bbox, dv.colors);
@@ -212,7 +211,7 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
   vol.desc = desc;
   try {
     openvdb::io::File file(path);
-    file.open();
+    open_for_reading(file);
     vol.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
     if (!desc.color_grid.empty()) {
       vol.color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(desc.color_grid));

@@ -1,5 +1,6 @@
 #include "render/trace_volume_render.h"
 
+#include "io/vdb_file.h"
 #include "render/emission_absorption.h"
 #include "shape/appearance_texture.h"
 #include "shape/colormap.h"
@@ -26,12 +27,13 @@ openvdb::GridBase::Ptr read_grid(openvdb::io::File& file, const std::string& pat
 
 }  // namespace
 
-TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc) : desc_(desc) {
+TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc)
+    : desc_(desc), full_step_(desc.absorption, 0.0) {
   openvdb::initialize();
   const std::string path = (dir / desc.file).string();
   openvdb::io::File file(path);
   try {
-    file.open();
+    open_for_reading(file);
   } catch (const openvdb::Exception& e) {
     throw InputError(path, "", e.what());
   }
@@ -64,22 +66,17 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   dv.nx = dim.x(), dv.ny = dim.y(), dv.nz = dim.z();
   dv.voxel = alpha->voxelSize()[0];
   dv.origin = alpha->indexToWorld(bbox.min().asVec3d());
-  const std::size_t count = std::size_t(dv.nx) * dv.ny * dv.nz;
-  dv.values.assign(count, 0.0f);
-  id_.assign(count, 0.0f), param_.assign(count, 0.0f);
-  if (id2) id2_.assign(count, 0.0f);
-  if (speed) speed_.assign(count, 0.0f);
-  if (normal) normal_.assign(count, openvdb::Vec3s(0.0f));
   copy_to_dense(*alpha, bbox, dv.values);
-  copy_to_dense(*id, bbox, id_);
-  copy_to_dense(*param, bbox, param_);
-  if (id2) copy_to_dense(*id2, bbox, id2_);
-  if (speed) copy_to_dense(*speed, bbox, speed_);
-  if (normal) copy_to_dense(*normal, bbox, normal_);
+  box_min_ = bbox.min();
+  id_ = LeafTable<openvdb::FloatGrid>(id, bbox), param_ = LeafTable<openvdb::FloatGrid>(param, bbox);
+  if (id2) id2_ = LeafTable<openvdb::FloatGrid>(id2, bbox);
+  if (speed) speed_ = LeafTable<openvdb::FloatGrid>(speed, bbox);
+  if (normal) normal_ = LeafTable<openvdb::Vec3SGrid>(normal, bbox);
   // A block shows when any voxel its samples read has coverage.
   dv.flag_blocks_where_any([](float v) { return v > 0; });
   const openvdb::Vec3d lo = alpha->indexToWorld(bbox.min().asVec3d()), hi = alpha->indexToWorld(bbox.max().asVec3d());
   box_ = {{lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()}};
+  full_step_ = OpacityStepTable(desc.absorption, dv.voxel * desc.step_voxels);
 
   texture_ = read_image(dir / desc.appearance);
   if (texture_.width % desc.slices != 0)
@@ -87,7 +84,7 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   decode_srgb(texture_);
 }
 
-void TraceVolumeMarcher::shade(std::size_t n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const {
+void TraceVolumeMarcher::shade(const LeafIndex& n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const {
   const TraceVolumeDesc& d = desc_;
   const auto tex = sample_appearance(texture_, d.slices, id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
   a = alpha * tex[3];
@@ -140,16 +137,18 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
         if (!(alpha > 0)) return;
         // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
         // line its tuple too, so this never reads the background).
-        const int i = int(std::lround(x)), j = int(std::lround(y)), k = int(std::lround(z));
-        if (i < 0 || j < 0 || k < 0 || i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
-        const std::size_t n = std::size_t(i) + std::size_t(dv.nx) * (std::size_t(j) + std::size_t(dv.ny) * std::size_t(k));
+        if (!(x >= -0.5 && y >= -0.5 && z >= -0.5)) return;
+        const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x >= -1/2
+        if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
+        const LeafIndex n = id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k);
         double a;
         Rgb colour;
         shade(n, alpha, o + d * tm, eye, a, colour);
         if (!(a > 0)) return;
         const double f = desc_.emission * a;
-        emit_and_absorb(desc_.absorption * a, Rgb{f * colour[0], f * colour[1], f * colour[2]}, dt, transmittance,
-                        radiance);
+        const Rgb e{f * colour[0], f * colour[1], f * colour[2]};
+        if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
+        else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);
       });
 }
 

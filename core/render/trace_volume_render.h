@@ -8,6 +8,7 @@
 #pragma once
 
 #include "render/dense_volume.h"
+#include "render/emission_absorption.h"
 #include "render/image.h"
 #include "scene/manifest.h"
 
@@ -26,19 +27,21 @@ class TraceVolumeMarcher {
   // manifest's step. d is a unit vector.
   void march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
 
-  // The sample's opacity a and colour (the manifest's formula) at dense voxel n
-  // (the nearest) with trilinear alpha; eye: unit vector towards the eye.
-  void shade(std::size_t n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const;
+  // The sample's opacity a and colour (the manifest's formula) at voxel `at` (the
+  // nearest) with trilinear alpha; eye: unit vector towards the eye.
+  void shade(const LeafIndex& at, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const;
 
   const Bounds3& world_box() const { return box_; }
 
  private:
   TraceVolumeDesc desc_;
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
-  // Per dense voxel (empty when the look lacks the grid), on huge pages as alpha's.
-  std::vector<float, LargePageAllocator<float>> id_, id2_, param_, speed_;
-  std::vector<openvdb::Vec3s, LargePageAllocator<openvdb::Vec3s>> normal_;
+  openvdb::Coord box_min_;                     // index of alpha_'s dense voxel (0, 0, 0)
+  // The tuple, read nearest from the grids' leaves (empty when the look lacks the grid).
+  LeafTable<openvdb::FloatGrid> id_, id2_, param_, speed_;
+  LeafTable<openvdb::Vec3SGrid> normal_;
   Image texture_;                              // linear RGB, straight alpha
+  OpacityStepTable full_step_;                 // the manifest step's exp, tabulated
   Bounds3 box_;
 };
 

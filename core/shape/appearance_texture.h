@@ -12,7 +12,9 @@
 #include "render/image.h"
 #include "scene/manifest.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <string>
 
 namespace flowscene {
@@ -42,7 +44,28 @@ int appearance_slices(const std::string& name, int image_slices);
 
 // Straight-alpha RGBA (linear) at tuple (u, v, w): bilinear within the slice
 // (clamped at its sides), repeating along v, nearest slice in w. `linear` is the
-// texture's image decoded to linear RGB.
-std::array<double, 4> sample_appearance(const Image& linear, int slices, double u, double v, double w);
+// texture's image decoded to linear RGB. Inline: the reference calls it at every
+// visible sample of a trace volume.
+inline std::array<double, 4> sample_appearance(const Image& im, int slices, double u, double v, double w) {
+  const int sw = im.width / slices, h = im.height;
+  const int slice = std::clamp(int(std::floor(w * slices)), 0, slices - 1);
+  // Texel centres at (i + 1/2) / size; v up from the bottom row.
+  const double x = std::clamp(u * sw - 0.5, 0.0, double(sw - 1));
+  double y = (1.0 - (v - std::floor(v))) * h - 0.5;
+  const int x0 = std::min(int(x), sw - 1), x1 = std::min(x0 + 1, sw - 1);
+  const int yf = int(std::floor(y));
+  const double fx = x - x0, fy = y - yf;
+  // v - floor(v) in [0, 1) puts y in [-1/2, h - 1/2): yf in [-1, h - 1] wraps by one
+  // addition (what a modulo gives, without two integer divisions per sample).
+  const int y0 = yf < 0 ? yf + h : (yf >= h ? yf - h : yf), y1 = y0 + 1 == h ? 0 : y0 + 1;
+  std::array<double, 4> out{};
+  const float* p00 = im.pixel(slice * sw + x0, y0);
+  const float* p10 = im.pixel(slice * sw + x1, y0);
+  const float* p01 = im.pixel(slice * sw + x0, y1);
+  const float* p11 = im.pixel(slice * sw + x1, y1);
+  for (int k = 0; k < 4; ++k)
+    out[std::size_t(k)] = (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
+  return out;
+}
 
 }  // namespace flowscene

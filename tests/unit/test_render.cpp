@@ -1,6 +1,7 @@
 // The reference ray caster's camera and image comparison.
 #include "render/camera.h"
 #include "render/compare.h"
+#include "render/dense_volume.h"
 #include "render/emission_absorption.h"
 
 #include <gtest/gtest.h>
@@ -85,6 +86,62 @@ TEST(StepTable, MatchesTheExactStep) {
   table.step(0.1, T, L);
   EXPECT_EQ(T, 1.0);
   EXPECT_EQ(L[0] + L[1] + L[2], 0.0);
+}
+
+// The trace volumes' tabulated step (OpacityStepTable) against the exact step,
+// over random opacities through 300 steps, at a weak and a strong absorption.
+TEST(OpacityStepTable, MatchesTheExactStep) {
+  for (double absorption : {30.0, 2000.0}) {
+    const double dt = 0.5 / 256;
+    const OpacityStepTable table(absorption, dt);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double T_table = 1, T_exact = 1;
+    Rgb L_table{0, 0, 0}, L_exact{0, 0, 0};
+    for (int s = 0; s < 300 && T_exact > 1e-4; ++s) {
+      const double a = u(rng);
+      const Rgb e{3 * a, 2 * a, a};
+      table.step(a, e, T_table, L_table);
+      emit_and_absorb(absorption * a, e, dt, T_exact, L_exact);
+    }
+    EXPECT_NEAR(T_table, T_exact, 1e-6 * T_exact + 1e-12) << absorption;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(L_table[k], L_exact[k], 1e-6 * L_exact[k] + 1e-12) << absorption;
+  }
+}
+
+// A grid with whole leaves, a leaf cut by the box, an active tile, an inactive
+// tile of a non-background value and negative coordinates: the dense copy and the
+// leaf table read every voxel of the box as an accessor does.
+TEST(DenseVolume, CopyAndLeafTableReadAsTheAccessor) {
+  openvdb::initialize();
+  auto grid = openvdb::FloatGrid::create(-1.0f);
+  auto acc = grid->getAccessor();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int i = -20; i < 13; ++i)
+    for (int j = -9; j < 6; ++j)
+      for (int k = -3; k < 17; ++k)
+        if (u(rng) < 0.3f) acc.setValue(openvdb::Coord(i, j, k), u(rng));
+  grid->tree().addTile(1, openvdb::Coord(16, 0, 0), 7.0f, true);    // an active 8^3 tile
+  grid->tree().addTile(1, openvdb::Coord(16, 8, 0), 9.0f, false);   // an inactive one
+  const openvdb::CoordBBox box(openvdb::Coord(-17, -9, -2), openvdb::Coord(27, 13, 14));
+  std::vector<float, LargePageAllocator<float>> dense;
+  copy_to_dense(*grid, box, dense);
+  const LeafTable<openvdb::FloatGrid> table(grid, box);
+  const openvdb::Coord dim = box.dim();
+  ASSERT_EQ(dense.size(), std::size_t(dim.x()) * dim.y() * dim.z());
+  std::size_t n = 0;
+  for (int k = box.min().z(); k <= box.max().z(); ++k)
+    for (int j = box.min().y(); j <= box.max().y(); ++j)
+      for (int i = box.min().x(); i <= box.max().x(); ++i, ++n) {
+        const float want = acc.getValue(openvdb::Coord(i, j, k));
+        const bool active_tile = i >= 16 && i < 24 && j < 8 && k >= 0 && k < 8;
+        // The dense copy takes inactive tiles as the background (every grid
+        // flowscene writes has none); the leaf table reads them as stored.
+        ASSERT_EQ(dense[n], active_tile || !(i >= 16 && i < 24 && j >= 8 && k >= 0 && k < 8) ? want : -1.0f)
+            << i << " " << j << " " << k;
+        ASSERT_EQ(table[table.where(i, j, k)], want) << i << " " << j << " " << k;
+      }
 }
 
 TEST(Compare, KnownMetrics) {
