@@ -61,9 +61,9 @@ BENCHMARK(BM_SampleUniformGrid);
 // Sampling as a tracer does it: each position depends on the previous sample,
 // for 1..8 independent walkers from random seeds interleaved, a tenth of a cell a
 // sample; a walker that leaves the domain stops (only samples inside count).
-// Measured on the 2-core machine: about 18 M samples/s with one walker, 24 M with
-// eight, so a tracer that steps several curves side by side would gain a third at
-// most; and an AVX-512 version that gathers eight walkers' corners at once
+// Measured on the 2-core machine: about 19 M samples/s with one walker, 25 M with
+// two, 27 M with eight, so a tracer that steps several curves side by side would
+// gain 30-40 % on sampling at most; and an AVX-512 version that gathers eight walkers' corners at once
 // (tried, bit-identical results) ran no faster than one walker.
 void BM_SampleChain(benchmark::State& state) {
   const UniformGrid& g = tornado256();
