@@ -84,22 +84,22 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   decode_srgb(texture_);
 }
 
-void TraceVolumeMarcher::shade(const LeafIndex& n, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const {
+TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye) const {
   const TraceVolumeDesc& d = desc_;
   const auto tex = sample_appearance(texture_, d.slices, id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
-  a = alpha * tex[3];
+  VoxelLook look;
+  look.opacity = tex[3];
   if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)
     const double s = speed_[n] / d.speed_max;
-    if (s < d.speed_low || s > d.speed_high) a = 0;
+    if (s < d.speed_low || s > d.speed_high) look.opacity = 0;
   }
-  for (const auto& c : d.clip_planes)  // volume culling (sec. 3.6)
-    if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
+  Rgb& colour = look.colour;
   const Rgb C{tex[0], tex[1], tex[2]};
   colour = C;
-  if (d.cue == DepthCue::none || normal_.empty()) return;
+  if (d.cue == DepthCue::none || normal_.empty()) return look;
   const openvdb::Vec3s nv = normal_[n];
   const Vec3 N = normalize(Vec3{nv.x(), nv.y(), nv.z()});
-  if (!is_finite(N)) return;
+  if (!is_finite(N)) return look;
   const double nl = std::max(0.0, dot(N, d.light));
   switch (d.cue) {
     case DepthCue::lighting: {  // eq 3.5
@@ -118,6 +118,7 @@ void TraceVolumeMarcher::shade(const LeafIndex& n, double alpha, Point3 p, Vec3 
       break;
     case DepthCue::none: break;
   }
+  return look;
 }
 
 void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
@@ -129,6 +130,10 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
   const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
   const Vec3 id = d / dv.voxel;
   const Vec3 eye = -d;
+  // Samples half a voxel apart share their nearest voxel about every other time:
+  // its look is kept until the nearest voxel changes.
+  int last[3] = {-1, -1, -1};
+  VoxelLook look;
   // Midpoint rule at t0 + s * step, as the other volumes (DenseVolume::march_shown).
   dv.march_shown(
       io, id, t0, t1, step, [&] { return transmittance > 1e-4; },
@@ -140,12 +145,19 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
         if (!(x >= -0.5 && y >= -0.5 && z >= -0.5)) return;
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x >= -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
-        const LeafIndex n = id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k);
-        double a;
-        Rgb colour;
-        shade(n, alpha, o + d * tm, eye, a, colour);
+        if (i != last[0] || j != last[1] || k != last[2]) {
+          look = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), eye);
+          last[0] = i, last[1] = j, last[2] = k;
+        }
+        double a = alpha * look.opacity;
+        if (!desc_.clip_planes.empty()) {
+          const Point3 p = o + d * tm;
+          for (const auto& c : desc_.clip_planes)  // volume culling (sec. 3.6)
+            if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
+        }
         if (!(a > 0)) return;
         const double f = desc_.emission * a;
+        const Rgb& colour = look.colour;
         const Rgb e{f * colour[0], f * colour[1], f * colour[2]};
         if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
         else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);

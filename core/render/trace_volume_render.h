@@ -27,9 +27,15 @@ class TraceVolumeMarcher {
   // manifest's step. d is a unit vector.
   void march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
 
-  // The sample's opacity a and colour (the manifest's formula) at voxel `at` (the
-  // nearest) with trilinear alpha; eye: unit vector towards the eye.
-  void shade(const LeafIndex& at, double alpha, Point3 p, Vec3 eye, double& a, Rgb& colour) const;
+  // What a sample's nearest voxel decides of its look (the manifest's formula): the
+  // texture's opacity, after the speed transfer, and the colour after the depth
+  // cue; eye: unit vector towards the eye. A sample's opacity is its trilinear
+  // alpha times this one, or 0 behind a clip plane.
+  struct VoxelLook {
+    double opacity = 0;
+    Rgb colour{0, 0, 0};
+  };
+  VoxelLook look_at(const LeafIndex& at, Vec3 eye) const;
 
   const Bounds3& world_box() const { return box_; }
 
