@@ -58,8 +58,8 @@ void BM_TraceVolumeTornado15k(benchmark::State& state) {
 BENCHMARK(BM_TraceVolumeTornado15k)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
 // Re-rendering after a change of appearance: the export is made once; each
-// iteration writes a new texture and manifest (no .vdb) and renders 512^2 with
-// one ray per pixel, loading included.
+// iteration writes the look's texture (no .vdb) and renders 512^2 with one ray per
+// pixel, loading included.
 void BM_TraceVolumeNewAppearance512(benchmark::State& state) {
   const auto dir = std::filesystem::temp_directory_path() / ("flowscene_bench_trace_" + std::to_string(::getpid()));
   SceneSpec spec = parse_scene(R"(
@@ -90,11 +90,14 @@ height = 512
 samples = 1
 )", "<bench>");
   export_scene(spec, build_scene(spec), dir);
-  const char* looks[] = {"streamtube", "strokes", "lic"};
-  int n = 0;
+  // Arg: the look. Each iteration writes its texture anew, as a change of look does
+  // (one-slice looks only: the cones' 16 slices would change the manifest too).
+  const char* looks[] = {"lic", "streamtube", "strokes"};
+  const std::string look = looks[state.range(0)];
+  state.SetLabel(look);
   double load = 0, render = 0;
   for (auto _ : state) {
-    write_image(dir / "appearance/trace.png", builtin_appearance(looks[n++ % 3], 16).image);
+    write_image(dir / "appearance/trace.png", builtin_appearance(look, 16).image);
     ReferenceStats stats;
     Image img = render_reference(dir / "manifest.json", {}, &stats);
     load += stats.load_seconds, render += stats.render_seconds;
@@ -104,7 +107,7 @@ samples = 1
   state.counters["render_s"] = render / double(state.iterations());
   std::filesystem::remove_all(dir);
 }
-BENCHMARK(BM_TraceVolumeNewAppearance512)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
+BENCHMARK(BM_TraceVolumeNewAppearance512)->DenseRange(0, 2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 
 }  // namespace
 }  // namespace flowscene

@@ -19,6 +19,7 @@ add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS
   io/plot3d_field.cpp
   io/raw_sidecar_reader.cpp
   io/vdb_field_reader.cpp
+  io/vdb_file.cpp
   io/vdb_writer.cpp
   trace/curve_set.cpp
   trace/seeding.cpp

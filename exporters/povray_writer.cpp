@@ -385,18 +385,12 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   // the appearance texture, and FS_TraceVolume evaluating the manifest's formula
   // (scene/manifest.h, TraceVolumeDesc) with POV-Ray functions.
   for (const auto& tv : m.trace_volumes) {
-    openvdb::initialize();
     const std::string path = (scene_dir / tv.file).string();
-    openvdb::io::File file(path);
+    const std::vector<std::string> names = {tv.trace_id, tv.trace_param, tv.alpha, tv.trace_id2, tv.normal, tv.speed};
+    const std::vector<openvdb::GridBase::Ptr> read = read_grids_in_parallel(path, names);
     std::map<std::string, openvdb::GridBase::Ptr> grids;
-    try {
-      open_for_reading(file);
-      for (const std::string& g : {tv.trace_id, tv.trace_param, tv.alpha, tv.trace_id2, tv.normal, tv.speed})
-        if (!g.empty()) grids[g] = file.readGrid(g);
-      file.close();
-    } catch (const openvdb::Exception& e) {
-      throw InputError(path, "trace volume '" + tv.name + "'", e.what());
-    }
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (!names[i].empty()) grids[names[i]] = read[i];
     auto float_grid = [&](const std::string& name) {
       auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grids.at(name));
       if (!g) throw InputError(path, "grid '" + name + "'", "not a float grid");

@@ -15,43 +15,24 @@
 
 namespace flowscene {
 
-namespace {
-
-openvdb::GridBase::Ptr read_grid(openvdb::io::File& file, const std::string& path, const std::string& name) {
-  try {
-    return file.readGrid(name);
-  } catch (const openvdb::Exception& e) {
-    throw InputError(path, "grid '" + name + "'", e.what());
-  }
-}
-
-}  // namespace
-
 TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc)
     : desc_(desc), full_step_(desc.absorption, 0.0) {
-  openvdb::initialize();
   const std::string path = (dir / desc.file).string();
-  openvdb::io::File file(path);
-  try {
-    open_for_reading(file);
-  } catch (const openvdb::Exception& e) {
-    throw InputError(path, "", e.what());
-  }
-  auto float_grid = [&](const std::string& name) {
-    auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(read_grid(file, path, name));
-    if (!g) throw InputError(path, "grid '" + name + "'", "not a float grid");
+  const std::vector<std::string> names = {desc.alpha, desc.trace_id, desc.trace_param, desc.trace_id2, desc.speed, desc.normal};
+  const std::vector<openvdb::GridBase::Ptr> grids = read_grids_in_parallel(path, names);
+  auto float_grid = [&](std::size_t i) {
+    if (names[i].empty()) return openvdb::FloatGrid::Ptr();
+    auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(grids[i]);
+    if (!g) throw InputError(path, "grid '" + names[i] + "'", "not a float grid");
     return g;
   };
-  const auto alpha = float_grid(desc.alpha);
-  const auto id = float_grid(desc.trace_id), param = float_grid(desc.trace_param);
-  const auto id2 = desc.trace_id2.empty() ? nullptr : float_grid(desc.trace_id2);
-  const auto speed = desc.speed.empty() ? nullptr : float_grid(desc.speed);
+  const auto alpha = float_grid(0), id = float_grid(1), param = float_grid(2), id2 = float_grid(3), speed = float_grid(4);
+  if (!alpha || !id || !param) throw InputError(path, "trace volume '" + desc.name + "'", "needs its alpha, trace_id and trace_param grids");
   openvdb::Vec3SGrid::Ptr normal;
   if (!desc.normal.empty()) {
-    normal = openvdb::gridPtrCast<openvdb::Vec3SGrid>(read_grid(file, path, desc.normal));
+    normal = openvdb::gridPtrCast<openvdb::Vec3SGrid>(grids[5]);
     if (!normal) throw InputError(path, "grid '" + desc.normal + "'", "not a Vec3 float grid");
   }
-  file.close();
   if (alpha->transform().mapType() != openvdb::math::UniformScaleTranslateMap::mapType() &&
       alpha->transform().mapType() != openvdb::math::ScaleTranslateMap::mapType())
     throw InputError(path, "grid '" + desc.alpha + "'", "a trace volume needs axis-aligned uniform voxels");

@@ -56,3 +56,21 @@ f2 = open(os.path.join(work, "frames", "frames", "0002", "volumes", "trace.vdb")
 assert f1 == f2, "the animation changed the grids"
 print("ok: grids byte-identical across appearances and frames; plan lists", len(written), "files")
 PY
+# A manifest that names a grid the file lacks: one line naming the file and the
+# grid, exit code 1, no image.
+"$python" - "$work" <<'PY'
+import json, os, sys
+work = sys.argv[1]
+m = json.load(open(os.path.join(work, "a", "manifest.json")))
+m["trace_volumes"][0]["grids"]["trace_param"] = "no_such_grid"
+json.dump(m, open(os.path.join(work, "a", "missing_grid.json"), "w"))
+PY
+set +e
+"$flowscene" reference "$work/a/missing_grid.json" --out "$work/missing.png" 2>"$work/missing.err" >/dev/null
+rc=$?
+set -e
+[ "$rc" -eq 1 ] || { echo "FAIL: a missing grid exits $rc, expected 1"; exit 1; }
+[ "$(wc -l <"$work/missing.err")" -eq 1 ] || { echo "FAIL: a missing grid printed:"; cat "$work/missing.err"; exit 1; }
+grep -q "trace.vdb.*grid 'no_such_grid'.*no such grid" "$work/missing.err" || { echo "FAIL: unclear message:"; cat "$work/missing.err"; exit 1; }
+[ ! -e "$work/missing.png" ] || { echo "FAIL: an image was written for a missing grid"; exit 1; }
+echo "ok: a missing grid is named: $(cat "$work/missing.err")"
