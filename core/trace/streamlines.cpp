@@ -239,9 +239,10 @@ class DirectionTracer {
       path.points.push_back(p), path.arc.push_back(0.0), path.speed.push_back(speed), path.time.push_back(0.0);
       return;
     }
-    double ds = distance(path.points.back(), p), dt = dparam;
-    if (params_.parametrization == Parametrization::arc_length) {
-      ds = dparam;
+    double ds = dparam, dt = dparam;
+    if (params_.parametrization == Parametrization::time) {
+      ds = distance(path.points.back(), p);
+    } else {
       const double sa = path.speed.back(), sb = speed;
       dt = (sa > 0 && sb > 0) ? dparam * 0.5 * (1.0 / sa + 1.0 / sb) : 0.0;
     }
