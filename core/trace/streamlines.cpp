@@ -215,9 +215,12 @@ class DirectionTracer {
     ++stats_.evaluations;
     Sample s = field_.sample(p);
     if (s.status != SampleStatus::ok) return {{}, 0, s.status};
-    double speed = length(s.v);
-    Vec3 d = params_.parametrization == Parametrization::time ? s.v : (speed > 0 ? s.v * (1.0 / speed) : Vec3{});
-    return {d * sign_, speed, SampleStatus::ok};
+    const double speed = length(s.v);
+    if (params_.parametrization == Parametrization::time) return {s.v * sign_, speed, SampleStatus::ok};
+    if (!(speed > 0)) return {Vec3{} * sign_, speed, SampleStatus::ok};
+    // The sign folded into the scale: the same bits as scaling and then negating,
+    // one multiplication fewer in the chain of dependent stages.
+    return {s.v * (sign_ * (1.0 / speed)), speed, SampleStatus::ok};
   }
 
   // Converts a length into the integration parameter's unit at this point.
