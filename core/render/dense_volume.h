@@ -102,6 +102,12 @@ class LeafTable {
   static_assert(Leaf::LOG2DIM == 3, "8^3 leaves");
 
   LeafTable() = default;
+  // Moves keep the blocks' pointers valid (the buffers move with their vectors); a
+  // copy's would point into the original.
+  LeafTable(const LeafTable&) = delete;
+  LeafTable& operator=(const LeafTable&) = delete;
+  LeafTable(LeafTable&&) noexcept = default;
+  LeafTable& operator=(LeafTable&&) noexcept = default;
   LeafTable(typename GridT::ConstPtr grid, const openvdb::CoordBBox& box) : grid_(std::move(grid)) {
     lo_ = {box.min().x() >> 3, box.min().y() >> 3, box.min().z() >> 3};
     const openvdb::Coord hi{box.max().x() >> 3, box.max().y() >> 3, box.max().z() >> 3};

@@ -123,8 +123,8 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
         if (!(alpha > 0)) return;
         // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
         // line its tuple too, so this never reads the background).
-        if (!(x >= -0.5 && y >= -0.5 && z >= -0.5)) return;
-        const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x >= -1/2
+        if (!(x > -0.5 && y > -0.5 && z > -0.5)) return;  // lround would give -1 (rejected below it)
+        const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
         if (i != last[0] || j != last[1] || k != last[2]) {
           look = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), eye);

@@ -51,19 +51,19 @@ class LoopDetector {
  public:
   explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) { slots_.resize(64); }
 
-  // Segments join the table only once they are `min_age` segments old: a closure
-  // onto a younger one is refused anyway (a "loop" of fewer than 16 steps is a
-  // stall), so leaving them out keeps every lookup from walking the curve's own
-  // newest segments, which share its cells.
-  static constexpr std::size_t min_age = 16;
+  // A segment joins the table only once it can close a loop: when the point after
+  // next is checked it is at least 9 segments old (j + 9 <= n, as closes() has
+  // always required). The newest segments, which share the curve's cells, then
+  // never lengthen a lookup's chains.
+  static constexpr std::size_t min_age = 7;
 
   // Records the segment that has just become old enough, if any; call once per new point.
   void advance(const std::vector<Point3>& p) {
     if (p.size() < min_age + 2) return;
     const std::uint32_t j = std::uint32_t(p.size() - 2 - min_age);
     if (2 * (used_ + 1) > slots_.size()) grow();
-    const long c[3] = {cell_index(0.5 * (p[j].x + p[j + 1].x)), cell_index(0.5 * (p[j].y + p[j + 1].y)),
-                       cell_index(0.5 * (p[j].z + p[j + 1].z))};
+    const Point3 m = p[j] + (p[j + 1] - p[j]) * 0.5;
+    const long c[3] = {cell_index(m.x), cell_index(m.y), cell_index(m.z)};
     for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi_[a] = std::max(hi_[a], c[a]);
     Slot& slot = find(pack(c[0], c[1], c[2]));
     if (slot.head == 0) ++used_;
