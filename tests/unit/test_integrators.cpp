@@ -176,6 +176,22 @@ TEST(Loops, ClosedOrbitKeptOnce) {
   EXPECT_LT(gap, 1e-12);
 }
 
+// Small orbits, 24 and 40 steps a turn (a loop needs 16 steps, and near 17 the
+// stall test names the curve first): each closes after its first turn, not its
+// second.
+TEST(Loops, SmallOrbitsCloseAfterOneTurn) {
+  auto f = exact_rotation();
+  TraceParams p;
+  p.step = 0.01;
+  p.max_steps = 1000;
+  for (double steps_per_turn : {24.0, 40.0}) {
+    const double R = steps_per_turn * p.step / (2 * std::numbers::pi);
+    CurveSet c = trace_one(f, {0.5 + R, 0.5, 0.5}, p);
+    ASSERT_EQ(c.termination[0], Termination::closed_loop) << steps_per_turn;
+    EXPECT_NEAR(c.arc_length.back(), 2 * std::numbers::pi * R, p.step) << steps_per_turn;
+  }
+}
+
 TEST(EvenlySpaced, LinesKeepTheirDistance) {
   auto g = make_builtin_field("abc", {{"res", "32"}});
   TraceParams p;
