@@ -256,7 +256,8 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               // Across the line in its rotation-minimizing frame: fractions of R.
               Vec3 u = ch.u0 * (1 - t) + ch.u1 * t;
               u = u - dhat * dot(u, dhat);
-              u = length(u) > 1e-12 ? normalize(u) : ch.u0;
+              const double u_len = length(u);
+              u = u_len > 1e-12 ? u / u_len : ch.u0;  // normalize(u), its length taken once
               const Vec3 w = cross(dhat, u);
               double fa = dot(off, u) / R, fb = dot(off, w) / R;
               const double m = std::sqrt(fa * fa + fb * fb);
