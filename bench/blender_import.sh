@@ -9,23 +9,7 @@ flowscene=${1:-$here/../build/bin/flowscene}
 work=${2:-${TMPDIR:-/tmp}/flowscene_blender_import}
 rm -rf "$work"
 mkdir -p "$work"
-cat > "$work/scene.toml" <<'TOML'
-name = "import_benchmark"
-field = "builtin:abc?res=32"
-[streamlines.many]
-count = 15000
-rng_seed = 5
-box_min = [0.5, 0.5, 0.5]
-box_max = [5.8, 5.8, 5.8]
-step = 0.01
-max_steps = 199
-[[looks]]
-type = "tube"
-streamlines = "many"
-radius = 0.004
-[render]
-simplify_pixels = 0
-TOML
+{ cat "$here/abc_15000_tubes.toml"; printf '[render]\nsimplify_pixels = 0\n'; } > "$work/scene.toml"
 "$flowscene" export "$work/scene.toml" --out "$work/out" >/dev/null
 blender -b --factory-startup --python "$here/blender_import.py" -- "$work/out/manifest.json" 2>&1 | grep "flowscene import"
 # The arrows issue's target: 10,000 arrows on a section, one instanced object.

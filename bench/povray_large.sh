@@ -14,20 +14,7 @@ work=${2:-${TMPDIR:-/tmp}/flowscene_povray_large}
 rm -rf "$work"
 mkdir -p "$work"
 for simplify in 0.25 0; do
-  cat > "$work/scene_$simplify.toml" <<TOML
-name = "povray_benchmark"
-field = "builtin:abc?res=32"
-[streamlines.many]
-count = 15000
-rng_seed = 5
-box_min = [0.5, 0.5, 0.5]
-box_max = [5.8, 5.8, 5.8]
-step = 0.01
-max_steps = 199
-[[looks]]
-type = "tube"
-streamlines = "many"
-radius = 0.004
+  { cat "$here/abc_15000_tubes.toml"; cat <<TOML
 [camera]
 position = [15.0, -9.0, 10.0]
 look_at = [3.14, 3.14, 3.14]
@@ -38,6 +25,7 @@ height = 240
 samples = 1
 simplify_pixels = $simplify
 TOML
+  } > "$work/scene_$simplify.toml"
   "$flowscene" export "$work/scene_$simplify.toml" --out "$work/out_$simplify" >/dev/null
   points=$(grep -o '"points": [0-9]*' "$work/out_$simplify/manifest.json" | head -1 | grep -o '[0-9]*')
   echo "simplify_pixels $simplify: $points points, POV-Ray include $(du -h "$work/out_$simplify/povray/curves_many.inc" | cut -f1)"

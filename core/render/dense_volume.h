@@ -125,9 +125,8 @@ class LeafTable {
     auto tiles = grid_->cbeginValueAll();
     tiles.setMaxDepth(GridT::ValueAllCIter::LEAF_DEPTH - 1);
     for (auto it = tiles; it; ++it) {
-      if (it.isVoxelValue()) continue;
-      openvdb::CoordBBox t = it.getBoundingBox();
       if (*it == grid_->background()) continue;
+      openvdb::CoordBBox t = it.getBoundingBox();
       t.intersect(openvdb::CoordBBox(openvdb::Coord(lo_.x() * 8, lo_.y() * 8, lo_.z() * 8),
                                      openvdb::Coord((lo_.x() + n_.x()) * 8 - 1, (lo_.y() + n_.y()) * 8 - 1, (lo_.z() + n_.z()) * 8 - 1)));
       if (t.empty()) continue;
