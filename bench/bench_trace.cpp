@@ -59,14 +59,17 @@ void BM_SampleUniformGrid(benchmark::State& state) {
 BENCHMARK(BM_SampleUniformGrid);
 
 // Sampling as a tracer does it: each position depends on the previous sample,
-// for 1..8 independent walkers from random seeds interleaved, a tenth of a cell a
+// for 1 or 8 independent walkers from random seeds interleaved, a tenth of a cell a
 // sample; a walker that leaves the domain stops (only samples inside count).
-// Measured on the 2-core machine: about 19 M samples/s with one walker, 25 M with
-// two, 27 M with eight, so a tracer that steps several curves side by side would
-// gain 30-40 % on sampling at most; and an AVX-512 version that gathers eight walkers' corners at once
-// (tried, bit-identical results) ran no faster than one walker.
+// Args: walkers, grid (0: the 256^3 tornado, 200 MB; 1: a 32^3 one that fits in L2).
+// Measured on the 2-core machine: about 20 M samples/s with one walker on either
+// grid, so a single chain is bound by the latency of its arithmetic, not by
+// memory; 27 M (256^3) and 36-39 M (32^3) with eight. An AVX-512 version that
+// gathers eight walkers' corners at once (tried, bit-identical results) ran no
+// faster than one walker.
 void BM_SampleChain(benchmark::State& state) {
-  const UniformGrid& g = tornado256();
+  static const UniformGrid g32 = make_builtin_field("tornado", {{"res", "32"}});
+  const UniformGrid& g = state.range(1) ? g32 : tornado256();
   const auto seeds = seed_random_box(g.bounds(), 2000, 1);
   const int lanes = int(state.range(0));
   const double h = 0.1 * g.spacing().x;
@@ -92,7 +95,7 @@ void BM_SampleChain(benchmark::State& state) {
   }
   state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SampleChain)->Arg(1)->Arg(2)->Arg(4)->Arg(8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SampleChain)->Args({1,0})->Args({1,1})->Args({8,0})->Args({8,1})->Unit(benchmark::kMillisecond);
 
 // The arithmetic floor of an RK4 streamline step on the 256^3 tornado: four
 // dependent samples and normalizations, nothing recorded. Compare with

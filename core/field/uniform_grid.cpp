@@ -25,6 +25,11 @@ UniformGrid::UniformGrid(GridDims dims, Point3 origin, Vec3 spacing)
   data_.assign(3 * dims.count(), 0.0f);
 }
 
+Sample UniformGrid::sample_near_holes(const float* c, double fx, double fy, double fz) const {
+  const Vec3 v = uniform_grid_detail::trilinear<true>(c, stride_[0], stride_[1], stride_[2], fx, fy, fz);
+  return {v, is_finite(v) ? SampleStatus::ok : SampleStatus::invalid};
+}
+
 Bounds3 UniformGrid::bounds() const {
   return {origin_, node_position(dims_.nx - 1, dims_.ny - 1, dims_.nz - 1)};
 }

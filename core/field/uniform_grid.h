@@ -71,6 +71,11 @@ class UniformGrid final : public Field {
   int last_cell_[3];
   std::size_t stride_[3];
   Storage data_;
+
+  // Rare: some corner of the cell at c is NaN or Inf. Only nodes with nonzero
+  // weight may count. Out of line, so that the common path keeps no corner values
+  // live for it (they spilled to the stack and lengthened every sample).
+  [[gnu::noinline, gnu::cold]] Sample sample_near_holes(const float* c, double fx, double fy, double fz) const;
 };
 
 namespace uniform_grid_detail {
@@ -126,11 +131,10 @@ template <bool exact_ends>
   }
   const std::size_t sx = stride_[0], sy = stride_[1], sz = stride_[2];
   const float* c = &data_[3 * std::size_t(cell[0]) + sy * std::size_t(cell[1]) + sz * std::size_t(cell[2])];
-  Vec3 v = trilinear<false>(c, sx, sy, sz, f[0], f[1], f[2]);
-  if (is_finite(v)) return {v, SampleStatus::ok};
-  // Rare: some corner is NaN or Inf. Only nodes with nonzero weight may count.
-  v = trilinear<true>(c, sx, sy, sz, f[0], f[1], f[2]);
-  return {v, is_finite(v) ? SampleStatus::ok : SampleStatus::invalid};
+  const Vec3 v = trilinear<false>(c, sx, sy, sz, f[0], f[1], f[2]);
+  if (is_finite(v)) [[likely]]
+    return {v, SampleStatus::ok};
+  return sample_near_holes(c, f[0], f[1], f[2]);
 }
 
 }  // namespace flowscene

@@ -33,4 +33,22 @@ void CurveSet::append_curve(const CurveSet& other, std::size_t c) {
   termination_start.push_back(other.termination_start[c]);
 }
 
+void CurveSet::clear() {
+  offsets.assign(1, 0);
+  positions.clear(), arc_length.clear(), speed.clear(), time.clear();
+  seeds.clear(), termination.clear(), termination_start.clear();
+}
+
+void CurveSet::append(const CurveSet& other) {
+  const std::uint32_t base = std::uint32_t(positions.size());
+  positions.insert(positions.end(), other.positions.begin(), other.positions.end());
+  arc_length.insert(arc_length.end(), other.arc_length.begin(), other.arc_length.end());
+  speed.insert(speed.end(), other.speed.begin(), other.speed.end());
+  time.insert(time.end(), other.time.begin(), other.time.end());
+  for (std::size_t c = 1; c < other.offsets.size(); ++c) offsets.push_back(base + other.offsets[c]);
+  seeds.insert(seeds.end(), other.seeds.begin(), other.seeds.end());
+  termination.insert(termination.end(), other.termination.begin(), other.termination.end());
+  termination_start.insert(termination_start.end(), other.termination_start.begin(), other.termination_start.end());
+}
+
 }  // namespace flowscene

@@ -51,6 +51,10 @@ struct CurveSet {
 
   // Appends curve c of `other` (points and per-curve attributes).
   void append_curve(const CurveSet& other, std::size_t c);
+  // Removes every curve; the arrays keep their capacity.
+  void clear();
+  // Appends all curves of `other`.
+  void append(const CurveSet& other);
 };
 
 }  // namespace flowscene

@@ -119,10 +119,12 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   CurveSet out;
   TraceStats stats;
   std::deque<std::size_t> queue;  // accepted curves whose neighbours are still to be seeded
+  StreamlineTracer tracer(field, params);
+  CurveSet one;  // the candidate line, its arrays reused from try to try
   auto try_seed = [&](Point3 seed) {
     if (!box.contains(seed) || accepted.any_within(seed, d_sep * 0.999)) return false;
-    CurveSet one;
-    stats += trace_streamline(field, seed, params, one, too_close);
+    one.clear();
+    stats += tracer.trace(seed, one, too_close);
     if (one.points() < 2) return false;
     const double len = one.arc_length.back() - one.arc_length.front();
     if (len < min_length) return false;

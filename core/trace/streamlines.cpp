@@ -39,6 +39,12 @@ struct Path {
   std::vector<Point3> points;
   std::vector<double> arc, speed, time;
   Termination end = Termination::max_steps;
+
+  // Empties the path for the next curve; the arrays keep their capacity.
+  void clear() {
+    points.clear(), arc.clear(), speed.clear(), time.clear();
+    end = Termination::max_steps;
+  }
 };
 
 // Finds where a curve comes back onto itself. Segments are hashed by midpoint on a
@@ -49,7 +55,18 @@ struct Path {
 // exactly.
 class LoopDetector {
  public:
-  explicit LoopDetector(double cell) : cell_(cell > 0 ? cell : 1.0) { slots_.resize(64); }
+  LoopDetector() { slots_.resize(64); }
+
+  // Starts an empty table for a new curve with lattice cell `cell`. Only the
+  // slots the last curve used are cleared, and the arrays keep their capacity, so
+  // a tracer that reuses one detector allocates nothing per curve.
+  void reset(double cell) {
+    cell_ = cell > 0 ? cell : 1.0;
+    for (std::uint32_t i : occupied_) slots_[i] = Slot{};
+    occupied_.clear(), nodes_.clear();
+    used_ = 0;
+    for (int a = 0; a < 3; ++a) lo_[a] = LONG_MAX, hi_[a] = LONG_MIN;
+  }
 
   // A segment joins the table only once it can close a loop: when the point after
   // next is checked it is at least 9 segments old (j + 9 <= n, as closes() has
@@ -65,8 +82,9 @@ class LoopDetector {
     const Point3 m = p[j] + (p[j + 1] - p[j]) * 0.5;
     const long c[3] = {cell_index(m.x), cell_index(m.y), cell_index(m.z)};
     for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi_[a] = std::max(hi_[a], c[a]);
-    Slot& slot = find(pack(c[0], c[1], c[2]));
-    if (slot.head == 0) ++used_;
+    const std::size_t i = find(pack(c[0], c[1], c[2]));
+    Slot& slot = slots_[i];
+    if (slot.head == 0) ++used_, occupied_.push_back(std::uint32_t(i));
     nodes_.push_back({j, slot.head});
     slot.head = std::uint32_t(nodes_.size());
   }
@@ -130,12 +148,13 @@ class LoopDetector {
   }
   static std::size_t hash(std::uint64_t k) { return std::size_t((k * 0x9E3779B97F4A7C15ull) >> 20); }
 
-  Slot& find(std::uint64_t k) {
+  // The slot of key k: its own, or the empty one where it belongs.
+  std::size_t find(std::uint64_t k) {
     const std::size_t mask = slots_.size() - 1;
     for (std::size_t i = hash(k) & mask;; i = (i + 1) & mask)
       if (slots_[i].head == 0 || slots_[i].key == k) {
         slots_[i].key = k;
-        return slots_[i];
+        return i;
       }
   }
   const Slot* lookup(std::uint64_t k) const {
@@ -148,13 +167,19 @@ class LoopDetector {
   void grow() {
     std::vector<Slot> old(slots_.size() * 2);
     old.swap(slots_);
+    occupied_.clear();
     for (const Slot& s : old)
-      if (s.head != 0) find(s.key).head = s.head;
+      if (s.head != 0) {
+        const std::size_t i = find(s.key);
+        slots_[i].head = s.head;
+        occupied_.push_back(std::uint32_t(i));
+      }
   }
 
-  double cell_;
+  double cell_ = 1.0;
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
+  std::vector<std::uint32_t> occupied_;  // indices of the slots in use, for reset()
   std::size_t used_ = 0;
   // The box of cells holding stored midpoints (empty while lo_ > hi_).
   long lo_[3] = {LONG_MAX, LONG_MAX, LONG_MAX}, hi_[3] = {LONG_MIN, LONG_MIN, LONG_MIN};
@@ -166,8 +191,8 @@ template <typename FieldT>
 class DirectionTracer {
  public:
   DirectionTracer(const FieldT& field, const TraceParams& params, double sign, TraceStats& stats,
-                  const StopPredicate& too_close)
-      : field_(field), params_(params), sign_(sign), stats_(stats), too_close_(too_close) {
+                  const StopPredicate& too_close, LoopDetector& loops)
+      : field_(field), params_(params), sign_(sign), stats_(stats), too_close_(too_close), loops_(loops) {
     const Bounds3 b = field.bounds();
     diagonal_ = std::max(length(b.extent()), 1e-300);
     // Uniform and rectilinear grids: the domain is the bounding box and cells are
@@ -177,8 +202,8 @@ class DirectionTracer {
     box_domain_ = box_cells_ || field.kind() == GridKind::analytic;
   }
 
-  Path run(Point3 seed) {
-    Path path;
+  // Traces into `path`, which must be empty.
+  void run(Point3 seed, Path& path) {
     const std::size_t expected = std::size_t(std::min(params_.max_steps, 256)) + 2;
     path.points.reserve(expected), path.arc.reserve(expected), path.speed.reserve(expected), path.time.reserve(expected);
     Derivative k1 = rhs(seed);
@@ -186,7 +211,7 @@ class DirectionTracer {
     if (k1.status == SampleStatus::invalid) return finish(path, Termination::invalid_value);
     cell_ = field_.cell_size(seed);
     expected_segment_length_ = expected_segment(k1);
-    loops_.emplace(2.0 * std::max(cell_, expected_segment_length_));
+    loops_.reset(2.0 * std::max(cell_, expected_segment_length_));
     push(path, seed, k1.speed, 0.0);
 
     h_ = params_.step;
@@ -228,10 +253,7 @@ class DirectionTracer {
     return params_.parametrization == Parametrization::time ? 1.0 / std::max(k.speed, 1e-300) : 1.0;
   }
 
-  static Path& finish(Path& path, Termination t) {
-    path.end = t;
-    return path;
-  }
+  static void finish(Path& path, Termination t) { path.end = t; }
 
   // Appends a point reached by advancing the integration parameter by dparam. In
   // arc-length parametrization the parameter is the arc length itself (accurate to
@@ -415,7 +437,7 @@ class DirectionTracer {
       std::size_t segment = 0;
       // A "loop" of fewer than 16 steps is a curve stuck at a critical point or on
       // a stiff field, not an orbit: the stall test names those.
-      if (loops_->closes(path.points, path.arc, tol, closure, segment) &&
+      if (loops_.closes(path.points, path.arc, tol, closure, segment) &&
           path.arc.back() - path.arc[segment] >= 16 * ds) {
         // Back on the seed's own segment: close exactly at the seed, one full turn.
         if (segment == 0) closure = path.points.front();
@@ -423,7 +445,7 @@ class DirectionTracer {
         push(path, closure, speed, step > 0 ? dparam * distance(last, closure) / step : 0.0);
         return Termination::closed_loop;
       }
-      loops_->advance(path.points);
+      loops_.advance(path.points);
     }
     return std::nullopt;
   }
@@ -631,8 +653,8 @@ class DirectionTracer {
   const double sign_;
   TraceStats& stats_;
   const StopPredicate& too_close_;
+  LoopDetector& loops_;
   double diagonal_ = 1, cell_ = 1, h_ = 0;
-  std::optional<LoopDetector> loops_;
   int disagreeing_steps_ = 0;
   bool box_cells_ = false, box_domain_ = false;
   double expected_segment_length_ = 0;
@@ -641,47 +663,66 @@ class DirectionTracer {
 
 }  // namespace
 
-TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& params, CurveSet& out,
-                            const StopPredicate& too_close) {
+// What a StreamlineTracer reuses from curve to curve.
+struct StreamlineTracer::Buffers {
+  Path forward, backward;
+  LoopDetector loops;
+};
+
+static void check_trace_params(const TraceParams& params) {
   if (!(params.step > 0) && params.integrator != Integrator::dopri5 && params.integrator != Integrator::cellface)
     throw UsageError("streamline step must be positive");
   if (params.integrator == Integrator::dopri5 && !(params.rtol > 0 && params.atol >= 0))
     throw UsageError("dopri5 needs rtol > 0 and atol >= 0");
+}
+
+StreamlineTracer::StreamlineTracer(const Field& field, const TraceParams& params)
+    : field_(field), params_(params), buffers_(std::make_unique<Buffers>()) {
+  check_trace_params(params);
+}
+
+StreamlineTracer::~StreamlineTracer() = default;
+
+TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredicate& too_close) {
   TraceStats stats;
-  Path forward, backward;
-  const bool go_forward = params.direction != TraceDirection::backward;
-  const bool go_backward = params.direction != TraceDirection::forward;
-  auto run = [&](double sign) {
-    if (const auto* grid = dynamic_cast<const UniformGrid*>(&field))
-      return DirectionTracer<UniformGrid>(*grid, params, sign, stats, too_close).run(seed);
-    if (const auto* grid = dynamic_cast<const CurvilinearGrid*>(&field)) {
+  Path& forward = buffers_->forward;
+  Path& backward = buffers_->backward;
+  forward.clear(), backward.clear();
+  const bool go_forward = params_.direction != TraceDirection::backward;
+  const bool go_backward = params_.direction != TraceDirection::forward;
+  auto run = [&](double sign, Path& path) {
+    LoopDetector& loops = buffers_->loops;
+    if (const auto* grid = dynamic_cast<const UniformGrid*>(&field_))
+      return DirectionTracer<UniformGrid>(*grid, params_, sign, stats, too_close, loops).run(seed, path);
+    if (const auto* grid = dynamic_cast<const CurvilinearGrid*>(&field_)) {
       const CurvilinearCursor cursor(*grid);  // this curve's own cell walk
-      return DirectionTracer<CurvilinearCursor>(cursor, params, sign, stats, too_close).run(seed);
+      return DirectionTracer<CurvilinearCursor>(cursor, params_, sign, stats, too_close, loops).run(seed, path);
     }
-    return DirectionTracer<Field>(field, params, sign, stats, too_close).run(seed);
+    DirectionTracer<Field>(field_, params_, sign, stats, too_close, loops).run(seed, path);
   };
-  if (go_forward) forward = run(+1.0);
+  if (go_forward) run(+1.0, forward);
   // A closed orbit traced forward is complete: tracing it backward would repeat it.
-  if (go_backward && !(go_forward && forward.end == Termination::closed_loop))
-    backward = run(-1.0);
+  if (go_backward && !(go_forward && forward.end == Termination::closed_loop)) run(-1.0, backward);
 
   // Backward part reversed (negative arc length and time), then the forward part;
   // the seed appears once.
-  const std::size_t nb = backward.points.size();
-  for (std::size_t r = 0; r < nb; ++r) {
-    std::size_t i = nb - 1 - r;
-    if (i == 0 && !forward.points.empty()) break;
-    out.positions.push_back(backward.points[i]);
-    out.arc_length.push_back(-backward.arc[i]);
-    out.speed.push_back(backward.speed[i]);
-    out.time.push_back(-backward.time[i]);
+  const std::size_t nb = backward.points.size(), nf = forward.points.size();
+  const std::size_t from_backward = nf > 0 && nb > 0 ? nb - 1 : nb;  // the seed once
+  const std::size_t base = out.positions.size();
+  const std::size_t total = base + from_backward + nf;
+  out.positions.resize(total), out.arc_length.resize(total), out.speed.resize(total), out.time.resize(total);
+  for (std::size_t r = 0; r < from_backward; ++r) {
+    const std::size_t i = nb - 1 - r, o = base + r;
+    out.positions[o] = backward.points[i];
+    out.arc_length[o] = -backward.arc[i];
+    out.speed[o] = backward.speed[i];
+    out.time[o] = -backward.time[i];
   }
-  for (std::size_t i = 0; i < forward.points.size(); ++i) {
-    out.positions.push_back(forward.points[i]);
-    out.arc_length.push_back(forward.arc[i]);
-    out.speed.push_back(forward.speed[i]);
-    out.time.push_back(forward.time[i]);
-  }
+  const std::size_t fb = base + from_backward;
+  std::copy(forward.points.begin(), forward.points.end(), out.positions.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.arc.begin(), forward.arc.end(), out.arc_length.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.speed.begin(), forward.speed.end(), out.speed.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.time.begin(), forward.time.end(), out.time.begin() + std::ptrdiff_t(fb));
   out.offsets.push_back(std::uint32_t(out.positions.size()));
   out.seeds.push_back(seed);
   if (go_forward && go_backward) {
@@ -697,21 +738,35 @@ TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& 
   return stats;
 }
 
+TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& params, CurveSet& out,
+                            const StopPredicate& too_close) {
+  return StreamlineTracer(field, params).trace(seed, out, too_close);
+}
+
 CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds, const TraceParams& params,
                            TraceStats* stats, const ProgressCallback& progress) {
-  // Each seed traces into its own CurveSet; they are joined in seed order, so the
-  // result does not depend on scheduling.
-  std::vector<CurveSet> parts(seeds.size());
-  std::vector<TraceStats> part_stats(seeds.size());
+  // Seeds are traced in fixed chunks, each into its own CurveSet with one tracer
+  // (whose buffers serve the whole chunk); chunks are joined in seed order, so the
+  // result does not depend on scheduling. Up to 32 seeds a chunk, and at least 64
+  // chunks when there are that many seeds, so that both cores stay busy.
+  const std::size_t n = seeds.size();
+  const std::size_t chunk = std::clamp<std::size_t>(n / 64, 1, 32);
+  const std::size_t chunks = (n + chunk - 1) / chunk;
+  std::vector<CurveSet> parts(chunks);
+  std::vector<TraceStats> part_stats(chunks);
+  check_trace_params(params);  // before any work
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, seeds.size()), [&](const auto& range) {
-    for (std::size_t i = range.begin(); i != range.end(); ++i)
-      part_stats[i] = trace_streamline(field, seeds[i], params, parts[i]);
-    std::size_t now = done += range.size();
-    if (progress) {
-      std::lock_guard lock(progress_mutex);
-      progress("trace", double(now) / double(seeds.size()));
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const auto& range) {
+    for (std::size_t c = range.begin(); c != range.end(); ++c) {
+      StreamlineTracer tracer(field, params);
+      const std::size_t end = std::min(n, (c + 1) * chunk);
+      for (std::size_t i = c * chunk; i != end; ++i) part_stats[c] += tracer.trace(seeds[i], parts[c]);
+      const std::size_t now = done += end - c * chunk;
+      if (progress) {
+        std::lock_guard lock(progress_mutex);
+        progress("trace", double(now) / double(n));
+      }
     }
   });
   CurveSet all;
@@ -719,11 +774,12 @@ CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds,
   std::size_t points = 0;
   for (const CurveSet& part : parts) points += part.points();
   all.positions.reserve(points), all.arc_length.reserve(points), all.speed.reserve(points), all.time.reserve(points);
-  all.offsets.reserve(parts.size() + 1), all.seeds.reserve(parts.size());
-  all.termination.reserve(parts.size()), all.termination_start.reserve(parts.size());
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    all.append_curve(parts[i], 0);
-    total += part_stats[i];
+  all.offsets.reserve(n + 1), all.seeds.reserve(n);
+  all.termination.reserve(n), all.termination_start.reserve(n);
+  for (std::size_t c = 0; c < chunks; ++c) {
+    all.append(parts[c]);
+    parts[c] = CurveSet{};  // give its memory back before the next part is copied
+    total += part_stats[c];
   }
   if (stats) *stats = total;
   return all;

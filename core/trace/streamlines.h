@@ -15,6 +15,7 @@
 #include "util/progress.h"
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 namespace flowscene {
@@ -22,6 +23,27 @@ namespace flowscene {
 // Evenly spaced placement asks, for each new point, whether it is too close to
 // other lines; returning true ends the curve with Termination::too_close.
 using StopPredicate = std::function<bool(Point3)>;
+
+// Traces streamlines one after another on one thread. Its path and loop-detection
+// buffers keep their capacity from curve to curve, so tracing many curves with one
+// tracer allocates (and faults in) nothing per curve once they have grown.
+class StreamlineTracer {
+ public:
+  // Throws UsageError for parameters no curve can be traced with.
+  StreamlineTracer(const Field& field, const TraceParams& params);
+  ~StreamlineTracer();
+  StreamlineTracer(const StreamlineTracer&) = delete;
+  StreamlineTracer& operator=(const StreamlineTracer&) = delete;
+
+  // Traces one streamline from seed and appends it to `out` as a new curve.
+  TraceStats trace(Point3 seed, CurveSet& out, const StopPredicate& too_close = {});
+
+ private:
+  struct Buffers;
+  const Field& field_;
+  const TraceParams& params_;
+  std::unique_ptr<Buffers> buffers_;
+};
 
 // Traces one streamline from seed and appends it to `out` as a new curve.
 TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& params, CurveSet& out,

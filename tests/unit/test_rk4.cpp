@@ -100,5 +100,40 @@ TEST(Rk4, SameCurvesInParallel) {
   }
 }
 
+// One tracer reused from curve to curve (as trace_streamlines and evenly spaced
+// placement use it) must trace every curve as a fresh one would: a long orbit that
+// grows the loop detector's table, then a seed outside, short curves and the orbit
+// again, in both directions.
+TEST(Rk4, ReusedTracerTracesAsAFreshOne) {
+  UniformGrid g = make_builtin_field("rotation", {{"res", "24"}});
+  TraceParams p;
+  p.step = 0.002;
+  p.max_steps = 5000;
+  p.direction = TraceDirection::both;
+  const std::vector<Point3> seeds = {{0.9, 0.5, 0.5}, {1.5, 0.5, 0.5}, {0.52, 0.5, 0.3},
+                                     {0.98, 0.9, 0.7}, {0.9, 0.5, 0.5}, {0.6, 0.55, 0.5}};
+  CurveSet reused, fresh;
+  StreamlineTracer tracer(g, p);
+  long long reused_steps = 0, fresh_steps = 0;
+  for (const Point3& s : seeds) {
+    reused_steps += tracer.trace(s, reused).steps;
+    fresh_steps += trace_streamline(g, s, p, fresh).steps;
+  }
+  EXPECT_EQ(reused_steps, fresh_steps);
+  EXPECT_GT(reused.end(0) - reused.begin(0), 1000u);  // the long orbit really grew the table
+  EXPECT_EQ(reused.termination[0], Termination::closed_loop);
+  EXPECT_EQ(reused.termination[1], Termination::seed_outside);
+  ASSERT_EQ(reused.offsets, fresh.offsets);
+  EXPECT_EQ(reused.termination, fresh.termination);
+  EXPECT_EQ(reused.termination_start, fresh.termination_start);
+  for (std::size_t i = 0; i < reused.points(); ++i) {
+    ASSERT_EQ(reused.positions[i].x, fresh.positions[i].x) << i;
+    ASSERT_EQ(reused.positions[i].y, fresh.positions[i].y) << i;
+    ASSERT_EQ(reused.positions[i].z, fresh.positions[i].z) << i;
+    ASSERT_EQ(reused.arc_length[i], fresh.arc_length[i]) << i;
+    ASSERT_EQ(reused.time[i], fresh.time[i]) << i;
+  }
+}
+
 }  // namespace
 }  // namespace flowscene
