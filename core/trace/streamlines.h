@@ -41,7 +41,7 @@ class StreamlineTracer {
  private:
   struct Buffers;
   const Field& field_;
-  const TraceParams& params_;
+  const TraceParams params_;  // a copy: a tracer may outlive the caller's parameters
   std::unique_ptr<Buffers> buffers_;
 };
 

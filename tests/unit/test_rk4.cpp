@@ -131,6 +131,7 @@ TEST(Rk4, ReusedTracerTracesAsAFreshOne) {
     ASSERT_EQ(reused.positions[i].y, fresh.positions[i].y) << i;
     ASSERT_EQ(reused.positions[i].z, fresh.positions[i].z) << i;
     ASSERT_EQ(reused.arc_length[i], fresh.arc_length[i]) << i;
+    ASSERT_EQ(reused.speed[i], fresh.speed[i]) << i;
     ASSERT_EQ(reused.time[i], fresh.time[i]) << i;
   }
 }
