@@ -99,7 +99,9 @@ BENCHMARK(BM_SampleChain)->Args({1,0})->Args({1,1})->Args({8,0})->Args({8,1})->U
 
 // The arithmetic floor of an RK4 streamline step on the 256^3 tornado: four
 // dependent samples and normalizations, nothing recorded. Compare with
-// BM_Rk4Tornado256 to see what bookkeeping costs.
+// BM_Rk4Tornado256 to see what bookkeeping costs. Stepping two or four such
+// curves in turn on one thread (tried) gained 9 % and nothing: a whole step is
+// too long for the out-of-order window to overlap two curves' chains.
 void BM_BareRk4Steps(benchmark::State& state) {
   const UniformGrid& g = tornado256();
   const Bounds3 b = g.bounds();
