@@ -2,6 +2,7 @@
 
 #include "shape/simplify.h"
 #include "util/errors.h"
+#include "util/large_page_allocator.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -141,7 +142,14 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   // Pass 1: every voxel centre within reach of a segment keeps the least
   // (distance, segment) key. Each segment visits only the slices across its
   // dominant axis and, in each, the window that its cylinder can reach.
-  std::vector<std::uint64_t> winner(L.count(), no_line);
+  // Pass 1 writes and pass 2 reads this 8-byte-a-voxel array (134 MB at 256^3) all
+  // over: huge pages spare most TLB misses, and filling it in parallel faults its
+  // pages in on every core.
+  std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> winner;
+  winner.resize(L.count());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, winner.size(), std::size_t(1) << 18), [&](const auto& r) {
+    std::fill(winner.begin() + std::ptrdiff_t(r.begin()), winner.begin() + std::ptrdiff_t(r.end()), no_line);
+  });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chords.size(), 256), [&](const auto& range) {
     for (std::size_t g = range.begin(); g != range.end(); ++g) {
       const Vec3 a = chords[g].a, d = chords[g].d, b = a + d;
