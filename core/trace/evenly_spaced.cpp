@@ -3,6 +3,7 @@
 #include "trace/seeding.h"
 #include "trace/streamlines.h"
 #include "util/errors.h"
+#include "util/large_page_allocator.h"
 
 #include <cmath>
 #include <array>
@@ -82,8 +83,9 @@ class PointGrid {
   double cell_;
   Point3 origin_;
   std::array<int, 3> n_{};
-  std::vector<std::int32_t> head_, next_;
-  std::vector<Point3> points_;
+  // Huge pages: the points of 15,000 lines fill about 100 MB, read all over.
+  std::vector<std::int32_t, LargePageAllocator<std::int32_t>> head_, next_;
+  std::vector<Point3, LargePageAllocator<Point3>> points_;
 };
 
 // Two unit vectors perpendicular to t (and to each other).
