@@ -87,8 +87,12 @@ struct Chord {
   bool first = false, last = false;  // at the line's start or end (flat caps)
 };
 
-std::vector<Chord> make_chords(const Segments& seg, const CurveSet& c, const IndexSpace& to_index) {
-  std::vector<Chord> chords(seg.start.size());
+// Huge pages: pass 2 reads a voxel's winning chord from anywhere in the array
+// (200 bytes a chord, 117 MB for 15,000 lines).
+using Chords = std::vector<Chord, LargePageAllocator<Chord>>;
+
+Chords make_chords(const Segments& seg, const CurveSet& c, const IndexSpace& to_index) {
+  Chords chords(seg.start.size());
   tbb::parallel_for(std::size_t(0), chords.size(), [&](std::size_t g) {
     const std::uint32_t v = seg.start[g], v1 = seg.end[g], k = seg.curve[g];
     Chord& ch = chords[g];
@@ -134,7 +138,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   const Segments seg = make_segments(medial, p, 0.05 * L.voxel);
   if (seg.start.size() >= no_line >> 32) throw UsageError("trace volume: too many segments");
   const IndexSpace to_index{L};
-  const std::vector<Chord> chords = make_chords(seg, medial, to_index);
+  const Chords chords = make_chords(seg, medial, to_index);
   const double R = p.radius / L.voxel;  // voxel units from here on
   const double reach = R + 0.5;
   const int dims[3] = {L.nx, L.ny, L.nz};
