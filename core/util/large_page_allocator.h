@@ -1,4 +1,5 @@
-// An allocator for the big arrays that tracing reads at random: grid node data.
+// An allocator for the big arrays read or written at random: grid node data, the
+// placement's point lattice, a trace volume's winners and chords, dense volumes.
 //
 // A streamline walks a 256^3 grid (200 MB) touching a new page every few cells;
 // with 4 KiB pages nearly every cell change is a TLB miss. Blocks of 2 MiB or more
