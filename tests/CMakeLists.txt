@@ -30,12 +30,12 @@ target_link_libraries(flowscene_unit_tests PRIVATE flowscene::core GTest::gtest_
 find_package(ZLIB REQUIRED)
 target_link_libraries(flowscene_unit_tests PRIVATE ZLIB::ZLIB)
 target_compile_definitions(flowscene_unit_tests PRIVATE FLOWSCENE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-gtest_discover_tests(flowscene_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(flowscene_unit_tests PROPERTIES LABELS unit TIMEOUT 120 DISCOVERY_TIMEOUT 60)
 
 # Stiff and extreme cases for tracing (label stability).
 add_executable(flowscene_stability_tests unit/test_stability.cpp)
 target_link_libraries(flowscene_stability_tests PRIVATE flowscene::core GTest::gtest_main flowscene_warnings)
-gtest_discover_tests(flowscene_stability_tests PROPERTIES LABELS stability DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(flowscene_stability_tests PROPERTIES LABELS stability TIMEOUT 120 DISCOVERY_TIMEOUT 60)
 
 # Any Python 3 runs the add-on's pure parsing tests and the report checks (stdlib only).
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
