@@ -64,7 +64,6 @@ class LoopDetector {
     cell_ = cell > 0 ? cell : 1.0;
     for (std::uint32_t i : occupied_) slots_[i] = Slot{};
     occupied_.clear(), nodes_.clear();
-    used_ = 0;
     for (int a = 0; a < 3; ++a) lo_[a] = LONG_MAX, hi_[a] = LONG_MIN;
   }
 
@@ -78,13 +77,13 @@ class LoopDetector {
   void advance(const std::vector<Point3>& p) {
     if (p.size() < min_age + 2) return;
     const std::uint32_t j = std::uint32_t(p.size() - 2 - min_age);
-    if (2 * (used_ + 1) > slots_.size()) grow();
+    if (2 * (occupied_.size() + 1) > slots_.size()) grow();
     const Point3 m = p[j] + (p[j + 1] - p[j]) * 0.5;
     const long c[3] = {cell_index(m.x), cell_index(m.y), cell_index(m.z)};
     for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi_[a] = std::max(hi_[a], c[a]);
     const std::size_t i = find(pack(c[0], c[1], c[2]));
     Slot& slot = slots_[i];
-    if (slot.head == 0) ++used_, occupied_.push_back(std::uint32_t(i));
+    if (slot.head == 0) occupied_.push_back(std::uint32_t(i));
     nodes_.push_back({j, slot.head});
     slot.head = std::uint32_t(nodes_.size());
   }
@@ -179,8 +178,7 @@ class LoopDetector {
   double cell_ = 1.0;
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
-  std::vector<std::uint32_t> occupied_;  // indices of the slots in use, for reset()
-  std::size_t used_ = 0;
+  std::vector<std::uint32_t> occupied_;  // indices of the slots in use: their count, and what reset() clears
   // The box of cells holding stored midpoints (empty while lo_ > hi_).
   long lo_[3] = {LONG_MAX, LONG_MAX, LONG_MAX}, hi_[3] = {LONG_MIN, LONG_MIN, LONG_MIN};
 };

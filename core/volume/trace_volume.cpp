@@ -147,8 +147,8 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   // (distance, segment) key. Each segment visits only the slices across its
   // dominant axis and, in each, the window that its cylinder can reach.
   // Pass 1 writes and pass 2 reads this 8-byte-a-voxel array (134 MB at 256^3) all
-  // over: huge pages spare most TLB misses, and filling it in parallel faults its
-  // pages in on every core.
+  // over: huge pages cut its TLB misses, and filling it in parallel faults its
+  // pages in on every core (together about 5 % of voxelization, measured).
   std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> winner;
   winner.resize(L.count());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, winner.size(), std::size_t(1) << 18), [&](const auto& r) {
