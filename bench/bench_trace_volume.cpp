@@ -57,6 +57,21 @@ void BM_TraceVolumeTornado15k(benchmark::State& state) {
 }
 BENCHMARK(BM_TraceVolumeTornado15k)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
+// The placement alone (the first half of the above), five times: the spread of
+// single runs on a noisy machine, for comparing two builds of it.
+void BM_EvenlySpacedTornado15k(benchmark::State& state) {
+  const UniformGrid field = make_builtin_field("tornado", {{"res", "96"}});
+  EvenlySpacedParams placement;
+  placement.d_sep = 0.0113;
+  long long lines = 0;
+  for (auto _ : state) {
+    const CurveSet curves = trace_evenly_spaced(field, tornado_trace_params(), placement);
+    lines = (long long)curves.curves();
+  }
+  state.counters["lines"] = double(lines);
+}
+BENCHMARK(BM_EvenlySpacedTornado15k)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(5);
+
 // Re-rendering after a change of appearance: the export is made once; each
 // iteration writes the look's texture (no .vdb) and renders 512^2 with one ray per
 // pixel, loading included.

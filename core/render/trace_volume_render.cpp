@@ -63,11 +63,12 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   if (texture_.width % desc.slices != 0)
     throw InputError((dir / desc.appearance).string(), "", "width is not a multiple of " + std::to_string(desc.slices) + " slices");
   decode_srgb(texture_);
+  appearance_ = AppearanceSampler(texture_, desc.slices);
 }
 
 TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye) const {
   const TraceVolumeDesc& d = desc_;
-  const auto tex = sample_appearance(texture_, d.slices, id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
+  const auto tex = appearance_(id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
   VoxelLook look;
   look.opacity = tex[3];
   if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)

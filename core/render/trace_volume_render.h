@@ -11,6 +11,7 @@
 #include "render/emission_absorption.h"
 #include "render/image.h"
 #include "scene/manifest.h"
+#include "shape/appearance_texture.h"
 
 #include <filesystem>
 #include <vector>
@@ -47,6 +48,7 @@ class TraceVolumeMarcher {
   LeafTable<openvdb::FloatGrid> id_, id2_, param_, speed_;
   LeafTable<openvdb::Vec3SGrid> normal_;
   Image texture_;                              // linear RGB, straight alpha
+  AppearanceSampler appearance_;               // reads texture_
   OpacityStepTable full_step_;                 // the manifest step's exp, tabulated
   Bounds3 box_;
 };

@@ -42,30 +42,56 @@ bool is_builtin_appearance(const std::string& name);
 // the scene gives for an image file.
 int appearance_slices(const std::string& name, int image_slices);
 
+// floor(x), exactly, without SSE4.1's rounding instruction (the baseline x86-64
+// build has none and expands std::floor into a longer sequence). The sign of a
+// zero result may differ, which no caller below can see.
+inline double floor_exact(double x) {
+  if (!(std::fabs(x) < 2147483647.0)) return std::floor(x);  // large, Inf or NaN
+  const double t = double(int(x));  // truncation towards zero
+  return t > x ? t - 1.0 : t;
+}
+
 // Straight-alpha RGBA (linear) at tuple (u, v, w): bilinear within the slice
 // (clamped at its sides), repeating along v, nearest slice in w. `linear` is the
-// texture's image decoded to linear RGB. Inline: the reference calls it at every
-// visible sample of a trace volume.
-inline std::array<double, 4> sample_appearance(const Image& im, int slices, double u, double v, double w) {
-  const int sw = im.width / slices, h = im.height;
-  const int slice = std::clamp(int(std::floor(w * slices)), 0, slices - 1);
-  // Texel centres at (i + 1/2) / size; v up from the bottom row.
-  const double x = std::clamp(u * sw - 0.5, 0.0, double(sw - 1));
-  double y = (1.0 - (v - std::floor(v))) * h - 0.5;
-  const int x0 = std::min(int(x), sw - 1), x1 = std::min(x0 + 1, sw - 1);
-  const int yf = int(std::floor(y));
-  const double fx = x - x0, fy = y - yf;
-  // v - floor(v) in [0, 1) puts y in [-1/2, h - 1/2): yf in [-1, h - 1] wraps by one
-  // addition (what a modulo gives, without two integer divisions per sample).
-  const int y0 = yf < 0 ? yf + h : (yf >= h ? yf - h : yf), y1 = y0 + 1 == h ? 0 : y0 + 1;
-  std::array<double, 4> out{};
-  const float* p00 = im.pixel(slice * sw + x0, y0);
-  const float* p10 = im.pixel(slice * sw + x1, y0);
-  const float* p01 = im.pixel(slice * sw + x0, y1);
-  const float* p11 = im.pixel(slice * sw + x1, y1);
-  for (int k = 0; k < 4; ++k)
-    out[std::size_t(k)] = (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
-  return out;
+// texture's image decoded to linear RGB. The reference calls it at every visible
+// voxel of a trace volume, so the layout's sizes are worked out once.
+class AppearanceSampler {
+ public:
+  AppearanceSampler() = default;
+  AppearanceSampler(const Image& linear, int slices)
+      : texels_(linear.rgba.data()), width_(linear.width), slices_(slices), slice_width_(linear.width / slices),
+        height_(linear.height) {}
+
+  std::array<double, 4> operator()(double u, double v, double w) const {
+    const int sw = slice_width_, h = height_;
+    const int slice = std::clamp(int(floor_exact(w * slices_)), 0, slices_ - 1);
+    // Texel centres at (i + 1/2) / size; v up from the bottom row.
+    const double x = std::clamp(u * sw - 0.5, 0.0, double(sw - 1));
+    double y = (1.0 - (v - floor_exact(v))) * h - 0.5;
+    const int x0 = std::min(int(x), sw - 1), x1 = std::min(x0 + 1, sw - 1);
+    const int yf = int(floor_exact(y));
+    const double fx = x - x0, fy = y - yf;
+    // v - floor(v) in [0, 1) puts y in [-1/2, h - 1/2): yf in [-1, h - 1] wraps by one
+    // addition (what a modulo gives, without two integer divisions per sample).
+    const int y0 = yf < 0 ? yf + h : (yf >= h ? yf - h : yf), y1 = y0 + 1 == h ? 0 : y0 + 1;
+    std::array<double, 4> out{};
+    const float* p00 = texel(slice * sw + x0, y0);
+    const float* p10 = texel(slice * sw + x1, y0);
+    const float* p01 = texel(slice * sw + x0, y1);
+    const float* p11 = texel(slice * sw + x1, y1);
+    for (int k = 0; k < 4; ++k)
+      out[std::size_t(k)] = (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
+    return out;
+  }
+
+ private:
+  const float* texel(int x, int y) const { return texels_ + 4 * (std::size_t(y) * std::size_t(width_) + std::size_t(x)); }
+  const float* texels_ = nullptr;  // the image's, which must outlive the sampler
+  int width_ = 0, slices_ = 1, slice_width_ = 0, height_ = 0;
+};
+
+inline std::array<double, 4> sample_appearance(const Image& linear, int slices, double u, double v, double w) {
+  return AppearanceSampler(linear, slices)(u, v, w);
 }
 
 }  // namespace flowscene

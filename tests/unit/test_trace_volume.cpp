@@ -316,6 +316,17 @@ TEST(Appearance, BuiltinTexturesHaveTheirLayoutAndLookupWraps) {
   EXPECT_EQ(sample_appearance(cones.image, cones.slices, u_centre, 0.5, 0.95)[3], 0.0);
 }
 
+// The texture lookup's floor is std::floor's value wherever it is used: below and
+// above zero, on and between integers, and past the range of int.
+TEST(AppearanceTexture, FloorExactAgreesWithFloor) {
+  for (double x : {0.0, -0.0, 0.25, -0.25, 1.0, -1.0, 2.5, -2.5, 1e-300, -1e-300, 255.99999999999997, -3.0000000000000004,
+                   2147483646.5, -2147483646.5, 3e9, -3e9, 1e300, -1e300})
+    EXPECT_EQ(floor_exact(x), std::floor(x)) << x;
+  EXPECT_TRUE(std::isnan(floor_exact(std::nan(""))));
+  EXPECT_EQ(floor_exact(HUGE_VAL), HUGE_VAL);
+  EXPECT_EQ(floor_exact(-HUGE_VAL), -HUGE_VAL);
+}
+
 class TraceVolumeRender : public testing::TempDirTest {};
 
 // A straight opaque line of one colour, seen across: the reference shows the
