@@ -68,13 +68,16 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
 
 TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye) const {
   const TraceVolumeDesc& d = desc_;
-  const auto tex = appearance_(id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
+  const AppearanceSampler::Footprint tex = appearance_.footprint(id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
   VoxelLook look;
   look.opacity = tex[3];
   if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)
     const double s = speed_[n] / d.speed_max;
     if (s < d.speed_low || s > d.speed_high) look.opacity = 0;
   }
+  // A transparent look shows nothing: its colour is never read (the strokes'
+  // tails are 44 % of that look's samples).
+  if (!(look.opacity > 0)) return look;
   Rgb& colour = look.colour;
   const Rgb C{tex[0], tex[1], tex[2]};
   colour = C;

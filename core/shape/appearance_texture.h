@@ -62,7 +62,17 @@ class AppearanceSampler {
       : texels_(linear.rgba.data()), width_(linear.width), slices_(slices), slice_width_(linear.width / slices),
         height_(linear.height) {}
 
-  std::array<double, 4> operator()(double u, double v, double w) const {
+  // The four texels around (u, v, w) and the weights between them.
+  struct Footprint {
+    const float *p00, *p10, *p01, *p11;
+    double fx, fy;
+    // Channel k (0-2 RGB, 3 alpha), blended.
+    double operator[](int k) const {
+      return (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
+    }
+  };
+
+  Footprint footprint(double u, double v, double w) const {
     const int sw = slice_width_, h = height_;
     const int slice = std::clamp(int(floor_exact(w * slices_)), 0, slices_ - 1);
     // Texel centres at (i + 1/2) / size; v up from the bottom row.
@@ -70,18 +80,16 @@ class AppearanceSampler {
     double y = (1.0 - (v - floor_exact(v))) * h - 0.5;
     const int x0 = std::min(int(x), sw - 1), x1 = std::min(x0 + 1, sw - 1);
     const int yf = int(floor_exact(y));
-    const double fx = x - x0, fy = y - yf;
     // v - floor(v) in [0, 1) puts y in [-1/2, h - 1/2): yf in [-1, h - 1] wraps by one
     // addition (what a modulo gives, without two integer divisions per sample).
     const int y0 = yf < 0 ? yf + h : (yf >= h ? yf - h : yf), y1 = y0 + 1 == h ? 0 : y0 + 1;
-    std::array<double, 4> out{};
-    const float* p00 = texel(slice * sw + x0, y0);
-    const float* p10 = texel(slice * sw + x1, y0);
-    const float* p01 = texel(slice * sw + x0, y1);
-    const float* p11 = texel(slice * sw + x1, y1);
-    for (int k = 0; k < 4; ++k)
-      out[std::size_t(k)] = (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
-    return out;
+    return {texel(slice * sw + x0, y0), texel(slice * sw + x1, y0), texel(slice * sw + x0, y1),
+            texel(slice * sw + x1, y1), x - x0, y - yf};
+  }
+
+  std::array<double, 4> operator()(double u, double v, double w) const {
+    const Footprint f = footprint(u, v, w);
+    return {f[0], f[1], f[2], f[3]};
   }
 
  private:
