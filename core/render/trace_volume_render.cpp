@@ -12,8 +12,12 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <type_traits>
 
 namespace flowscene {
+
+// appearance_ points into texture_: a copy would read the original's pixels.
+static_assert(!std::is_copy_constructible_v<TraceVolumeMarcher>);
 
 TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc)
     : desc_(desc), full_step_(desc.absorption, 0.0) {

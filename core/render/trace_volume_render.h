@@ -48,7 +48,9 @@ class TraceVolumeMarcher {
   LeafTable<openvdb::FloatGrid> id_, id2_, param_, speed_;
   LeafTable<openvdb::Vec3SGrid> normal_;
   Image texture_;                              // linear RGB, straight alpha
-  AppearanceSampler appearance_;               // reads texture_
+  // Points into texture_'s pixels: moving the marcher moves them along, and it
+  // cannot be copied (its LeafTables cannot).
+  AppearanceSampler appearance_;
   OpacityStepTable full_step_;                 // the manifest step's exp, tabulated
   Bounds3 box_;
 };
