@@ -37,13 +37,13 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// The manifest with the ray-march step of everything marched (volumes, trace
-// volumes, isosurfaces) and the sample count replaced.
+// The manifest with the ray-march step of everything marched (volumes and trace
+// volumes; the reference's isosurfaces are exact and take none) and the sample
+// count replaced.
 Manifest with_settings(const Manifest& m, double step_voxels, int samples) {
   Manifest out = m;
   for (auto& v : out.volumes) v.step_voxels = step_voxels;
   for (auto& v : out.trace_volumes) v.step_voxels = step_voxels;
-  for (auto& v : out.isosurfaces) v.step_voxels = step_voxels;
   if (samples > 0) out.render.samples = samples;
   return out;
 }
@@ -82,8 +82,8 @@ int run_render_accuracy(SceneSpec spec, const RenderAccuracyRequest& request) {
   BuiltScene built = build_scene(spec, progress);
   finish_progress_line();
   const Manifest manifest = export_scene(spec, built, scene_dir);
-  const bool marched = !manifest.volumes.empty() || !manifest.trace_volumes.empty() || !manifest.isosurfaces.empty();
-  if (!marched) std::cerr << "accuracy: the scene has no volumes or isosurfaces; the step changes nothing\n";
+  const bool marched = !manifest.volumes.empty() || !manifest.trace_volumes.empty();
+  if (!marched) std::cerr << "accuracy: the scene has no volumes or trace volumes; the step changes nothing\n";
 
   // Settings, coarse to fine; the last of each list is the converged image.
   const std::vector<double> steps = {2, 1, 0.5, 0.25, 0.125};
@@ -93,7 +93,6 @@ int run_render_accuracy(SceneSpec spec, const RenderAccuracyRequest& request) {
   // Blender's sweep keeps the scene's own step (the first marched thing's).
   const double step = !manifest.volumes.empty()         ? manifest.volumes.front().step_voxels
                       : !manifest.trace_volumes.empty() ? manifest.trace_volumes.front().step_voxels
-                      : !manifest.isosurfaces.empty()   ? manifest.isosurfaces.front().step_voxels
                                                         : 0.5;
 
   std::vector<Row> rows;

@@ -6,6 +6,7 @@
 #include <openvdb/io/File.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace flowscene {
@@ -61,50 +62,133 @@ Vec3 IsosurfaceMarcher::gradient(double x, double y, double z) const {
          (0.5 / dense_.voxel);
 }
 
+namespace {
+
+// The cubic c3 t^3 + c2 t^2 + c1 t + c0 that the trilinear interpolant of a cell
+// is along a line through it (Marmitt, Kleer, Wald, Friedrich & Slusallek, "Fast
+// and accurate ray-voxel intersection techniques for iso-surface ray tracing",
+// 2004): with cell coordinates u(t) = a + b t, each corner's weight is a product
+// of three linear factors, X_0 = 1 - u_x and X_1 = u_x (likewise y and z).
+struct CellCubic {
+  double c3 = 0, c2 = 0, c1 = 0, c0 = 0;
+  CellCubic(const double corner[8], const double a[3], const double b[3]) {
+    for (int n = 0; n < 8; ++n) {
+      double p[3], q[3];
+      for (int axis = 0; axis < 3; ++axis) {
+        const bool upper = (n >> axis) & 1;
+        p[axis] = upper ? a[axis] : 1 - a[axis];
+        q[axis] = upper ? b[axis] : -b[axis];
+      }
+      const double c = corner[n];
+      c3 += c * q[0] * q[1] * q[2];
+      c2 += c * (p[0] * q[1] * q[2] + q[0] * p[1] * q[2] + q[0] * q[1] * p[2]);
+      c1 += c * (p[0] * p[1] * q[2] + p[0] * q[1] * p[2] + q[0] * p[1] * p[2]);
+      c0 += c * p[0] * p[1] * p[2];
+    }
+  }
+  double operator()(double t) const { return ((c3 * t + c2) * t + c1) * t + c0; }
+  // The roots of the derivative in (0, len), ascending: between them the cubic is monotonic.
+  int turning_points(double len, double out[2]) const {
+    const double A = 3 * c3, B = 2 * c2, C = c1;
+    int n = 0;
+    auto keep = [&](double t) {
+      if (t > 0 && t < len) out[n++] = t;
+    };
+    if (A == 0) {
+      if (B != 0) keep(-C / B);
+    } else {
+      const double disc = B * B - 4 * A * C;
+      if (disc >= 0) {
+        // The stable pair of roots (no cancellation between -B and the root).
+        const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+        const double r1 = q / A, r2 = q != 0 ? C / q : r1;
+        keep(std::min(r1, r2));
+        if (r2 != r1) keep(std::max(r1, r2));
+      }
+    }
+    return n;
+  }
+};
+
+}  // namespace
+
 std::optional<IsosurfaceMarcher::Hit> IsosurfaceMarcher::first_hit(Point3 o, Vec3 d, double t_min, double t_max,
-                                                                   double step_voxels) const {
+                                                                   double /*step_voxels*/) const {
   double t0 = t_min, t1 = t_max;
   if (!clip_ray(box_, o, d, t0, t1)) return std::nullopt;
-  const double step = dense_.voxel * (step_voxels > 0 ? step_voxels : desc_.step_voxels);
-  const Vec3 io{(o.x - dense_.origin.x()) / dense_.voxel, (o.y - dense_.origin.y()) / dense_.voxel,
-                (o.z - dense_.origin.z()) / dense_.voxel};
-  const Vec3 id = d / dense_.voxel;
-  auto f_at = [&](double t) { return f(io.x + id.x * t, io.y + id.y * t, io.z + id.z * t); };
+  const DenseVolume& dv = dense_;
+  const double io[3] = {(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
+  const double id[3] = {d.x / dv.voxel, d.y / dv.voxel, d.z / dv.voxel};
+  const int n[3] = {dv.nx, dv.ny, dv.nz};
+  if (n[0] < 2 || n[1] < 2 || n[2] < 2) return std::nullopt;
 
-  // Samples at t0 + s step (and t1); a crossing lies between two consecutive ones
-  // whose offsets differ in sign. Inside a block below the level every point is
-  // outside, so skipping it keeps "outside" as the previous sample's side.
-  double t_prev = t0, f_prev = f_at(t0);
-  for (long long s = 1;; ++s) {
-    double t = std::min(t0 + double(s) * step, t1);
-    const double x = io.x + id.x * t, y = io.y + id.y * t, z = io.z + id.z * t;
-    if (f_prev < 0 && !dense_.block_shows(x, y, z)) {
-      const double exit = dense_.block_exit(io, id, x, y, z);
-      if (exit >= t1 || !(t < t1)) return std::nullopt;
-      const long long next = (long long)std::floor((exit - t0) / step);  // the last sample before the exit
-      if (next > s) s = next, t = t0 + double(s) * step;
-      t_prev = t, f_prev = f_at(t);  // read, not assumed: the sample may sit on the block's far face
-      continue;
-    }
-    const double f_t = f_at(t);
-    if ((f_prev < 0) != (f_t < 0)) {
-      // Bisection keeps the two ends on opposite sides.
-      double a = t_prev, b = t, fa = f_prev;
-      for (int k = 0; k < bisection_steps; ++k) {
-        const double m = 0.5 * (a + b), fm = f_at(m);
-        if ((fm < 0) == (fa < 0)) a = m, fa = fm;
-        else b = m;
+  // Which side the ray starts on; the hit is where it first changes.
+  const bool start_outside = f(io[0] + id[0] * t0, io[1] + id[1] * t0, io[2] + id[2] * t0) < 0;
+  // The cells [c, c + 1]^3 the ray crosses, in order (Amanatides & Woo's walk).
+  int cell[3], step[3];
+  double t_next[3], t_delta[3];
+  for (int a = 0; a < 3; ++a) {
+    const double x = io[a] + id[a] * t0;
+    int c = int(std::floor(x));
+    if (id[a] < 0 && x == c) --c;  // on a face, moving down: the lower cell
+    cell[a] = std::clamp(c, 0, n[a] - 2);
+    step[a] = id[a] > 0 ? 1 : -1;
+    t_delta[a] = id[a] != 0 ? 1.0 / std::fabs(id[a]) : 1e300;
+    t_next[a] = id[a] > 0 ? (cell[a] + 1 - io[a]) / id[a] : (id[a] < 0 ? (cell[a] - io[a]) / id[a] : 1e300);
+  }
+  const std::size_t sy = std::size_t(n[0]), sz = std::size_t(n[0]) * std::size_t(n[1]);
+  const double level = desc_.level;
+  for (double ta = t0;;) {
+    const double tb = std::min({t_next[0], t_next[1], t_next[2], t1});
+    // A block none of whose values reaches the level keeps the ray outside.
+    const bool may_cross =
+        !start_outside || dv.shows[std::size_t(cell[0] / DenseVolume::block) +
+                                   std::size_t(dv.bx) * (std::size_t(cell[1] / DenseVolume::block) +
+                                                         std::size_t(dv.by) * std::size_t(cell[2] / DenseVolume::block))];
+    if (may_cross && tb > ta) {
+      const float* p = &dv.values[std::size_t(cell[0]) + sy * std::size_t(cell[1]) + sz * std::size_t(cell[2])];
+      double corner[8];
+      bool any_outside = false, any_inside = false;
+      for (int m = 0; m < 8; ++m) {
+        corner[m] = double(p[(m & 1) + ((m >> 1) & 1) * sy + ((m >> 2) & 1) * sz]) - level;
+        (corner[m] < 0 ? any_outside : any_inside) = true;
       }
-      Hit hit;
-      hit.t = 0.5 * (a + b);
-      const Point3 p = o + d * hit.t;
-      const Vec3 g = gradient((p.x - dense_.origin.x()) / dense_.voxel, (p.y - dense_.origin.y()) / dense_.voxel,
-                              (p.z - dense_.origin.z()) / dense_.voxel);
-      hit.normal = length(g) > 0 ? normalize(-g) : -d;
-      return hit;
+      // The interpolant lies between its corners: a cell wholly on the ray's side has no crossing.
+      if (start_outside ? any_inside : any_outside) {
+        double a[3], b[3];
+        for (int k = 0; k < 3; ++k) a[k] = io[k] + id[k] * ta - cell[k], b[k] = id[k];
+        const CellCubic g(corner, a, b);
+        const double len = tb - ta;
+        double cuts[4] = {0, 0, 0, 0};
+        const int turns = g.turning_points(len, cuts + 1);
+        cuts[turns + 1] = len;
+        for (int k = 0; k <= turns; ++k) {
+          double lo = cuts[k], hi = cuts[k + 1];
+          if ((g(hi) < 0) == start_outside) continue;  // monotonic between cuts: no change in [lo, hi]
+          // The first change lies in (lo, hi]: bisect, lo on the start's side.
+          for (int it = 0; it < bisection_steps && hi - lo > 1e-12 * len; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            ((g(mid) < 0) == start_outside ? lo : hi) = mid;
+          }
+          Hit hit;
+          hit.t = ta + 0.5 * (lo + hi);
+          const Point3 q = o + d * hit.t;
+          const Vec3 grad = gradient((q.x - dv.origin.x()) / dv.voxel, (q.y - dv.origin.y()) / dv.voxel,
+                                     (q.z - dv.origin.z()) / dv.voxel);
+          hit.normal = length(grad) > 0 ? normalize(-grad) : -d;
+          return hit;
+        }
+      }
     }
-    if (!(t < t1)) return std::nullopt;
-    t_prev = t, f_prev = f_t;
+    if (!(tb < t1)) return std::nullopt;
+    // On to the neighbouring cell across the nearest face.
+    int axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (t_next[k] < t_next[axis]) axis = k;
+    cell[axis] += step[axis];
+    if (cell[axis] < 0 || cell[axis] > n[axis] - 2) return std::nullopt;
+    t_next[axis] += t_delta[axis];
+    ta = tb;
   }
 }
 

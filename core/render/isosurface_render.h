@@ -1,10 +1,12 @@
 // The reference's isosurface mode (seed 000, "the first point at which the
-// function vanishes"): each ray is marched through the scalar grid at a fixed step
-// in voxels; the first step whose two ends lie on opposite sides of the level is
-// refined by bisection, and the normal is the gradient of the trilinear
-// interpolant by central differences one voxel apart, so it varies smoothly across
-// cells. 8^3 blocks whose values all lie below the level are crossed in one jump
-// (seed 000's early rejection of empty regions).
+// function vanishes"), exact for the trilinear interpolant: each ray walks the
+// cells it crosses; in a cell whose corners straddle the level, the interpolant
+// along the ray is a cubic (Marmitt et al. 2004), split at its turning points into
+// monotonic pieces, and the first piece that changes side is refined by bisection.
+// No step can skip a thin fold or a grazing crossing. The normal is the gradient of
+// the trilinear interpolant by central differences one voxel apart, so it varies
+// smoothly across cells. Cells of 8^3 blocks whose values all lie below the level
+// are passed without reading them (seed 000's early rejection of empty regions).
 #pragma once
 
 #include "render/dense_volume.h"
@@ -24,15 +26,16 @@ class IsosurfaceMarcher {
     double t = 0;
     Vec3 normal;  // unit, pointing out of the inside (towards lower values)
   };
-  // The first crossing along o + t d for t in (t_min, t_max), d a unit vector;
-  // step_voxels > 0 overrides the manifest's step.
+  // The first crossing along o + t d for t in (t_min, t_max), d a unit vector.
+  // Exact: the ray-march step (step_voxels, the manifest's) does not enter; the
+  // parameter stays for the renderers' common signature.
   std::optional<Hit> first_hit(Point3 o, Vec3 d, double t_min, double t_max, double step_voxels = 0) const;
 
   // The grid's value minus the level at a world point (trilinear).
   double level_offset(Point3 p) const;
   const IsosurfaceDesc& desc() const { return desc_; }
 
-  static constexpr int bisection_steps = 20;  // the step shrinks 2^20-fold: far below a pixel
+  static constexpr int bisection_steps = 48;  // at most: bisection stops at 1e-12 of the cell's crossing
 
  private:
   double f(double x, double y, double z) const { return dense_.sample(x, y, z) - desc_.level; }

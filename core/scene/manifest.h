@@ -174,8 +174,9 @@ struct TraceVolumeDesc {
 
 // An isosurface of a scalar grid: where the trilinear interpolant of the grid
 // (inactive voxels read its background, which lies below the level) equals
-// `level`. The reference finds it by ray marching at step_voxels refined by
-// bisection (seed 000); Blender meshes it (Volume to Mesh), POV-Ray draws an
+// `level`. The reference finds it exactly, cell by cell (seed 000's first zero;
+// render/isosurface_render.h), so step_voxels, kept for manifests that give it,
+// is read by no renderer; Blender meshes it (Volume to Mesh), POV-Ray draws an
 // isosurface object over the grid's df3. Shaded as the other surfaces (emission
 // in validation mode) with normals from the grid's gradient, plus, when lit, a
 // Blinn-Phong highlight: specular * intensity * max(N.H, 0)^shininess per sun.

@@ -165,20 +165,59 @@ TEST_F(IsosurfaceTest, BlockSkippingFindsTheSameHitsAsAFineMarch) {
       if ((f < 0) != (prev < 0)) (in ? out : in) = t;
       prev = f;
     }
-    // A fixed step may step over a chord shorter than itself (half a voxel), and
-    // only then may the two disagree.
-    const bool short_chord = in && out && *out - *in < 0.5 / 96;
+    // The walk is exact: it finds every chord the fine march finds, at its entry.
     if (!hit) {
-      EXPECT_TRUE(!in || short_chord) << "ray " << s << " missed a chord of " << (out ? *out - *in : 1.0);
+      EXPECT_FALSE(in.has_value()) << "ray " << s << " missed a chord of " << (out ? *out - *in : 1.0);
       continue;
     }
-    ASSERT_TRUE(in.has_value()) << "ray " << s << ": a hit where there is no surface";
-    if (!short_chord) {
-      EXPECT_NEAR(hit->t, *in, fine_step + 1e-9) << "ray " << s;
+    if (!in) {  // a chord thinner than the fine march's step: the hit must lie on the surface
+      EXPECT_NEAR(m.level_offset(o + d * hit->t), 0.0, 1e-6) << "ray " << s << ": a hit where there is no surface";
+      continue;
     }
+    EXPECT_NEAR(hit->t, *in, fine_step + 1e-9) << "ray " << s;
     ++hits;
   }
   EXPECT_GT(hits, 50);
+}
+
+TEST_F(IsosurfaceTest, GrazingRaysFindChordsFarShorterThanAVoxel) {
+  // Rays that only graze the sphere cross its inside along chords much shorter than
+  // a voxel; a march at half a voxel (the default step) steps over most of them.
+  const Point3 c{0.5, 0.5, 0.5};
+  const double h = 1.0 / 64;
+  const IsosurfaceGrid g = grid_of(64, [&](Point3 p) { return 1.0 - distance(p, c) / 0.3; }, 0.0);
+  const IsosurfaceMarcher m = marcher_of(g);
+  std::mt19937 rng(13);
+  std::normal_distribution<double> gauss;
+  std::uniform_real_distribution<double> u(0, 1);
+  int short_chords = 0;
+  for (int s = 0; s < 400; ++s) {
+    const Vec3 d = normalize(Vec3{gauss(rng), gauss(rng), gauss(rng)});
+    Vec3 side = cross(d, Vec3{0.3, 0.5, 0.8});
+    side = side / length(side);
+    // Impact parameters within a fortieth of a voxel of the radius, either side.
+    const Point3 o = c - d * 2.0 + side * (0.3 + (u(rng) - 0.5) * h / 20);
+    const auto hit = m.first_hit(o, d, 0, 10);
+    // The fine march, every 1/400 voxel, for the first chord.
+    const double fine_step = h / 400;
+    std::optional<double> in, out;
+    double prev = m.level_offset(o);
+    for (double t = 1.5; t < 2.5 && !out; t += fine_step) {
+      const double f = m.level_offset(o + d * t);
+      if ((f < 0) != (prev < 0)) (in ? out : in) = t;
+      prev = f;
+    }
+    if (in && out && *out - *in < 0.5 * h) ++short_chords;
+    if (!hit) {
+      EXPECT_FALSE(in.has_value()) << "ray " << s << " missed a chord of " << (out ? (*out - *in) / h : 1.0) << " voxel";
+      continue;
+    }
+    EXPECT_NEAR(m.level_offset(o + d * hit->t), 0.0, 1e-6) << "ray " << s;
+    if (in) {
+      EXPECT_NEAR(hit->t, *in, fine_step + 1e-9) << "ray " << s;
+    }
+  }
+  EXPECT_GT(short_chords, 20);  // the test does graze: many chords under half a voxel
 }
 
 TEST_F(IsosurfaceTest, LevelOutsideTheValuesIsAnError) {
