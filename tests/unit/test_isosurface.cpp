@@ -15,7 +15,9 @@
 
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <random>
+#include <utility>
 
 namespace flowscene {
 namespace {
@@ -138,6 +140,20 @@ TEST_F(IsosurfaceTest, RayFromInsideFindsTheWayOut) {
   EXPECT_FALSE(m.first_hit(c, normalize(Vec3{1, 2, 3}), hit->t + 1e-3, 10).has_value());
 }
 
+// The first inside chord [in, out] along o + t d, by brute force: the level offset
+// every `step` for t in [from, to), no skipping; o's side counts as the start.
+std::pair<std::optional<double>, std::optional<double>> first_chord(const IsosurfaceMarcher& m, Point3 o, Vec3 d,
+                                                                    double from, double to, double step) {
+  std::optional<double> in, out;
+  double prev = m.level_offset(o);
+  for (double t = from; t < to && !out; t += step) {
+    const double f = m.level_offset(o + d * t);
+    if ((f < 0) != (prev < 0)) (in ? out : in) = t;
+    prev = f;
+  }
+  return {in, out};
+}
+
 TEST_F(IsosurfaceTest, BlockSkippingFindsTheSameHitsAsAFineMarch) {
   // Small blobs in a large empty lattice: most blocks are skipped.
   auto blobs = [](Point3 p) {
@@ -158,13 +174,7 @@ TEST_F(IsosurfaceTest, BlockSkippingFindsTheSameHitsAsAFineMarch) {
     const auto hit = m.first_hit(o, d, 0, 10);
     // Brute force: every 1/50 voxel, no skipping; the first inside chord [in, out].
     const double fine_step = 1.0 / 96 / 50;
-    std::optional<double> in, out;
-    double prev = m.level_offset(o);
-    for (double t = 0; t < 3.0 && !out; t += fine_step) {
-      const double f = m.level_offset(o + d * t);
-      if ((f < 0) != (prev < 0)) (in ? out : in) = t;
-      prev = f;
-    }
+    const auto [in, out] = first_chord(m, o, d, 0, 3.0, fine_step);
     // The walk is exact: it finds every chord the fine march finds, at its entry.
     if (!hit) {
       EXPECT_FALSE(in.has_value()) << "ray " << s << " missed a chord of " << (out ? *out - *in : 1.0);
@@ -200,13 +210,7 @@ TEST_F(IsosurfaceTest, GrazingRaysFindChordsFarShorterThanAVoxel) {
     const auto hit = m.first_hit(o, d, 0, 10);
     // The fine march, every 1/400 voxel, for the first chord.
     const double fine_step = h / 400;
-    std::optional<double> in, out;
-    double prev = m.level_offset(o);
-    for (double t = 1.5; t < 2.5 && !out; t += fine_step) {
-      const double f = m.level_offset(o + d * t);
-      if ((f < 0) != (prev < 0)) (in ? out : in) = t;
-      prev = f;
-    }
+    const auto [in, out] = first_chord(m, o, d, 1.5, 2.5, fine_step);
     if (in && out && *out - *in < 0.5 * h) ++short_chords;
     if (!hit) {
       EXPECT_FALSE(in.has_value()) << "ray " << s << " missed a chord of " << (out ? (*out - *in) / h : 1.0) << " voxel";
