@@ -112,8 +112,7 @@ struct CellCubic {
 
 }  // namespace
 
-std::optional<IsosurfaceMarcher::Hit> IsosurfaceMarcher::first_hit(Point3 o, Vec3 d, double t_min, double t_max,
-                                                                   double /*step_voxels*/) const {
+std::optional<IsosurfaceMarcher::Hit> IsosurfaceMarcher::first_hit(Point3 o, Vec3 d, double t_min, double t_max) const {
   double t0 = t_min, t1 = t_max;
   if (!clip_ray(box_, o, d, t0, t1)) return std::nullopt;
   const DenseVolume& dv = dense_;

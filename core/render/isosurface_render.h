@@ -26,10 +26,9 @@ class IsosurfaceMarcher {
     double t = 0;
     Vec3 normal;  // unit, pointing out of the inside (towards lower values)
   };
-  // The first crossing along o + t d for t in (t_min, t_max), d a unit vector.
-  // Exact: the ray-march step (step_voxels, the manifest's) does not enter; the
-  // parameter stays for the renderers' common signature.
-  std::optional<Hit> first_hit(Point3 o, Vec3 d, double t_min, double t_max, double step_voxels = 0) const;
+  // The first crossing along o + t d for t in (t_min, t_max), d a unit vector:
+  // exact, with no ray-march step.
+  std::optional<Hit> first_hit(Point3 o, Vec3 d, double t_min, double t_max) const;
 
   // The grid's value minus the level at a world point (trilinear).
   double level_offset(Point3 p) const;

@@ -34,13 +34,12 @@ class IsosurfaceTest : public testing::TempDirTest {
         for (int i = 0; i < n; ++i) dense_[lattice_.index(i, j, k)] = float(value(lattice_.centre(i, j, k)));
     return make_isosurface_grid(lattice_, dense_, valid, level, "iso");
   }
-  IsosurfaceMarcher marcher_of(const IsosurfaceGrid& g, double step_voxels = 0.5) {
+  IsosurfaceMarcher marcher_of(const IsosurfaceGrid& g) {
     write_vdb(dir_ / "iso.vdb", {g.grid});
     IsosurfaceDesc d;
     d.name = d.grid = "iso";
     d.file = "iso.vdb";
     d.level = g.level;
-    d.step_voxels = step_voxels;
     return IsosurfaceMarcher(dir_, d);
   }
   // The dense lattice's trilinear value (clamped to the lattice) at world p.
