@@ -373,18 +373,21 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
     return false;
   };
   // How much of a sun reaches `from` along `towards`: 0 behind a surface, else the
-  // transmittance of the volumes in between (Blender and POV-Ray let volumes shade
-  // what lies behind them too; trace volumes cast no shadow here).
+  // transmittance of the volumes and trace volumes in between (Blender and POV-Ray
+  // let volumes shade what lies behind them too).
   auto sun_visibility = [&](Point3 from, Vec3 towards) {
     if (occluded(from, towards)) return 0.0;
     double transmittance = 1.0;
     Rgb unused{0, 0, 0};
+    const double beyond = std::numeric_limits<double>::infinity();
     for (std::size_t v = 0; v < volumes.size() && transmittance > 1e-4; ++v) {
       if (!step_tables[v]) continue;
-      double t0 = 0, t1 = std::numeric_limits<double>::infinity();
+      double t0 = 0, t1 = beyond;
       if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
       march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
     }
+    for (std::size_t v = 0; v < trace_volumes.size() && transmittance > 1e-4; ++v)
+      trace_volumes[v].attenuate(from, towards, beyond, options.step_voxels, transmittance);
     return transmittance;
   };
   // disc_u, disc_v in [0, 1): where on each sun's disc this ray's shadow ray aims.

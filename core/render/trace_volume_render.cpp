@@ -70,7 +70,7 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   appearance_ = AppearanceSampler(texture_, desc.slices);
 }
 
-TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye) const {
+TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye, bool colour_too) const {
   const TraceVolumeDesc& d = desc_;
   const AppearanceSampler::Footprint tex = appearance_.footprint(id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
   VoxelLook look;
@@ -81,7 +81,7 @@ TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Ve
   }
   // A transparent look shows nothing: its colour is never read (the strokes'
   // tails are 44 % of that look's samples).
-  if (!(look.opacity > 0)) return look;
+  if (!(look.opacity > 0) || !colour_too) return look;
   Rgb& colour = look.colour;
   const Rgb C{tex[0], tex[1], tex[2]};
   colour = C;
@@ -110,8 +110,9 @@ TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Ve
   return look;
 }
 
-void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
-                               Rgb& radiance) const {
+template <bool shadow>
+void TraceVolumeMarcher::walk(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
+                              Rgb& radiance) const {
   double t0 = 0, t1 = t_max;
   if (!clip_ray(box_, o, d, t0, t1)) return;
   const DenseVolume& dv = alpha_;
@@ -135,7 +136,7 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
         if (i != last[0] || j != last[1] || k != last[2]) {
-          look = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), eye);
+          look = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), eye, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
         double a = alpha * look.opacity;
@@ -145,12 +146,22 @@ void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxel
             if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
         }
         if (!(a > 0)) return;
-        const double f = desc_.emission * a;
+        const double f = shadow ? 0.0 : desc_.emission * a;
         const Rgb& colour = look.colour;
         const Rgb e{f * colour[0], f * colour[1], f * colour[2]};
         if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
         else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);
       });
+}
+
+void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
+                               Rgb& radiance) const {
+  walk<false>(o, d, t_max, step_voxels, transmittance, radiance);
+}
+
+void TraceVolumeMarcher::attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const {
+  Rgb nothing{0, 0, 0};  // a shadow ray emits nothing: e is 0, so this stays 0
+  walk<true>(o, d, t_max, step_voxels, transmittance, nothing);
 }
 
 }  // namespace flowscene

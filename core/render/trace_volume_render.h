@@ -28,6 +28,12 @@ class TraceVolumeMarcher {
   // manifest's step. d is a unit vector.
   void march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
 
+  // Attenuates `transmittance` by the volume along o + t d for t in [0, t_max), as
+  // march() does but emitting nothing and reading no colour: what a shadow ray
+  // towards a sun keeps (Blender's and POV-Ray's trace volumes absorb the sun's
+  // light too). step_voxels as for march(); d is a unit vector.
+  void attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const;
+
   // What a sample's nearest voxel decides of its look (the manifest's formula): the
   // texture's opacity, after the speed transfer, and the colour after the depth
   // cue; eye: unit vector towards the eye. A sample's opacity is its trilinear
@@ -36,11 +42,17 @@ class TraceVolumeMarcher {
     double opacity = 0;
     Rgb colour{0, 0, 0};
   };
-  VoxelLook look_at(const LeafIndex& at, Vec3 eye) const;
+  // With `colour` false only the opacity is computed (shadow rays).
+  VoxelLook look_at(const LeafIndex& at, Vec3 eye, bool colour = true) const;
 
   const Bounds3& world_box() const { return box_; }
 
  private:
+  // march() and attenuate(), one walk: with `shadow` the looks' colours are not
+  // read and nothing is emitted, so the transmittance is march()'s to the bit.
+  template <bool shadow>
+  void walk(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
+
   TraceVolumeDesc desc_;
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
   openvdb::Coord box_min_;                     // index of alpha_'s dense voxel (0, 0, 0)

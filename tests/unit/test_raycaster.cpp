@@ -4,6 +4,8 @@
 #include "render/raycaster.h"
 #include "scene/manifest.h"
 
+#include "grey_quad.h"
+
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
@@ -62,17 +64,7 @@ void write_straight_tube(const std::filesystem::path& file, float radius, const 
 // The wall y = 0.8 facing the camera, two diffuse grey (0.5) triangles, written to
 // DIR/meshes/wall.bin and added to m.
 void add_grey_wall(Manifest& m, const std::filesystem::path& dir) {
-  MeshDesc wall{"wall", "meshes/wall.bin", 4, 2, true, Shading::diffuse};
-  m.meshes.push_back(wall);
-  const MeshLayout l = mesh_layout(wall);
-  std::string bytes(l.total, '\0');
-  const float pos[12] = {-1, 0.8f, -1, 2, 0.8f, -1, 2, 0.8f, 2, -1, 0.8f, 2};
-  const std::uint32_t tri[6] = {0, 1, 2, 0, 2, 3};
-  const float col[6] = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f};
-  std::memcpy(&bytes[l.positions], pos, sizeof pos);
-  std::memcpy(&bytes[l.triangles], tri, sizeof tri);
-  std::memcpy(&bytes[l.color], col, sizeof col);
-  std::ofstream(dir / "meshes/wall.bin", std::ios::binary) << bytes;
+  testing::add_grey_quad(m, dir, "wall", {{{-1, 0.8f, -1}, {2, 0.8f, -1}, {2, 0.8f, 2}, {-1, 0.8f, 2}}});
 }
 
 TEST(Reference, EmissiveTubeColourAndWidth) {

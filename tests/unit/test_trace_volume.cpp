@@ -3,12 +3,14 @@
 // on a planar curve, the alpha-weighted volume pi R^2 L, adjacent identifiers for
 // adjacent strips, one line per voxel, the same grids for any thread count; and
 // the reference's deferred appearance on a line whose picture is known.
+#include "render/camera.h"
 #include "render/raycaster.h"
 #include "shape/appearance_texture.h"
 #include "shape/thick_line.h"
 #include "volume/trace_volume.h"
 
 #include "field/builtin_fields.h"
+#include "grey_quad.h"
 #include "io/vdb_writer.h"
 #include "render/image.h"
 #include "scene/manifest.h"
@@ -377,6 +379,60 @@ TEST_F(TraceVolumeRender, ReferenceShowsTheTextureColourThroughTheFormula) {
   EXPECT_EQ(back.trace_volumes[0].clip_planes, m.trace_volumes[0].clip_planes);
   EXPECT_EQ(back.trace_volumes[0].speed, "speed");
   EXPECT_EQ(back.trace_volumes[0].cue, DepthCue::none);
+}
+
+// A sun's light through a trace volume: a straight line of radius R along x at
+// (y, z) = (0.5, 0.5), a grey floor at z = 0.2 below it, the sun travelling down at
+// 45 degrees towards +y, so the line's shadow falls along y = 0.8, where the camera
+// looks straight down without crossing the volume. The shadow ray through the
+// line's axis crosses 2R of coverage 1, so the floor there is lit by
+// 0.85 I cos * exp(-absorption * opacity * 2R), as Blender and POV-Ray absorb the
+// sun's light in the same medium. Only the look's opacity decides: half-transparent
+// texels halve the optical depth, and lines the speed transfer hides cast nothing.
+TEST_F(TraceVolumeRender, TraceVolumesShadeTheSurfacesBehindThem) {
+  const double radius = 0.06;
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
+  ThickLineParams p;
+  p.radius = radius;
+  TraceVolumeGrids which;
+  which.speed = true;
+  write_vdb(dir_ / "volumes/line.vdb", voxelize_trace_volume(line, p, unit_lattice(128), which).grids());
+
+  Manifest m;
+  m.camera.position = {0.5, 0.8, 3.0}, m.camera.look_at = {0.5, 0.8, 0.2}, m.camera.up = {0, 1, 0};
+  m.camera.fov_deg = 30;
+  m.render.width = m.render.height = 101, m.render.samples = 1, m.render.validation = false;
+  m.lights.push_back({});
+  m.lights.back().direction = {0, 1, -1};
+  m.lights.back().intensity = 1.0;
+  testing::add_grey_quad(m, dir_, "floor", {{{-1, -1, 0.2f}, {2, -1, 0.2f}, {2, 2, 0.2f}, {-1, 2, 0.2f}}});
+  TraceVolumeDesc d;
+  d.name = "line", d.file = "volumes/line.vdb", d.appearance = "appearance/line.png", d.speed = "speed";
+  d.emission = 1, d.absorption = 8;
+  m.trace_volumes.push_back(d);
+  const Camera camera(m.camera, 101, 101);
+  double shadow_x, shadow_y, lit_x, lit_y;
+  ASSERT_TRUE(camera.project({0.5, 0.8, 0.2}, shadow_x, shadow_y));
+  ASSERT_TRUE(camera.project({0.5, 1.1, 0.2}, lit_x, lit_y));  // the sun's ray passes beside the line
+  const double cosine = std::sqrt(0.5);
+  auto floor_under = [&](float texel_alpha) {
+    Image texture(8, 8);
+    for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
+      texture.rgba[i] = texture.rgba[i + 1] = texture.rgba[i + 2] = 1.0f, texture.rgba[i + 3] = texel_alpha;
+    write_image(dir_ / "appearance/line.png", texture);
+    write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
+    const Image image = render_reference(dir_ / "manifest.json", {});
+    EXPECT_NEAR(image.pixel(int(lit_x), int(lit_y))[0], 0.5 * (0.12 + 0.85 * cosine), 1e-4);
+    return double(image.pixel(int(shadow_x), int(shadow_y))[0]);
+  };
+  // The PNG holds alpha in 8 bits: 128/255 for the half-transparent texels. Measured
+  // within 6e-5: the voxelized disc's chord and the half-voxel steps' midpoint rule.
+  for (double alpha : {1.0, 128.0 / 255.0}) {
+    const double T = std::exp(-d.absorption * alpha * 2 * radius);
+    EXPECT_NEAR(floor_under(float(alpha)), 0.5 * (0.12 + 0.85 * cosine * T), 1e-3) << "alpha " << alpha;
+  }
+  m.trace_volumes[0].speed_high = 0.5;  // the line's speed, 1, is hidden: no shadow
+  EXPECT_NEAR(floor_under(1.0f), 0.5 * (0.12 + 0.85 * cosine), 1e-4);
 }
 
 }  // namespace
