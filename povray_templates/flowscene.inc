@@ -731,9 +731,26 @@
       #end
       texture { pigment { rgbt 1 } }
       hollow
+      #if (Shells > 1) no_shadow #end
       interior { FS_TraceMedia(ShellSamples, BoxMin, Size) }
     }
     #local K = K + 1;
+  #end
+  // Shadow rays cross the shells at any angle, often along a shell for far longer
+  // than its thickness, with its few samples: thin lines then absorb by far too
+  // little (measured: the floor under tornado_trace_shadow's lines came out too
+  // bright). The shells cast no shadow; a box unseen by camera rays casts it
+  // instead, its absorbing medium sampled by the exporter's step over the box's
+  // diagonal, as the reference's shadow rays are.
+  #if (Shells > 1)
+    box {
+      BoxMin + BoxInset, BoxMax - BoxInset
+      texture { pigment { rgbt 1 } }
+      hollow
+      no_image
+      no_reflection
+      interior { FS_TraceMedium(FS_TraceDensity0, FS_TraceAbsorption, 0, Samples, BoxMin, Size) }
+    }
   #end
 #end
 
