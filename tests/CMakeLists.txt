@@ -157,6 +157,15 @@ foreach(example ${FLOWSCENE_EXAMPLES})
     add_test(NAME render.example_${name}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}
               ${Python3_EXECUTABLE} ${min_psnr} ${example})
+    # "# lit_min_psnr = N": the scene as written (lit, shadowed) must agree too.
+    file(STRINGS ${example} lit_line REGEX "^# lit_min_psnr = [0-9.]+$")
+    if(lit_line)
+      string(REGEX REPLACE "^# lit_min_psnr = ([0-9.]+)$" "\\1" lit_psnr "${lit_line}")
+      add_test(NAME render.example_${name}_lit
+        COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/render/validation.sh ${FLOWSCENE_BIN} ${TEST_WORK}/example_${name}_lit
+                ${Python3_EXECUTABLE} ${lit_psnr} ${example} lit)
+      set_tests_properties(render.example_${name}_lit PROPERTIES LABELS render TIMEOUT 900)
+    endif()
   else()
     add_test(NAME render.example_${name}
       COMMAND ${CMAKE_COMMAND} -E echo "skipped: ${data_path} is not beside the checkout")

@@ -1,20 +1,23 @@
 #!/usr/bin/env bash
 # A scene (the demo when SCENE is not given) at 160x120 in validation mode through
 # the reference ray caster, Blender (Cycles) and POV-Ray; each production renderer
-# must reach MIN_PSNR dB against the reference. Images, diff images and
-# report.json stay in OUTDIR.
-# Usage: validation.sh FLOWSCENE OUTDIR PYTHON MIN_PSNR [SCENE]
+# must reach MIN_PSNR dB against the reference. With MODE "lit" the scene renders
+# as it is written instead (lit surfaces, shadows), not in validation mode.
+# Images, diff images and report.json stay in OUTDIR.
+# Usage: validation.sh FLOWSCENE OUTDIR PYTHON MIN_PSNR [SCENE [MODE]]
 set -eu
 flowscene=$1
 out=$2
 python=$3
 min_psnr=$4
 scene=${5:-}
+mode=--validation
+[ "${6:-}" = lit ] && mode=
 rm -rf "$out"
 if [ -n "$scene" ]; then
-  "$flowscene" render "$scene" --validation --size 160x120 --out "$out" >/dev/null
+  "$flowscene" render "$scene" $mode --size 160x120 --out "$out" >/dev/null
 else
-  "$flowscene" demo --validation --size 160x120 --out "$out" >/dev/null
+  "$flowscene" demo $mode --size 160x120 --out "$out" >/dev/null
 fi
 "$python" - "$out/report.json" "$min_psnr" <<'PY'
 import json, sys
