@@ -34,3 +34,48 @@ echo "exported scenes identical for 1 and 2 threads"
 "$flowscene" convert 'builtin:tornado?res=12' "$tmp/b.vdb"
 cmp "$tmp/a.vdb" "$tmp/b.vdb"
 echo "converted .vdb files identical"
+
+# Two trace volumes over a lit section: their looks, their shadows and the
+# section's light give the same image for 1 and 2 threads.
+cat > "$tmp/traces.toml" <<'TOML'
+name = "two_traces"
+field = "builtin:tornado?res=32&time=0"
+[streamlines.core]
+seeding = "random"
+count = 12
+rng_seed = 3
+box_min = [0.3, 0.3, 0.1]
+box_max = [0.7, 0.7, 0.6]
+step = 0.01
+max_steps = 100
+[[looks]]
+type = "trace_volume"
+name = "tubes"
+streamlines = "core"
+voxel_size = 0.015625
+radius = 0.02
+appearance = "streamtube"
+depth_cue = "lighting"
+[[looks]]
+type = "trace_volume"
+name = "strokes"
+streamlines = "core"
+voxel_size = 0.03125
+radius = 0.04
+appearance = "strokes"
+[[looks]]
+type = "section"
+axis = "z"
+position = 0.02
+color_bar = false
+[light]
+direction = [0.35, 0.5, -1.0]
+[render]
+width = 64
+height = 48
+samples = 4
+TOML
+"$flowscene" --threads 1 render "$tmp/traces.toml" --backends reference --out "$tmp/t1" >/dev/null
+"$flowscene" --threads 2 render "$tmp/traces.toml" --backends reference --out "$tmp/t2" >/dev/null
+cmp "$tmp/t1/reference.png" "$tmp/t2/reference.png"
+echo "two trace volumes with shadows: reference images identical for 1 and 2 threads"
