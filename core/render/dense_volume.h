@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 namespace flowscene {
@@ -268,31 +269,64 @@ struct DenseVolume {
   template <typename KeepGoing, typename Visit>
   void march_shown(const Vec3& io, const Vec3& id, double t0, double t1, double step, const KeepGoing& keep_going,
                    const Visit& visit) const {
+    MarchCursor cursor = begin_march(io, id, t0, t1, step);
+    march_until(cursor, std::numeric_limits<double>::infinity(), keep_going, visit);
+  }
+
+  // march_shown() in pieces: a cursor that stops before any step and goes on
+  // from there, so that the raycaster can take the steps of the volumes a ray
+  // crosses in depth order. Marched to the end in one piece it is march_shown().
+  struct MarchCursor {
+    Vec3 io, id;
+    double t0 = 0, t1 = 0, step = 1;
+    long long s = 0, count = 0;  // the next step; the steps that start before t1
+    long long end = 0;           // the end of the run of steps in the current block (s < end: inside it)
+    bool inside = false;         // the current block is interior (block_interior)
+    // Where the next step starts, or infinity when none is left.
+    double next_t() const { return s < count ? t0 + double(s) * step : std::numeric_limits<double>::infinity(); }
+  };
+  MarchCursor begin_march(const Vec3& io, const Vec3& id, double t0, double t1, double step) const {
     long long count = (long long)std::ceil((t1 - t0) / step);  // steps that start before t1
     while (count > 0 && !(t0 + double(count - 1) * step < t1)) --count;
     while (t0 + double(count) * step < t1) ++count;
+    MarchCursor c;
+    c.io = io, c.id = id, c.t0 = t0, c.t1 = t1, c.step = step, c.count = count;
+    return c;
+  }
+  // Takes the cursor's steps that start before t_limit (and at least the next
+  // step or run of skipped steps, so that a caller alternating volumes moves on), visiting the samples of
+  // blocks that show as march_shown() does, while keep_going() holds.
+  template <typename KeepGoing, typename Visit>
+  void march_until(MarchCursor& c, double t_limit, const KeepGoing& keep_going, const Visit& visit) const {
     auto at = [&](long long s, double& dt, double& x, double& y, double& z) {
-      const double t = t0 + double(s) * step;
-      dt = std::min(step, t1 - t);
+      const double t = c.t0 + double(s) * c.step;
+      dt = std::min(c.step, c.t1 - t);
       const double tm = t + 0.5 * dt;
-      x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
+      x = c.io.x + c.id.x * tm, y = c.io.y + c.id.y * tm, z = c.io.z + c.id.z * tm;
       return tm;
     };
-    for (long long s = 0; s < count && keep_going();) {
+    bool first = true;
+    while (c.s < c.count && keep_going()) {
+      if (!first && !(c.next_t() < t_limit)) return;
       double dt, x, y, z;
-      at(s, dt, x, y, z);
-      const double exit = block_exit(io, id, x, y, z);
-      // The first step whose midpoint lies past this block.
-      long long end = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : count;
-      end = std::clamp(end, s + 1, count);
-      if (!block_shows(x, y, z)) {
-        s = end;
-        continue;
+      if (c.s >= c.end) {  // a new block: its run of steps, skipped when it shows nothing
+        at(c.s, dt, x, y, z);
+        const double exit = block_exit(c.io, c.id, x, y, z);
+        // The first step whose midpoint lies past this block.
+        long long end = exit < 1e300 ? (long long)std::ceil((exit - c.t0) / c.step - 0.5) : c.count;
+        c.end = std::clamp(end, c.s + 1, c.count);
+        if (!block_shows(x, y, z)) {
+          c.s = c.end;
+          first = false;  // moved on
+          continue;
+        }
+        c.inside = block_interior(x, y, z);
       }
-      const bool inside = block_interior(x, y, z);
-      for (; s < end && keep_going(); ++s) {
-        const double tm = at(s, dt, x, y, z);
-        visit(tm, dt, x, y, z, inside);
+      for (; c.s < c.end && keep_going(); ++c.s) {
+        if (!first && !(c.next_t() < t_limit)) return;
+        first = false;
+        const double tm = at(c.s, dt, x, y, z);
+        visit(tm, dt, x, y, z, c.inside);
       }
     }
   }

@@ -91,6 +91,62 @@ struct VolumeGeometry {
   double voxel = 1;
 };
 
+// A dense volume's march along one ray, in pieces (DenseVolume::MarchCursor), as
+// TraceVolumeMarcher::Ray: `tabulated`, each full step goes through the volume's
+// StepTable (volumes without colours; every volume on shadow rays, which need
+// only its transmittance); otherwise each sample is evaluated with the voxels'
+// colours. The last, partial step is evaluated exactly.
+class DenseVolumeRay {
+ public:
+  DenseVolumeRay(const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
+                 double t1, bool tabulated)
+      : vol_(&vol), table_(&table), step_(step), tabulated_(tabulated) {
+    const DenseVolume& dense = *vol.dense;
+    const Vec3 io{(o.x - dense.origin.x()) / dense.voxel, (o.y - dense.origin.y()) / dense.voxel,
+                  (o.z - dense.origin.z()) / dense.voxel};
+    cursor_ = dense.begin_march(io, d / dense.voxel, t0, t1, step);
+  }
+  double next_t() const { return cursor_.next_t(); }
+  // Takes the steps that start before t_limit, and at least the next one.
+  void advance(double t_limit, double& transmittance, Rgb& radiance) {
+    const DenseVolume& dense = *vol_->dense;
+    const VolumeDesc& desc = vol_->desc;
+    auto keep_going = [&] { return transmittance > 1e-4; };
+    if (tabulated_) {
+      const double lo = desc.value_min, inv_range = 1.0 / (desc.value_max - desc.value_min);
+      dense.march_until(cursor_, t_limit, keep_going, [&](double, double dt, double x, double y, double z, bool inside) {
+        const double tv = ((inside ? dense.sample_inside(x, y, z) : dense.sample(x, y, z)) - lo) * inv_range;
+        if (dt == step_) {
+          table_->step(tv, transmittance, radiance);
+        } else {
+          double opacity;
+          Rgb emitted;
+          desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
+          emit_and_absorb(desc, opacity, emitted, dt, transmittance, radiance);
+        }
+      });
+      return;
+    }
+    // Emission = A(t) times the voxel's colour (vector volumes).
+    dense.march_until(cursor_, t_limit, keep_going, [&](double, double dt, double x, double y, double z, bool) {
+      double opacity;
+      Rgb emitted;
+      desc.transfer.evaluate(desc.normalized(dense.sample(x, y, z)), opacity, emitted);
+      const openvdb::Vec3s c = dense.sample_color(x, y, z);
+      emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
+      if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) return;
+      emit_and_absorb(desc, opacity, emitted, dt, transmittance, radiance);
+    });
+  }
+
+ private:
+  const VolumeGeometry* vol_;
+  const StepTable* table_;
+  double step_;
+  bool tabulated_;
+  DenseVolume::MarchCursor cursor_;
+};
+
 class EmbreeScene {
  public:
   EmbreeScene() {
@@ -333,28 +389,11 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   std::vector<std::optional<StepTable>> step_tables(volumes.size());
   for (std::size_t v = 0; v < volumes.size(); ++v)
     if (volumes[v].dense) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
-  // The same steps as the general march below (DenseVolume::march_shown), the last
-  // partial step evaluated exactly.
+  // A dense volume's march along o + t d over [t0, t1), whole.
   auto march_dense = [](const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
-                        double t1, double& transmittance, Rgb& radiance) {
-    const DenseVolume& dense = *vol.dense;
-    const Vec3 io{(o.x - dense.origin.x()) / dense.voxel, (o.y - dense.origin.y()) / dense.voxel,
-                  (o.z - dense.origin.z()) / dense.voxel};
-    const Vec3 id = d / dense.voxel;
-    const double lo = vol.desc.value_min, inv_range = 1.0 / (vol.desc.value_max - vol.desc.value_min);
-    dense.march_shown(
-        io, id, t0, t1, step, [&] { return transmittance > 1e-4; },
-        [&](double, double dt, double x, double y, double z, bool inside) {
-          const double tv = ((inside ? dense.sample_inside(x, y, z) : dense.sample(x, y, z)) - lo) * inv_range;
-          if (dt == step) {
-            table.step(tv, transmittance, radiance);
-          } else {
-            double opacity;
-            Rgb emitted;
-            vol.desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
-            emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
-          }
-        });
+                        double t1, bool tabulated, double& transmittance, Rgb& radiance) {
+    DenseVolumeRay ray(vol, table, step, o, d, t0, t1, tabulated);
+    ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
   };
   // Does a surface (Embree's or an isosurface) lie along the shadow ray from `from`?
   auto occluded = [&](Point3 from, Vec3 towards) {
@@ -384,7 +423,9 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       if (!step_tables[v]) continue;
       double t0 = 0, t1 = beyond;
       if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
-      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, transmittance, unused);
+      // Transmittance only: the table's, whatever colours the volume emits.
+      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, true, transmittance,
+                  unused);
     }
     for (std::size_t v = 0; v < trace_volumes.size() && transmittance > 1e-4; ++v)
       trace_volumes[v].attenuate(from, towards, beyond, options.step_voxels, transmittance);
@@ -480,13 +521,23 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
 
     Rgb radiance{0, 0, 0};
     double transmittance = 1.0;
+    // Dense volumes and trace volumes are marched in pieces and their steps taken
+    // in depth order, so that where they overlap each one's light is dimmed by
+    // what lies in front of it (up to max_interleaved of them; any others, and
+    // volumes without a dense array, one after another as before).
+    constexpr std::size_t max_interleaved = 8;
+    std::optional<DenseVolumeRay> dense_rays[max_interleaved];
+    std::optional<TraceVolumeMarcher::Ray> trace_rays[max_interleaved];
+    std::size_t n_dense = 0, n_trace = 0;
     for (std::size_t v = 0; v < volumes.size(); ++v) {
       const VolumeGeometry& vol = volumes[v];
       double t0 = 0, t1 = t_surface;
       if (!clip_ray(vol.world_box, o, d, t0, t1)) continue;
       const double step = volume_step(vol);
-      if (step_tables[v] && !vol.color) {
-        march_dense(vol, *step_tables[v], step, o, d, t0, t1, transmittance, radiance);
+      if (vol.dense && (!vol.color || !vol.dense->colors.empty())) {
+        DenseVolumeRay ray(vol, *step_tables[v], step, o, d, t0, t1, !vol.color);
+        if (n_dense < max_interleaved) dense_rays[n_dense++].emplace(ray);
+        else ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
         continue;
       }
       auto acc = vol.grid->getConstAccessor();
@@ -544,7 +595,38 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);
       }
     }
-    for (const auto& tv : trace_volumes) tv.march(o, d, t_surface, options.step_voxels, transmittance, radiance);
+    for (const auto& tv : trace_volumes) {
+      TraceVolumeMarcher::Ray ray(tv, o, d, t_surface, options.step_voxels);
+      if (n_trace < max_interleaved) trace_rays[n_trace++].emplace(ray);
+      else ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
+    }
+    // The piece whose next step starts first takes its steps up to where the next
+    // one of another piece starts. Pieces on one lattice start their steps
+    // together: those ties go to each of them in turn (red, blue, blue, red, ...
+    // for two), so that the first-order error of taking two media one after the
+    // other in a step cancels over two steps (Strang splitting).
+    std::size_t ties = 0;
+    while (transmittance > 1e-4) {
+      double first = std::numeric_limits<double>::infinity(), second = first;
+      std::size_t tied = 0;
+      auto consider = [&](double t) {
+        if (t < first) second = first, first = t, tied = 1;
+        else if (t == first) ++tied, second = t;
+        else if (t < second) second = t;
+      };
+      for (std::size_t i = 0; i < n_dense; ++i) consider(dense_rays[i]->next_t());
+      for (std::size_t i = 0; i < n_trace; ++i) consider(trace_rays[i]->next_t());
+      if (!(first < std::numeric_limits<double>::infinity())) break;  // every piece is done
+      // The pick-th of the pieces starting at `first` (in manifest order, scalar volumes first).
+      std::size_t pick = tied > 1 ? ties++ % tied : 0, which = 0;
+      int kind = -1;
+      for (std::size_t i = 0; i < n_dense && kind < 0; ++i)
+        if (dense_rays[i]->next_t() == first && pick-- == 0) kind = 0, which = i;
+      for (std::size_t i = 0; i < n_trace && kind < 0; ++i)
+        if (trace_rays[i]->next_t() == first && pick-- == 0) kind = 1, which = i;
+      if (kind == 0) dense_rays[which]->advance(second, transmittance, radiance);
+      else trace_rays[which]->advance(second, transmittance, radiance);
+    }
     const bool background = !hit_surface;
     if (!(background && transparent))
       for (int k = 0; k < 3; ++k) radiance[k] += transmittance * surface[k];

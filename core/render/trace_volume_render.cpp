@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <type_traits>
 
@@ -110,23 +111,26 @@ TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Ve
   return look;
 }
 
-template <bool shadow>
-void TraceVolumeMarcher::walk(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
-                              Rgb& radiance) const {
+TraceVolumeMarcher::Ray::Ray(const TraceVolumeMarcher& volume, Point3 o, Vec3 d, double t_max, double step_voxels)
+    : volume_(&volume), o_(o), d_(d), eye_(-d) {
   double t0 = 0, t1 = t_max;
-  if (!clip_ray(box_, o, d, t0, t1)) return;
-  const DenseVolume& dv = alpha_;
-  const double step = dv.voxel * (step_voxels > 0 ? step_voxels : desc_.step_voxels);
+  if (!clip_ray(volume.box_, o, d, t0, t1)) return;  // the cursor has no steps
+  const DenseVolume& dv = volume.alpha_;
+  const double step = dv.voxel * (step_voxels > 0 ? step_voxels : volume.desc_.step_voxels);
   const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
-  const Vec3 id = d / dv.voxel;
-  const Vec3 eye = -d;
-  // Samples half a voxel apart share their nearest voxel about every other time:
-  // its look is kept until the nearest voxel changes.
-  int last[3] = {-1, -1, -1};
-  VoxelLook look;
   // Midpoint rule at t0 + s * step, as the other volumes (DenseVolume::march_shown).
-  dv.march_shown(
-      io, id, t0, t1, step, [&] { return transmittance > 1e-4; },
+  cursor_ = dv.begin_march(io, d / dv.voxel, t0, t1, step);
+}
+
+void TraceVolumeMarcher::Ray::advance(double t_limit, double& transmittance, Rgb& radiance) {
+  volume_->take<false>(*this, t_limit, transmittance, radiance);
+}
+
+template <bool shadow>
+void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const {
+  const DenseVolume& dv = alpha_;
+  dv.march_until(
+      ray.cursor_, t_limit, [&] { return transmittance > 1e-4; },
       [&](double tm, double dt, double x, double y, double z, bool inside) {
         const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
         if (!(alpha > 0)) return;
@@ -135,13 +139,17 @@ void TraceVolumeMarcher::walk(Point3 o, Vec3 d, double t_max, double step_voxels
         if (!(x > -0.5 && y > -0.5 && z > -0.5)) return;  // lround would give -1 (rejected below it)
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
+        // Samples half a voxel apart share their nearest voxel about every other
+        // time: its look is kept until the nearest voxel changes.
+        int* last = ray.last_;
         if (i != last[0] || j != last[1] || k != last[2]) {
-          look = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), eye, !shadow);
+          ray.look_ = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
+        const VoxelLook& look = ray.look_;
         double a = alpha * look.opacity;
         if (!desc_.clip_planes.empty()) {
-          const Point3 p = o + d * tm;
+          const Point3 p = ray.o_ + ray.d_ * tm;
           for (const auto& c : desc_.clip_planes)  // volume culling (sec. 3.6)
             if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
         }
@@ -156,12 +164,14 @@ void TraceVolumeMarcher::walk(Point3 o, Vec3 d, double t_max, double step_voxels
 
 void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
                                Rgb& radiance) const {
-  walk<false>(o, d, t_max, step_voxels, transmittance, radiance);
+  Ray ray(*this, o, d, t_max, step_voxels);
+  ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
 }
 
 void TraceVolumeMarcher::attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const {
+  Ray ray(*this, o, d, t_max, step_voxels);
   Rgb nothing{0, 0, 0};  // a shadow ray emits nothing: e is 0, so this stays 0
-  walk<true>(o, d, t_max, step_voxels, transmittance, nothing);
+  take<true>(ray, std::numeric_limits<double>::infinity(), transmittance, nothing);
 }
 
 }  // namespace flowscene

@@ -47,11 +47,32 @@ class TraceVolumeMarcher {
 
   const Bounds3& world_box() const { return box_; }
 
+  // march() in pieces, for a ray that crosses other volumes too: the raycaster
+  // takes the volumes' steps in depth order. Taken to its end in one advance() it
+  // is march().
+  class Ray {
+   public:
+    Ray(const TraceVolumeMarcher& volume, Point3 o, Vec3 d, double t_max, double step_voxels);
+    // Where the next step starts (infinity when none is left).
+    double next_t() const { return cursor_.next_t(); }
+    // Takes the steps that start before t_limit, and at least the next one.
+    void advance(double t_limit, double& transmittance, Rgb& radiance);
+
+   private:
+    friend class TraceVolumeMarcher;
+    const TraceVolumeMarcher* volume_;
+    Point3 o_;
+    Vec3 d_, eye_;
+    DenseVolume::MarchCursor cursor_;
+    int last_[3] = {-1, -1, -1};  // the nearest voxel whose look look_ holds
+    VoxelLook look_;
+  };
+
  private:
-  // march() and attenuate(), one walk: with `shadow` the looks' colours are not
-  // read and nothing is emitted, so the transmittance is march()'s to the bit.
+  // Ray::advance() and attenuate(): with `shadow` the looks' colours are not read
+  // and nothing is emitted, so the transmittance is march()'s to the bit.
   template <bool shadow>
-  void walk(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
+  void take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const;
 
   TraceVolumeDesc desc_;
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags

@@ -264,8 +264,44 @@ TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
     const double T = std::exp(-sigma * n * h);
     const double bg[3] = {0.1, 0.2, 0.3}, c[3] = {1.0, 0.5, 0.25};
     for (int k = 0; k < 3; ++k)
-      EXPECT_NEAR(img.pixel(16, 16)[k], emission / sigma * c[k] * (1 - T) + T * bg[k], 2e-3) << sigma;
+      EXPECT_NEAR(img.pixel(16, 16)[k], emission / sigma * c[k] * (1 - T) + T * bg[k], 2e-4) << sigma;
   }
+}
+
+// Two media over the same slab (two volumes on one grid, as the combustor's density
+// and helicity): one medium whose coefficients are the sums, so
+// L = (e1 c1 + e2 c2) / (s1 + s2) (1 - T) + T bg with T = exp(-(s1 + s2) n h), as
+// Blender and POV-Ray integrate overlapping media. Marching the volumes one after
+// the other instead would dim the second by all of the first (blue here: 0.12
+// instead of 0.40).
+TEST(Reference, OverlappingVolumesAreIntegratedTogether) {
+  ScratchDir dir("flowscene_two_slabs");
+  openvdb::initialize();
+  const double h = 1.0 / 32;
+  const int n = 16;
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName("density");
+  auto xform = openvdb::math::Transform::createLinearTransform(h);
+  xform->postTranslate(openvdb::Vec3d(0.25 + 0.5 * h));
+  grid->setTransform(xform);
+  grid->fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(n - 1)), 1.0f, true);
+  openvdb::io::File(dir.path().string() + "/volumes/slab.vdb").write({grid});
+
+  Manifest m = base_manifest(33);
+  const double sigma[2] = {4.0, 0.5}, emission = 2.0;
+  const Rgb colour[2] = {{1, 0, 0}, {0, 0, 1}};
+  for (int v = 0; v < 2; ++v) {
+    VolumeDesc desc;
+    desc.name = v ? "blue" : "red", desc.file = "volumes/slab.vdb", desc.grid = "density";
+    desc.emission_color = colour[v], desc.emission = emission, desc.absorption = sigma[v], desc.step_voxels = 0.25;
+    m.volumes.push_back(desc);
+  }
+  std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+  const Image img = render_reference(dir.path() / "manifest.json", {});
+  const double s = sigma[0] + sigma[1], T = std::exp(-s * n * h), bg[3] = {0.1, 0.2, 0.3};
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(img.pixel(16, 16)[k], emission * (colour[0][k] + colour[1][k]) / s * (1 - T) + T * bg[k], 2e-4)
+        << "channel " << k;
 }
 
 }  // namespace
