@@ -236,18 +236,24 @@ TEST(Reference, VolumesShadeTheSurfacesBehindThem) {
   }
 }
 
-TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
-  ScratchDir dir("flowscene_slab");
+// A slab of density 1: voxels [0, n)^3 of spacing h, the first centred at
+// 0.25 + h / 2 on every axis, as volumes/slab.vdb's grid "density".
+void write_unit_slab(const std::filesystem::path& file, double h, int n) {
   openvdb::initialize();
-  const double h = 1.0 / 32;
-  const int n = 16;  // active voxels per axis
   auto grid = openvdb::FloatGrid::create(0.0f);
   grid->setName("density");
   auto xform = openvdb::math::Transform::createLinearTransform(h);
   xform->postTranslate(openvdb::Vec3d(0.25 + 0.5 * h));
   grid->setTransform(xform);
   grid->fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(n - 1)), 1.0f, true);
-  openvdb::io::File(dir.path().string() + "/volumes/slab.vdb").write({grid});
+  openvdb::io::File(file.string()).write({grid});
+}
+
+TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
+  ScratchDir dir("flowscene_slab");
+  const double h = 1.0 / 32;
+  const int n = 16;  // active voxels per axis
+  write_unit_slab(dir.path() / "volumes/slab.vdb", h, n);
 
   for (double sigma : {0.5, 4.0}) {
     Manifest m = base_manifest(33);
@@ -276,16 +282,9 @@ TEST(Reference, UniformSlabMatchesEmissionAbsorptionIntegral) {
 // instead of 0.40).
 TEST(Reference, OverlappingVolumesAreIntegratedTogether) {
   ScratchDir dir("flowscene_two_slabs");
-  openvdb::initialize();
   const double h = 1.0 / 32;
-  const int n = 16;
-  auto grid = openvdb::FloatGrid::create(0.0f);
-  grid->setName("density");
-  auto xform = openvdb::math::Transform::createLinearTransform(h);
-  xform->postTranslate(openvdb::Vec3d(0.25 + 0.5 * h));
-  grid->setTransform(xform);
-  grid->fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(n - 1)), 1.0f, true);
-  openvdb::io::File(dir.path().string() + "/volumes/slab.vdb").write({grid});
+  const int n = 16;  // active voxels per axis
+  write_unit_slab(dir.path() / "volumes/slab.vdb", h, n);
 
   Manifest m = base_manifest(33);
   const double sigma[2] = {4.0, 0.5}, emission = 2.0;
