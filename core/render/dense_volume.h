@@ -298,37 +298,46 @@ struct DenseVolume {
   // blocks that show as march_shown() does, while keep_going() holds.
   template <typename KeepGoing, typename Visit>
   void march_until(MarchCursor& c, double t_limit, const KeepGoing& keep_going, const Visit& visit) const {
-    auto at = [&](long long s, double& dt, double& x, double& y, double& z) {
-      const double t = c.t0 + double(s) * c.step;
-      dt = std::min(c.step, c.t1 - t);
+    // The cursor in locals (the visits cannot reach them), written back at the end.
+    const Vec3 io = c.io, id = c.id;
+    const double t0 = c.t0, t1 = c.t1, step = c.step;
+    long long s = c.s, end = c.end;
+    bool inside = c.inside;
+    // The steps to take: those before `stop`, the first that starts at or after t_limit.
+    long long stop = c.count;
+    if (t_limit < std::numeric_limits<double>::infinity() && s < stop) {
+      long long k = std::max((long long)std::ceil((t_limit - t0) / step), s + 1);
+      while (k > s + 1 && !(t0 + double(k - 1) * step < t_limit)) --k;
+      while (k < stop && t0 + double(k) * step < t_limit) ++k;
+      stop = std::min(k, stop);
+    }
+    auto at = [&](long long i, double& dt, double& x, double& y, double& z) {
+      const double t = t0 + double(i) * step;
+      dt = std::min(step, t1 - t);
       const double tm = t + 0.5 * dt;
-      x = c.io.x + c.id.x * tm, y = c.io.y + c.id.y * tm, z = c.io.z + c.id.z * tm;
+      x = io.x + id.x * tm, y = io.y + id.y * tm, z = io.z + id.z * tm;
       return tm;
     };
-    bool first = true;
-    while (c.s < c.count && keep_going()) {
-      if (!first && !(c.next_t() < t_limit)) return;
+    while (s < stop && keep_going()) {
       double dt, x, y, z;
-      if (c.s >= c.end) {  // a new block: its run of steps, skipped when it shows nothing
-        at(c.s, dt, x, y, z);
-        const double exit = block_exit(c.io, c.id, x, y, z);
+      if (s >= end) {  // a new block: its run of steps, skipped when it shows nothing
+        at(s, dt, x, y, z);
+        const double exit = block_exit(io, id, x, y, z);
         // The first step whose midpoint lies past this block.
-        long long end = exit < 1e300 ? (long long)std::ceil((exit - c.t0) / c.step - 0.5) : c.count;
-        c.end = std::clamp(end, c.s + 1, c.count);
+        const long long past = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : c.count;
+        end = std::clamp(past, s + 1, c.count);
         if (!block_shows(x, y, z)) {
-          c.s = c.end;
-          first = false;  // moved on
+          s = end;
           continue;
         }
-        c.inside = block_interior(x, y, z);
+        inside = block_interior(x, y, z);
       }
-      for (; c.s < c.end && keep_going(); ++c.s) {
-        if (!first && !(c.next_t() < t_limit)) return;
-        first = false;
-        const double tm = at(c.s, dt, x, y, z);
-        visit(tm, dt, x, y, z, c.inside);
+      for (const long long last = std::min(end, stop); s < last && keep_going(); ++s) {
+        const double tm = at(s, dt, x, y, z);
+        visit(tm, dt, x, y, z, inside);
       }
     }
+    c.s = s, c.end = end, c.inside = inside;
   }
   // Where the ray io + t id (dense index space) leaves the block holding (x, y, z):
   // its t, or 1e300 for a ray that never does.
