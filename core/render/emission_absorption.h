@@ -54,7 +54,7 @@ struct StepTable {
   }
   // The step at t in [0, 1]: radiance += T * added(t), T *= transmittance(t).
   void step(double t, double& T, Rgb& radiance) const {
-    const double x = std::clamp(t, 0.0, 1.0) * n;
+    const double x = clamp_unit(t) * n;
     const int i = std::min(int(x), n - 1);
     const double f = x - i;
     const std::size_t a = std::size_t(i), b = a + 1;
@@ -86,7 +86,7 @@ struct OpacityStepTable {
   }
   // The step at opacity a (clamped to [0, 1]) emitting e per unit length.
   void step(double a, const Rgb& e, double& T, Rgb& radiance) const {
-    const double x = std::clamp(a, 0.0, 1.0) * n;
+    const double x = clamp_unit(a) * n;
     const int i = std::min(int(x), n - 1);
     const double f = x - i;
     const std::size_t lo = std::size_t(i), hi = lo + 1;

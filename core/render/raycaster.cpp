@@ -121,7 +121,7 @@ class DenseVolumeRay {
         } else {
           double opacity;
           Rgb emitted;
-          desc.transfer.evaluate(std::clamp(tv, 0.0, 1.0), opacity, emitted);
+          desc.transfer.evaluate(clamp_unit(tv), opacity, emitted);
           emit_and_absorb(desc, opacity, emitted, dt, transmittance, radiance);
         }
       });
@@ -133,6 +133,7 @@ class DenseVolumeRay {
       Rgb emitted;
       desc.transfer.evaluate(desc.normalized(dense.sample(x, y, z)), opacity, emitted);
       const openvdb::Vec3s c = dense.sample_color(x, y, z);
+      if (!(std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]))) return;  // a hole in the colours
       emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
       if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) return;
       emit_and_absorb(desc, opacity, emitted, dt, transmittance, radiance);
@@ -589,6 +590,7 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
           const openvdb::Vec3s c = dense && !dense->colors.empty()
                                        ? dense->sample_color(x, y, z)
                                        : color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
+          if (!(std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]))) continue;  // a hole in the colours
           emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
         }
         if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;

@@ -73,8 +73,12 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
 
 TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye, bool colour_too) const {
   const TraceVolumeDesc& d = desc_;
-  const AppearanceSampler::Footprint tex = appearance_.footprint(id_[n], param_[n] + d.param_shift, id2_.empty() ? 0.5 : id2_[n]);
+  const double u = id_[n], v = param_[n] + d.param_shift, w = id2_.empty() ? 0.5 : id2_[n];
   VoxelLook look;
+  // A tuple with a NaN or infinite entry (a grid from elsewhere) shows nothing:
+  // the texture would be indexed with undefined integers.
+  if (!(std::isfinite(u) && std::isfinite(v) && std::isfinite(w))) return look;
+  const AppearanceSampler::Footprint tex = appearance_.footprint(u, v, w);
   look.opacity = tex[3];
   if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)
     const double s = speed_[n] / d.speed_max;

@@ -157,7 +157,7 @@ TransferTable transfer_from_json(const JsonReader& r, const ordered_json& j) {
 
 // The segment of the table holding t and the fraction along it.
 std::pair<std::size_t, double> locate_in(const std::vector<double>& ts, double t) {
-  t = std::clamp(t, 0.0, 1.0);
+  t = clamp_unit(t);
   std::size_t i = std::size_t(std::upper_bound(ts.begin(), ts.end(), t) - ts.begin());
   i = std::clamp<std::size_t>(i, 1, ts.size() - 1) - 1;
   const double span = ts[i + 1] - ts[i];

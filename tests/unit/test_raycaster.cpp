@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 namespace flowscene {
 namespace {
@@ -301,6 +302,54 @@ TEST(Reference, OverlappingVolumesAreIntegratedTogether) {
   for (int k = 0; k < 3; ++k)
     EXPECT_NEAR(img.pixel(16, 16)[k], emission * (colour[0][k] + colour[1][k]) / s * (1 - T) + T * bg[k], 2e-4)
         << "channel " << k;
+}
+
+// A volume file with NaN and infinite voxels (written by another tool, or by hand):
+// the reference must render it, as a volume and as an isosurface, without reading
+// outside its tables (a NaN indexed the step table with an undefined integer and
+// crashed it), and every pixel is finite. A NaN value counts as t = 0 (clamp_unit);
+// a NaN colour emits nothing.
+TEST(Reference, NonFiniteVoxelsGiveFinitePictures) {
+  ScratchDir dir("flowscene_nan_slab");
+  const double h = 1.0 / 32;
+  const int n = 16;
+  write_unit_slab(dir.path() / "volumes/slab.vdb", h, n);
+  openvdb::io::File file((dir.path() / "volumes/slab.vdb").string());
+  file.open();
+  auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("density"));
+  file.close();
+  // Every voxel of the slab's central column in z NaN, the next column +inf, the one before -inf.
+  for (int k = 0; k < n; ++k) {
+    grid->tree().setValue(openvdb::Coord(n / 2, n / 2, k), std::numeric_limits<float>::quiet_NaN());
+    grid->tree().setValue(openvdb::Coord(n / 2 + 1, n / 2, k), std::numeric_limits<float>::infinity());
+    grid->tree().setValue(openvdb::Coord(n / 2 - 1, n / 2, k), -std::numeric_limits<float>::infinity());
+  }
+  // A colour grid on the same voxels, NaN along the slab's central column in y.
+  auto colour = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+  colour->setName("colour");
+  colour->setTransform(grid->transform().copy());
+  colour->fill(openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(n - 1)), openvdb::Vec3s(1.0f, 0.5f, 0.25f), true);
+  for (int j = 0; j < n; ++j)
+    colour->tree().setValue(openvdb::Coord(n / 2, j, n / 2), openvdb::Vec3s(std::numeric_limits<float>::quiet_NaN()));
+  openvdb::io::File((dir.path() / "volumes/slab.vdb").string()).write({grid, colour});
+  Manifest m = base_manifest(33);
+  VolumeDesc v;
+  v.name = "slab", v.file = "volumes/slab.vdb", v.grid = "density", v.emission = 2.0, v.absorption = 4.0;
+  for (const std::string& colours : {"", "colour"}) {
+    v.color_grid = colours;
+    m.volumes = {v};
+    std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+    const Image img = render_reference(dir.path() / "manifest.json", {});
+    for (float value : img.rgba) ASSERT_TRUE(std::isfinite(value)) << "colour grid '" << colours << "'";
+  }
+  // The same grid as an isosurface at 0.5, lit and casting shadows.
+  m.volumes.clear();
+  m.isosurfaces.push_back({"slab", "volumes/slab.vdb", "density", 0.5, {0.8, 0.8, 0.8}, Shading::diffuse});
+  m.lights.push_back({});
+  m.render.validation = false;
+  std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
+  const Image surface = render_reference(dir.path() / "manifest.json", {});
+  for (float value : surface.rgba) ASSERT_TRUE(std::isfinite(value));
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <set>
 
@@ -433,6 +434,56 @@ TEST_F(TraceVolumeRender, TraceVolumesShadeTheSurfacesBehindThem) {
   }
   m.trace_volumes[0].speed_high = 0.5;  // the line's speed, 1, is hidden: no shadow
   EXPECT_NEAR(floor_under(1.0f), 0.5 * (0.12 + 0.85 * cosine), 1e-4);
+}
+
+// Trace grids from elsewhere may hold NaN or infinite tuples or coverage: those
+// voxels show nothing and cast no shadow, and nothing reads outside the texture.
+TEST_F(TraceVolumeRender, NonFiniteTuplesShowNothing) {
+  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
+  ThickLineParams p;
+  p.radius = 0.06;
+  TraceVolumeGrids which;
+  which.speed = true;
+  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  // Along the line: NaN identifiers, infinite parameters, NaN coverage and speed,
+  // each over a stretch of its own.
+  for (int i = 10; i < 54; ++i)
+    for (int j = 24; j < 40; ++j)  // the line (radius 3.8 voxels about 31.5) and its shell
+      for (int k = 24; k < 40; ++k) {
+        const openvdb::Coord ijk(i, j, k);
+        if (i < 20) tv.trace_id->tree().setValueOnly(ijk, nan);
+        else if (i < 30) tv.trace_param->tree().setValueOnly(ijk, (i % 2 ? -inf : inf));
+        else if (i < 40) tv.alpha->tree().setValueOnly(ijk, nan);
+        else tv.speed->tree().setValueOnly(ijk, nan);
+      }
+  write_vdb(dir_ / "volumes/line.vdb", tv.grids());
+  Image texture(8, 8);
+  for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
+    texture.rgba[i] = 0.6f, texture.rgba[i + 1] = 0.3f, texture.rgba[i + 2] = 0.1f, texture.rgba[i + 3] = 1.0f;
+  write_image(dir_ / "appearance/line.png", texture);
+
+  Manifest m;
+  m.camera.position = {0.5, -2.0, 0.5}, m.camera.look_at = {0.5, 0.5, 0.5}, m.camera.fov_deg = 30;
+  m.render.width = 64, m.render.height = 48, m.render.samples = 1, m.render.validation = false;
+  m.lights.push_back({});
+  m.lights.back().direction = {0, 1, -1};
+  testing::add_grey_quad(m, dir_, "floor", {{{-1, -1, 0.2f}, {2, -1, 0.2f}, {2, 2, 0.2f}, {-1, 2, 0.2f}}});
+  TraceVolumeDesc d;
+  d.name = "line", d.file = "volumes/line.vdb", d.appearance = "appearance/line.png", d.speed = "speed";
+  d.emission = d.absorption = 400;
+  m.trace_volumes.push_back(d);
+  write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
+  const Image image = render_reference(dir_ / "manifest.json", {});
+  for (float value : image.rgba) ASSERT_TRUE(std::isfinite(value));
+  // The line's stretch with NaN identifiers shows the background through it; the
+  // untouched ends show the line's colour.
+  const Camera camera(m.camera, 64, 48);
+  double hole_x, hole_y, end_x, end_y;
+  ASSERT_TRUE(camera.project({15.0 / 64, 0.5, 0.5}, hole_x, hole_y));
+  ASSERT_TRUE(camera.project({0.9 - 2.0 / 64, 0.5, 0.5}, end_x, end_y));
+  EXPECT_LT(image.pixel(int(hole_x), int(hole_y))[0], 0.1f);
+  EXPECT_GT(image.pixel(int(end_x), int(end_y))[0], 0.2f);
 }
 
 }  // namespace
