@@ -330,22 +330,31 @@ TEST(AppearanceTexture, FloorExactAgreesWithFloor) {
   EXPECT_EQ(floor_exact(-HUGE_VAL), -HUGE_VAL);
 }
 
-class TraceVolumeRender : public testing::TempDirTest {};
+class TraceVolumeRender : public testing::TempDirTest {
+ protected:
+  // A straight line along x through (y, z) = (0.5, 0.5) from x = 0.1 to 0.9, radius
+  // `radius`, voxelized with its speed grid on the unit cube's n^3 lattice.
+  static TraceVolume voxelized_line(double radius, int n) {
+    ThickLineParams p;
+    p.radius = radius;
+    TraceVolumeGrids which;
+    which.speed = true;
+    return voxelize_trace_volume(polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9)), p, unit_lattice(n), which);
+  }
+  // appearance/line.png: 8 x 8 texels of one linear RGBA.
+  void write_plain_texture(float r, float g, float b, float a) const {
+    Image texture(8, 8);
+    for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
+      texture.rgba[i] = r, texture.rgba[i + 1] = g, texture.rgba[i + 2] = b, texture.rgba[i + 3] = a;
+    write_image(dir_ / "appearance/line.png", texture);
+  }
+};
 
 // A straight opaque line of one colour, seen across: the reference shows the
 // colour where the line is, exactly as the emission-absorption formula says.
 TEST_F(TraceVolumeRender, ReferenceShowsTheTextureColourThroughTheFormula) {
-  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
-  ThickLineParams p;
-  p.radius = 0.06;
-  TraceVolumeGrids which;
-  which.speed = true;
-  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
-  write_vdb(dir_ / "volumes/line.vdb", tv.grids());
-  Image texture(8, 8);
-  for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
-    texture.rgba[i] = 0.6f, texture.rgba[i + 1] = 0.3f, texture.rgba[i + 2] = 0.1f, texture.rgba[i + 3] = 1.0f;
-  write_image(dir_ / "appearance/line.png", texture);
+  write_vdb(dir_ / "volumes/line.vdb", voxelized_line(0.06, 64).grids());
+  write_plain_texture(0.6f, 0.3f, 0.1f, 1.0f);
 
   Manifest m;
   m.camera.position = {0.5, -2.0, 0.5}, m.camera.look_at = {0.5, 0.5, 0.5}, m.camera.fov_deg = 30;
@@ -392,12 +401,7 @@ TEST_F(TraceVolumeRender, ReferenceShowsTheTextureColourThroughTheFormula) {
 // texels halve the optical depth, and lines the speed transfer hides cast nothing.
 TEST_F(TraceVolumeRender, TraceVolumesShadeTheSurfacesBehindThem) {
   const double radius = 0.06;
-  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
-  ThickLineParams p;
-  p.radius = radius;
-  TraceVolumeGrids which;
-  which.speed = true;
-  write_vdb(dir_ / "volumes/line.vdb", voxelize_trace_volume(line, p, unit_lattice(128), which).grids());
+  write_vdb(dir_ / "volumes/line.vdb", voxelized_line(radius, 128).grids());
 
   Manifest m;
   m.camera.position = {0.5, 0.8, 3.0}, m.camera.look_at = {0.5, 0.8, 0.2}, m.camera.up = {0, 1, 0};
@@ -417,10 +421,7 @@ TEST_F(TraceVolumeRender, TraceVolumesShadeTheSurfacesBehindThem) {
   ASSERT_TRUE(camera.project({0.5, 1.1, 0.2}, lit_x, lit_y));  // the sun's ray passes beside the line
   const double cosine = std::sqrt(0.5);
   auto floor_under = [&](float texel_alpha) {
-    Image texture(8, 8);
-    for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
-      texture.rgba[i] = texture.rgba[i + 1] = texture.rgba[i + 2] = 1.0f, texture.rgba[i + 3] = texel_alpha;
-    write_image(dir_ / "appearance/line.png", texture);
+    write_plain_texture(1.0f, 1.0f, 1.0f, texel_alpha);
     write_file_atomic(dir_ / "manifest.json", manifest_to_json(m));
     const Image image = render_reference(dir_ / "manifest.json", {});
     EXPECT_NEAR(image.pixel(int(lit_x), int(lit_y))[0], 0.5 * (0.12 + 0.85 * cosine), 1e-4);
@@ -439,12 +440,7 @@ TEST_F(TraceVolumeRender, TraceVolumesShadeTheSurfacesBehindThem) {
 // Trace grids from elsewhere may hold NaN or infinite tuples or coverage: those
 // voxels show nothing and cast no shadow, and nothing reads outside the texture.
 TEST_F(TraceVolumeRender, NonFiniteTuplesShowNothing) {
-  const CurveSet line = polyline(straight({0.1, 0.5, 0.5}, {0.9, 0.5, 0.5}, 9));
-  ThickLineParams p;
-  p.radius = 0.06;
-  TraceVolumeGrids which;
-  which.speed = true;
-  const TraceVolume tv = voxelize_trace_volume(line, p, unit_lattice(64), which);
+  const TraceVolume tv = voxelized_line(0.06, 64);
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
   // Along the line: NaN identifiers, infinite parameters, NaN coverage and speed,
   // each over a stretch of its own.
@@ -458,10 +454,7 @@ TEST_F(TraceVolumeRender, NonFiniteTuplesShowNothing) {
         else tv.speed->tree().setValueOnly(ijk, nan);
       }
   write_vdb(dir_ / "volumes/line.vdb", tv.grids());
-  Image texture(8, 8);
-  for (std::size_t i = 0; i < texture.rgba.size(); i += 4)
-    texture.rgba[i] = 0.6f, texture.rgba[i + 1] = 0.3f, texture.rgba[i + 2] = 0.1f, texture.rgba[i + 3] = 1.0f;
-  write_image(dir_ / "appearance/line.png", texture);
+  write_plain_texture(0.6f, 0.3f, 0.1f, 1.0f);
 
   Manifest m;
   m.camera.position = {0.5, -2.0, 0.5}, m.camera.look_at = {0.5, 0.5, 0.5}, m.camera.fov_deg = 30;
