@@ -260,22 +260,15 @@ struct DenseVolume {
     if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
     return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
   }
-  // The midpoint-rule samples of the ray io + t id (dense index space) over
-  // [t0, t1): step s covers [t0 + s step, min(t0 + (s + 1) step, t1)), its sample
-  // at the middle. Visits the samples in blocks that show, block by block, as
-  // visit(tm, dt, x, y, z, inside) (inside: the block is interior, sample_inside()
-  // may read it), while keep_going() holds; steps stay at t0 + s step whatever is
-  // skipped, so skipping changes no sample.
-  template <typename KeepGoing, typename Visit>
-  void march_shown(const Vec3& io, const Vec3& id, double t0, double t1, double step, const KeepGoing& keep_going,
-                   const Visit& visit) const {
-    MarchCursor cursor = begin_march(io, id, t0, t1, step);
-    march_until(cursor, std::numeric_limits<double>::infinity(), keep_going, visit);
-  }
-
-  // march_shown() in pieces: a cursor that stops before any step and goes on
-  // from there, so that the raycaster can take the steps of the volumes a ray
-  // crosses in depth order. Marched to the end in one piece it is march_shown().
+  // A ray's midpoint-rule samples through the array, in pieces. The ray is io + t id
+  // (dense index space) over [t0, t1): step s covers [t0 + s step, min(t0 + (s + 1)
+  // step, t1)), its sample at the middle. march_until() visits the samples in
+  // blocks that show, block by block, as visit(tm, dt, x, y, z, inside) (inside:
+  // the block is interior, sample_inside() may read it), while keep_going()
+  // holds; steps stay at t0 + s step whatever is skipped, so skipping changes no
+  // sample. The cursor stops before any step and goes on from there, so that the
+  // raycaster can take the steps of the volumes a ray crosses in depth order;
+  // taken to t_limit = infinity in one call it visits the whole march.
   struct MarchCursor {
     Vec3 io, id;
     double t0 = 0, t1 = 0, step = 1;
@@ -293,9 +286,8 @@ struct DenseVolume {
     c.io = io, c.id = id, c.t0 = t0, c.t1 = t1, c.step = step, c.count = count;
     return c;
   }
-  // Takes the cursor's steps that start before t_limit (and at least the next
-  // step or run of skipped steps, so that a caller alternating volumes moves on), visiting the samples of
-  // blocks that show as march_shown() does, while keep_going() holds.
+  // Takes the cursor's steps that start before t_limit, and at least the next
+  // step or run of skipped steps, so that a caller alternating volumes moves on.
   template <typename KeepGoing, typename Visit>
   void march_until(MarchCursor& c, double t_limit, const KeepGoing& keep_going, const Visit& visit) const {
     // The cursor in locals (the visits cannot reach them), written back at the end.

@@ -390,12 +390,6 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
   std::vector<std::optional<StepTable>> step_tables(volumes.size());
   for (std::size_t v = 0; v < volumes.size(); ++v)
     if (volumes[v].dense) step_tables[v].emplace(volumes[v].desc, volume_step(volumes[v]));
-  // A dense volume's march along o + t d over [t0, t1), whole.
-  auto march_dense = [](const VolumeGeometry& vol, const StepTable& table, double step, Point3 o, Vec3 d, double t0,
-                        double t1, bool tabulated, double& transmittance, Rgb& radiance) {
-    DenseVolumeRay ray(vol, table, step, o, d, t0, t1, tabulated);
-    ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
-  };
   // Does a surface (Embree's or an isosurface) lie along the shadow ray from `from`?
   auto occluded = [&](Point3 from, Vec3 towards) {
     RTCRay shadow{};
@@ -425,8 +419,8 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
       double t0 = 0, t1 = beyond;
       if (!clip_ray(volumes[v].world_box, from, towards, t0, t1)) continue;
       // Transmittance only: the table's, whatever colours the volume emits.
-      march_dense(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, true, transmittance,
-                  unused);
+      DenseVolumeRay(volumes[v], *step_tables[v], volume_step(volumes[v]), from, towards, t0, t1, /*tabulated=*/true)
+          .advance(beyond, transmittance, unused);
     }
     for (std::size_t v = 0; v < trace_volumes.size() && transmittance > 1e-4; ++v)
       trace_volumes[v].attenuate(from, towards, beyond, options.step_voxels, transmittance);

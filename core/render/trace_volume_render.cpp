@@ -122,7 +122,7 @@ TraceVolumeMarcher::Ray::Ray(const TraceVolumeMarcher& volume, Point3 o, Vec3 d,
   const DenseVolume& dv = volume.alpha_;
   const double step = dv.voxel * (step_voxels > 0 ? step_voxels : volume.desc_.step_voxels);
   const Vec3 io{(o.x - dv.origin.x()) / dv.voxel, (o.y - dv.origin.y()) / dv.voxel, (o.z - dv.origin.z()) / dv.voxel};
-  // Midpoint rule at t0 + s * step, as the other volumes (DenseVolume::march_shown).
+  // Midpoint rule at t0 + s * step, as the other volumes (DenseVolume::MarchCursor).
   cursor_ = dv.begin_march(io, d / dv.voxel, t0, t1, step);
 }
 
@@ -164,12 +164,6 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
         else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);
       });
-}
-
-void TraceVolumeMarcher::march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance,
-                               Rgb& radiance) const {
-  Ray ray(*this, o, d, t_max, step_voxels);
-  ray.advance(std::numeric_limits<double>::infinity(), transmittance, radiance);
 }
 
 void TraceVolumeMarcher::attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const {

@@ -23,15 +23,10 @@ class TraceVolumeMarcher {
   // Loads the grids and the texture; throws InputError naming the file and grid.
   TraceVolumeMarcher(const std::filesystem::path& manifest_dir, const TraceVolumeDesc& desc);
 
-  // Adds the volume's emission along o + t d for t in [0, t_max) to `radiance`,
-  // attenuated by and attenuating `transmittance`. step_voxels > 0 overrides the
-  // manifest's step. d is a unit vector.
-  void march(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance, Rgb& radiance) const;
-
   // Attenuates `transmittance` by the volume along o + t d for t in [0, t_max), as
-  // march() does but emitting nothing and reading no colour: what a shadow ray
+  // a Ray does but emitting nothing and reading no colour: what a shadow ray
   // towards a sun keeps (Blender's and POV-Ray's trace volumes absorb the sun's
-  // light too). step_voxels as for march(); d is a unit vector.
+  // light too). step_voxels as for Ray; d is a unit vector.
   void attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const;
 
   // What a sample's nearest voxel decides of its look (the manifest's formula): the
@@ -43,13 +38,15 @@ class TraceVolumeMarcher {
     Rgb colour{0, 0, 0};
   };
   // With `colour` false only the opacity is computed (shadow rays).
-  VoxelLook look_at(const LeafIndex& at, Vec3 eye, bool colour = true) const;
+  VoxelLook look_at(const LeafIndex& at, Vec3 eye, bool colour) const;
 
   const Bounds3& world_box() const { return box_; }
 
-  // march() in pieces, for a ray that crosses other volumes too: the raycaster
-  // takes the volumes' steps in depth order. Taken to its end in one advance() it
-  // is march().
+  // One camera ray's march through the volume, in pieces: a ray that crosses
+  // other volumes too takes their steps in depth order (the raycaster). advance()
+  // adds the volume's emission along o + t d for t in [0, t_max) to `radiance`,
+  // attenuated by and attenuating `transmittance`. step_voxels > 0 overrides the
+  // manifest's step. d is a unit vector.
   class Ray {
    public:
     Ray(const TraceVolumeMarcher& volume, Point3 o, Vec3 d, double t_max, double step_voxels);
@@ -70,7 +67,7 @@ class TraceVolumeMarcher {
 
  private:
   // Ray::advance() and attenuate(): with `shadow` the looks' colours are not read
-  // and nothing is emitted, so the transmittance is march()'s to the bit.
+  // and nothing is emitted, so the transmittance is a Ray's to the bit.
   template <bool shadow>
   void take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const;
 

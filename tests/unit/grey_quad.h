@@ -5,6 +5,7 @@
 #include "scene/manifest.h"
 
 #include <array>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
