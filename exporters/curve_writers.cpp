@@ -29,8 +29,9 @@ static_assert(std::endian::native == std::endian::little, "the .vtp writer emits
 // Collects appended-data arrays: each is a 64-bit byte count followed by the bytes.
 class AppendedData {
  public:
-  template <typename T>
-  std::size_t add(const std::vector<T>& values) {
+  template <typename Array>  // a std::vector of any allocator
+  std::size_t add(const Array& values) {
+    using T = typename Array::value_type;
     std::size_t offset = bytes_.size();
     std::uint64_t n = values.size() * sizeof(T);
     bytes_.append(reinterpret_cast<const char*>(&n), sizeof n);

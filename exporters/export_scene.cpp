@@ -19,8 +19,8 @@ static_assert(std::endian::native == std::endian::little, "curves files are litt
 namespace {
 
 // Packs points, vectors or colours (anything indexed [0..2]) as float32 x3 at `at`.
-template <typename Triple>
-void put_triples(std::string& bytes, std::size_t at, const std::vector<Triple>& items) {
+template <typename Triples>
+void put_triples(std::string& bytes, std::size_t at, const Triples& items) {
   std::vector<float> buf(3 * items.size());
   for (std::size_t i = 0; i < items.size(); ++i)
     for (int k = 0; k < 3; ++k) buf[3 * i + std::size_t(k)] = float(items[i][k]);

@@ -14,7 +14,7 @@ double pixel_footprint(const CameraDesc& camera, int width, Point3 p) {
   return 2.0 * depth * std::tan(camera.fov_deg * std::numbers::pi / 360.0) / width;
 }
 
-std::vector<std::uint32_t> douglas_peucker(const std::vector<Point3>& pts, std::size_t first, std::size_t last,
+std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::size_t first, std::size_t last,
                                            const std::function<double(Point3)>& tolerance) {
   std::vector<std::uint32_t> kept;
   if (last <= first) return kept;

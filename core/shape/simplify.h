@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <vector>
 
 namespace flowscene {
@@ -20,7 +21,7 @@ double pixel_footprint(const CameraDesc& camera, int width, Point3 p);
 // Indices (into points) of the points of [first, last) to keep: first and last
 // always, and any point whose distance to the kept polyline would exceed
 // tolerance(point). Iterative, so long curves cannot overflow the stack.
-std::vector<std::uint32_t> douglas_peucker(const std::vector<Point3>& points, std::size_t first, std::size_t last,
+std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> points, std::size_t first, std::size_t last,
                                            const std::function<double(Point3)>& tolerance);
 
 struct SimplifyReport {

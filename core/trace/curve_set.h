@@ -7,6 +7,7 @@
 // without conversion.
 #pragma once
 
+#include "util/large_page_allocator.h"
 #include "util/vec3.h"
 
 #include <array>
@@ -33,12 +34,16 @@ enum class Termination : std::uint8_t {
 const char* to_string(Termination t);
 inline constexpr int termination_count = 11;
 
+// Per-point arrays: a traced CurveSet can hold hundreds of MB, written once.
+template <typename T>
+using PointArray = std::vector<T, LargePageAllocator<T>>;
+
 struct CurveSet {
   std::vector<std::uint32_t> offsets{0};  // size curves()+1
-  std::vector<Point3> positions;           // world units
-  std::vector<double> arc_length;          // world units from the seed (signed backward)
-  std::vector<double> speed;               // |v| at each point, field units
-  std::vector<double> time;                // integration time from the seed (signed backward)
+  PointArray<Point3> positions;            // world units
+  PointArray<double> arc_length;           // world units from the seed (signed backward)
+  PointArray<double> speed;                // |v| at each point, field units
+  PointArray<double> time;                 // integration time from the seed (signed backward)
 
   std::vector<Point3> seeds;               // per curve
   std::vector<Termination> termination;        // per curve: why its last point is last
