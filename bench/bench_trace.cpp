@@ -101,7 +101,11 @@ BENCHMARK(BM_SampleChain)->Args({1,0})->Args({1,1})->Args({8,0})->Args({8,1})->U
 // dependent samples and normalizations, nothing recorded. Compare with
 // BM_Rk4Tornado256 to see what bookkeeping costs. Stepping two or four such
 // curves in turn on one thread (tried) gained 9 % and nothing: a whole step is
-// too long for the out-of-order window to overlap two curves' chains.
+// too long for the out-of-order window to overlap two curves' chains. Taking each
+// stage for 2, 4 or 8 curves in lockstep (tried) gained 1.2, 1.36 and 1.39 times
+// here (5.0 -> 6.9 M steps/s on one core): the eight curves' cache misses then
+// bound it. Holding x, y, z in one AVX register (tried, same bits) was 10-15 %
+// slower: the chain is latency-bound, and the lane shuffles lengthen it.
 void BM_BareRk4Steps(benchmark::State& state) {
   const UniformGrid& g = tornado256();
   const Bounds3 b = g.bounds();
