@@ -24,12 +24,19 @@ find_package(embree 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(tomlplusplus REQUIRED)
+# jemalloc (as Debian's Blender links it): the executables' allocator, configured
+# in core/util/allocator_config.cpp; Debian ships it with a pkg-config file only.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 
 # Warnings live in one INTERFACE target that every flowscene target links.
 add_library(flowscene_warnings INTERFACE)
 target_compile_options(flowscene_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-deprecated-declarations)
 
 add_subdirectory(core)
+# Linked into every flowscene executable: jemalloc and its settings.
+add_library(flowscene_allocator OBJECT core/util/allocator_config.cpp)
+target_link_libraries(flowscene_allocator PUBLIC PkgConfig::JEMALLOC)
 add_subdirectory(exporters)
 add_subdirectory(cli)
 

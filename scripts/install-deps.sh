@@ -9,6 +9,8 @@ packages=(
   # core libraries, found as CMake imported targets
   libopenvdb-dev libnanovdb-dev libopenimageio-dev libtbb-dev libembree-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev
+  # the executables' allocator (Debian's Blender uses it too); found with pkg-config
+  libjemalloc-dev
   # OpenVDB's CMake module also looks for these development packages
   libboost-iostreams-dev libblosc-dev
   # OpenImageIO's exported target lists /usr/include/opencv4, which this package provides
