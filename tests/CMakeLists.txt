@@ -73,7 +73,8 @@ add_test(NAME cli.trace_volume
 add_test(NAME cli.plan_matches_export
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/plan_matches_export.sh ${FLOWSCENE_BIN} ${TEST_WORK}/plan
           ${PROJECT_SOURCE_DIR}/examples)
-set_tests_properties(cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.frames cli.export_only_used
+add_test(NAME cli.allocator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/allocator.sh ${FLOWSCENE_BIN})
+set_tests_properties(cli.allocator cli.bad_input cli.sample_and_trace cli.field_io cli.accuracy cli.histogram cli.frames cli.export_only_used
                      cli.curvilinear cli.accuracy_render cli.print_inverted cli.df3_bits
                      cli.plan_matches_export cli.trace_volume PROPERTIES LABELS cli)
 
