@@ -1,8 +1,10 @@
 #include "exporters/curve_writers.h"
 
+#include "util/format_number.h"
 #include "util/write_file.h"
 
 #include <bit>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <sstream>
@@ -10,14 +12,21 @@
 namespace flowscene {
 
 void write_curves_csv(const std::filesystem::path& path, const CurveSet& curves) {
+  // 10,000 traced curves (1.24 M points): `flowscene trace` 2.9-3.6 -> 1.6-2.0 s
+  // against snprintf, the same bytes.
   std::string out = "curve,x,y,z,arclength,speed\n";
+  out.reserve(out.size() + 64 * curves.points());
   char line[256];
   for (std::size_t c = 0; c < curves.curves(); ++c)
     for (std::size_t i = curves.begin(c); i < curves.end(c); ++i) {
       const Point3& p = curves.positions[i];
-      int n = std::snprintf(line, sizeof line, "%zu,%.9g,%.9g,%.9g,%.9g,%.9g\n", c, p.x, p.y, p.z,
-                            curves.arc_length[i], curves.speed[i]);
-      out.append(line, std::size_t(n));
+      char* at = std::to_chars(line, line + 32, c).ptr;
+      for (double v : {p.x, p.y, p.z, curves.arc_length[i], curves.speed[i]}) {
+        *at++ = ',';
+        at = write_general(at, v, 9);
+      }
+      *at++ = '\n';
+      out.append(line, std::size_t(at - line));
     }
   write_file_atomic(path, out);
 }

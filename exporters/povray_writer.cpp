@@ -5,8 +5,9 @@
 #include "render/camera.h"
 #include "render/raycaster.h"  // pixel_grid_side
 #include "scene/plan.h"      // povray_identifier
-#include "util/write_file.h"
 #include "util/errors.h"
+#include "util/format_number.h"
+#include "util/write_file.h"
 
 #include <openvdb/openvdb.h>
 #include <openvdb/io/File.h>
@@ -27,50 +28,78 @@ namespace {
 
 // flowscene's world is right-handed, z up; POV-Ray is left-handed, y up.
 // Swapping y and z converts between them (one swap = one handedness flip).
+void append_pov_vec(std::string& out, double x, double y, double z) {
+  out += '<';
+  append_general(out, x, 9);
+  out += ", ";
+  append_general(out, z, 9);
+  out += ", ";
+  append_general(out, y, 9);
+  out += '>';
+}
 std::string pov_vec(double x, double y, double z) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "<%.9g, %.9g, %.9g>", x, z, y);
-  return buf;
+  std::string s;
+  append_pov_vec(s, x, y, z);
+  return s;
 }
 std::string pov_vec(Point3 p) { return pov_vec(p.x, p.y, p.z); }
 std::string pov_vec(Vec3 v) { return pov_vec(v.x, v.y, v.z); }
+void append_pov_rgb(std::string& out, double r, double g, double b) {
+  out += "rgb <";
+  append_general(out, r, 7);
+  out += ", ";
+  append_general(out, g, 7);
+  out += ", ";
+  append_general(out, b, 7);
+  out += '>';
+}
 std::string pov_rgb(double r, double g, double b) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "rgb <%.7g, %.7g, %.7g>", r, g, b);
-  return buf;
+  std::string s;
+  append_pov_rgb(s, r, g, b);
+  return s;
 }
 std::string pov_rgb(const Rgb& c) { return pov_rgb(c[0], c[1], c[2]); }
 
-// The curve arrays as POV-Ray declarations.
+// The curve arrays as POV-Ray declarations. Appended to one string, numbers by
+// to_chars: 15,000 streamlines carry 2.7 M points, seven numbers each.
 std::string curves_include(const std::string& id, const CurvesData& d) {
-  std::ostringstream s;
   const std::size_t n = d.radius.size(), curves = d.offsets.size() - 1;
-  s << "// flowscene curve set '" << id << "': " << curves << " curves, " << n << " points\n";
-  s << "#declare FS_" << id << "_NCurves = " << curves << ";\n";
-  s << "#declare FS_" << id << "_Offsets = array[" << curves + 1 << "] {";
-  for (std::size_t i = 0; i <= curves; ++i) s << (i ? "," : "") << (i % 16 ? "" : "\n  ") << d.offsets[i];
-  s << "\n};\n";
-  if (n == 0) return s.str();
-  s << "#declare FS_" << id << "_P = array[" << n << "] {";
-  for (std::size_t i = 0; i < n; ++i)
-    s << (i ? "," : "") << "\n  " << pov_vec(d.positions[3 * i], d.positions[3 * i + 1], d.positions[3 * i + 2]);
-  s << "\n};\n#declare FS_" << id << "_R = array[" << n << "] {";
-  char buf[32];
-  for (std::size_t i = 0; i < n; ++i) {
-    std::snprintf(buf, sizeof buf, "%.7g", d.radius[i]);
-    s << (i ? "," : "") << (i % 8 ? " " : "\n  ") << buf;
+  std::string s = "// flowscene curve set '" + id + "': " + std::to_string(curves) + " curves, " + std::to_string(n) +
+                  " points\n";
+  s += "#declare FS_" + id + "_NCurves = " + std::to_string(curves) + ";\n";
+  s += "#declare FS_" + id + "_Offsets = array[" + std::to_string(curves + 1) + "] {";
+  for (std::size_t i = 0; i <= curves; ++i) {
+    s += i ? "," : "";
+    s += i % 16 ? "" : "\n  ";
+    s += std::to_string(d.offsets[i]);
   }
-  s << "\n};\n#declare FS_" << id << "_C = array[" << n << "] {";
-  for (std::size_t i = 0; i < n; ++i)
-    s << (i ? "," : "") << "\n  " << pov_rgb(d.color[3 * i], d.color[3 * i + 1], d.color[3 * i + 2]);
-  s << "\n};\n";
-  return s.str();
+  s += "\n};\n";
+  if (n == 0) return s;
+  s.reserve(s.size() + 100 * n);
+  s += "#declare FS_" + id + "_P = array[" + std::to_string(n) + "] {";
+  for (std::size_t i = 0; i < n; ++i) {
+    s += i ? ",\n  " : "\n  ";
+    append_pov_vec(s, d.positions[3 * i], d.positions[3 * i + 1], d.positions[3 * i + 2]);
+  }
+  s += "\n};\n#declare FS_" + id + "_R = array[" + std::to_string(n) + "] {";
+  for (std::size_t i = 0; i < n; ++i) {
+    s += i ? "," : "";
+    s += i % 8 ? " " : "\n  ";
+    append_general(s, d.radius[i], 7);
+  }
+  s += "\n};\n#declare FS_" + id + "_C = array[" + std::to_string(n) + "] {";
+  for (std::size_t i = 0; i < n; ++i) {
+    s += i ? ",\n  " : "\n  ";
+    append_pov_rgb(s, d.color[3 * i], d.color[3 * i + 1], d.color[3 * i + 2]);
+  }
+  s += "\n};\n";
+  return s;
 }
 
 std::string pov_number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", x);
-  return buf;
+  std::string s;
+  append_general(s, x, 9);
+  return s;
 }
 // A vector as three entries of a POV-Ray `matrix`, in POV-Ray's axis order.
 std::string pov_matrix_row(Vec3 w) { return pov_number(w.x) + ", " + pov_number(w.z) + ", " + pov_number(w.y); }
