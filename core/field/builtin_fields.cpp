@@ -3,6 +3,8 @@
 #include "util/errors.h"
 #include "util/parse_number.h"
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -79,19 +81,24 @@ UniformGrid make_builtin_field(const std::string& name, const std::map<std::stri
   const double extent = name == "abc" ? 2.0 * std::numbers::pi : 1.0;
   const double h = extent / (res - 1);
   UniformGrid grid({res, res, res}, {0, 0, 0}, {h, h, h});
-  for (int k = 0; k < res; ++k)
+  const bool tornado = name == "tornado", rotation = name == "rotation";
+  // Nodes are independent: slices in parallel (the 256^3 tornado took 0.6-1.0 s
+  // on one core), each node written by one task, so any thread count gives the
+  // same grid.
+  tbb::parallel_for(0, res, [&](int k) {
     for (int j = 0; j < res; ++j)
       for (int i = 0; i < res; ++i) {
-        if (name == "tornado") {
+        if (tornado) {
           // x = i/(res-1) in float, as the formula's reference evaluation does.
           float x = float(i) / float(res - 1), y = float(j) / float(res - 1), z = float(k) / float(res - 1);
           grid.set_node(i, j, k, tornado_velocity(x, y, z, time));
         } else {
           Point3 p = grid.node_position(i, j, k);
-          Vec3 v = name == "rotation" ? rotation_velocity(p) : abc_velocity(p);
+          Vec3 v = rotation ? rotation_velocity(p) : abc_velocity(p);
           grid.set_node(i, j, k, {float(v.x), float(v.y), float(v.z)});
         }
       }
+  });
   return grid;
 }
 
