@@ -26,17 +26,19 @@ namespace flowscene {
 
 namespace {
 
-// flowscene's world is right-handed, z up; POV-Ray is left-handed, y up.
-// Swapping y and z converts between them (one swap = one handedness flip).
-void append_pov_vec(std::string& out, double x, double y, double z) {
-  out += '<';
-  append_general(out, x, 9);
-  out += ", ";
-  append_general(out, z, 9);
-  out += ", ";
-  append_general(out, y, 9);
+// Appends `opening` a, b, c> with each number as %.{precision}g.
+void append_triple(std::string& out, const char* opening, double a, double b, double c, int precision) {
+  out += opening;
+  for (double v : {a, b}) {
+    append_general(out, v, precision);
+    out += ", ";
+  }
+  append_general(out, c, precision);
   out += '>';
 }
+// flowscene's world is right-handed, z up; POV-Ray is left-handed, y up.
+// Swapping y and z converts between them (one swap = one handedness flip).
+void append_pov_vec(std::string& out, double x, double y, double z) { append_triple(out, "<", x, z, y, 9); }
 std::string pov_vec(double x, double y, double z) {
   std::string s;
   append_pov_vec(s, x, y, z);
@@ -44,15 +46,7 @@ std::string pov_vec(double x, double y, double z) {
 }
 std::string pov_vec(Point3 p) { return pov_vec(p.x, p.y, p.z); }
 std::string pov_vec(Vec3 v) { return pov_vec(v.x, v.y, v.z); }
-void append_pov_rgb(std::string& out, double r, double g, double b) {
-  out += "rgb <";
-  append_general(out, r, 7);
-  out += ", ";
-  append_general(out, g, 7);
-  out += ", ";
-  append_general(out, b, 7);
-  out += '>';
-}
+void append_pov_rgb(std::string& out, double r, double g, double b) { append_triple(out, "rgb <", r, g, b, 7); }
 std::string pov_rgb(double r, double g, double b) {
   std::string s;
   append_pov_rgb(s, r, g, b);
