@@ -30,6 +30,18 @@ inline void emit_and_absorb(const VolumeDesc& d, double opacity, const Rgb& emit
   emit_and_absorb(d.absorption * opacity, e, dt, transmittance, radiance);
 }
 
+// A vector volume's step: emission A(t) times the voxel's colour c (anything
+// indexed [0..2]). A colour with a NaN or infinite entry (a hole in another tool's
+// grid) and a step that neither emits nor absorbs leave everything as it is.
+template <typename Colour>
+void emit_and_absorb_coloured(const VolumeDesc& d, double opacity, const Colour& c, double dt, double& transmittance,
+                              Rgb& radiance) {
+  if (!(std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]))) return;
+  const Rgb emitted{opacity * c[0], opacity * c[1], opacity * c[2]};
+  if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) return;
+  emit_and_absorb(d, opacity, emitted, dt, transmittance, radiance);
+}
+
 // A volume's full step tabulated over t: the step's transmittance exp(-sa dt) and
 // the radiance it adds, e (1 - exp(-sa dt)) / sa, at n + 1 even t in [0, 1],
 // interpolated linearly. Exact where A(t) and E(t) are (piecewise) linear within a

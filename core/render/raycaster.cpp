@@ -127,16 +127,11 @@ class DenseVolumeRay {
       });
       return;
     }
-    // Emission = A(t) times the voxel's colour (vector volumes).
     dense.march_until(cursor_, t_limit, keep_going, [&](double, double dt, double x, double y, double z, bool) {
       double opacity;
-      Rgb emitted;
-      desc.transfer.evaluate(desc.normalized(dense.sample(x, y, z)), opacity, emitted);
-      const openvdb::Vec3s c = dense.sample_color(x, y, z);
-      if (!(std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]))) return;  // a hole in the colours
-      emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
-      if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) return;
-      emit_and_absorb(desc, opacity, emitted, dt, transmittance, radiance);
+      Rgb unused;
+      desc.transfer.evaluate(desc.normalized(dense.sample(x, y, z)), opacity, unused);
+      emit_and_absorb_coloured(desc, opacity, dense.sample_color(x, y, z), dt, transmittance, radiance);
     });
   }
 
@@ -580,12 +575,10 @@ Image render_reference(const std::filesystem::path& manifest_file, const Referen
         double opacity;
         Rgb emitted;
         vol.desc.transfer.evaluate(tv, opacity, emitted);
-        if (color_sampler) {  // emission = A(t) * the voxel's colour
-          const openvdb::Vec3s c = dense && !dense->colors.empty()
-                                       ? dense->sample_color(x, y, z)
-                                       : color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z));
-          if (!(std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]))) continue;  // a hole in the colours
-          emitted = {opacity * c[0], opacity * c[1], opacity * c[2]};
+        if (color_sampler) {  // dense colours, when there are, took DenseVolumeRay above
+          emit_and_absorb_coloured(vol.desc, opacity, color_sampler->wsSample(openvdb::Vec3d(p.x, p.y, p.z)), dt,
+                                   transmittance, radiance);
+          continue;
         }
         if (opacity <= 0 && emitted[0] <= 0 && emitted[1] <= 0 && emitted[2] <= 0) continue;
         emit_and_absorb(vol.desc, opacity, emitted, dt, transmittance, radiance);

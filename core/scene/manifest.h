@@ -78,6 +78,11 @@ struct CurvesLayout {
 };
 CurvesLayout curves_layout(std::size_t curves, std::size_t points);
 
+// t clamped to [0, 1], as std::clamp(t, 0.0, 1.0) for every number, and NaN to 0:
+// a NaN voxel (a hole in another tool's grid) then shows what t = 0 shows instead
+// of indexing a table with an undefined integer.
+inline double clamp_unit(double t) { return t >= 0 ? (t <= 1 ? t : 1.0) : 0.0; }
+
 // An emission-absorption volume over a named OpenVDB float grid d(x):
 // absorption coefficient sigma_a = absorption * d (1/world unit), emitted radiance
 // per unit length = emission * d * emission_color.
@@ -86,11 +91,6 @@ CurvesLayout curves_layout(std::size_t curves, std::size_t points);
 // piecewise-linear tables over t give A(t) (opacity) and E(t) (opacity times
 // colour). At most 32 entries, Blender's colour-ramp limit, so each renderer can
 // hold the table exactly (a Blender ColorRamp, a POV-Ray color_map).
-// t clamped to [0, 1], as std::clamp(t, 0.0, 1.0) for every number, and NaN to 0:
-// a NaN voxel (a hole in another tool's grid) then shows what t = 0 shows instead
-// of indexing a table with an undefined integer.
-inline double clamp_unit(double t) { return t >= 0 ? (t <= 1 ? t : 1.0) : 0.0; }
-
 struct TransferTable {
   std::vector<double> t{0.0, 1.0};           // increasing, from 0 to 1
   std::vector<double> absorption{0.0, 1.0};  // A(t), in [0, 1]

@@ -335,7 +335,7 @@ TEST(Reference, NonFiniteVoxelsGiveFinitePictures) {
   Manifest m = base_manifest(33);
   VolumeDesc v;
   v.name = "slab", v.file = "volumes/slab.vdb", v.grid = "density", v.emission = 2.0, v.absorption = 4.0;
-  for (const std::string& colours : {"", "colour"}) {
+  for (const char* colours : {"", "colour"}) {
     v.color_grid = colours;
     m.volumes = {v};
     std::ofstream(dir.path() / "manifest.json") << manifest_to_json(m);
