@@ -10,9 +10,11 @@
 #include <algorithm>
 #include <atomic>
 #include <climits>
+#include <cstdint>
 #include <cmath>
 #include <mutex>
 #include <optional>
+#include <utility>
 
 namespace flowscene {
 
@@ -741,25 +743,66 @@ TraceStats trace_streamline(const Field& field, Point3 seed, const TraceParams& 
   return StreamlineTracer(field, params).trace(seed, out, too_close);
 }
 
+namespace {
+
+// Spreads the low 10 bits of v to every third bit (for a 30-bit Morton code).
+std::uint32_t spread_bits(std::uint32_t v) {
+  v &= 0x3ff;
+  v = (v | (v << 16)) & 0x030000ff;
+  v = (v | (v << 8)) & 0x0300f00f;
+  v = (v | (v << 4)) & 0x030c30c3;
+  v = (v | (v << 2)) & 0x09249249;
+  return v;
+}
+
+// The seeds' indices along a Morton (Z-order) curve over `box`, ties by index. A
+// thread tracing seeds in this order follows curves that start near the last
+// ones, in grid cells its cache still holds: random seeds on the 256^3 tornado
+// traced about 10 % faster (measured) than in their given order.
+std::vector<std::uint32_t> spatial_order(const std::vector<Point3>& seeds, const Bounds3& box) {
+  auto cell = [](double x, double lo, double hi) -> std::uint32_t {
+    const double t = hi > lo ? (x - lo) / (hi - lo) : 0.0;
+    if (!(t > 0)) return 0;  // below the box, or NaN
+    return t < 1 ? std::uint32_t(t * 1024) : 1023;
+  };
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> keyed(seeds.size());
+  for (std::size_t i = 0; i < seeds.size(); ++i) {
+    const Point3 q = seeds[i];
+    const std::uint32_t key = spread_bits(cell(q.x, box.min.x, box.max.x)) << 2 |
+                              spread_bits(cell(q.y, box.min.y, box.max.y)) << 1 |
+                              spread_bits(cell(q.z, box.min.z, box.max.z));
+    keyed[i] = {key, std::uint32_t(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> order(seeds.size());
+  for (std::size_t i = 0; i < seeds.size(); ++i) order[i] = keyed[i].second;
+  return order;
+}
+
+}  // namespace
+
 CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds, const TraceParams& params,
                            TraceStats* stats, const ProgressCallback& progress) {
-  // Seeds are traced in fixed chunks, each into its own CurveSet with one tracer
-  // (whose buffers serve the whole chunk); chunks are joined in seed order, so the
-  // result does not depend on scheduling. Up to 32 seeds a chunk, and at least 64
-  // chunks when there are that many seeds, so that both cores stay busy.
+  // Seeds are traced in fixed chunks of the spatial order, each into its own
+  // CurveSet with one tracer (whose buffers serve the whole chunk). Neither the
+  // chunks nor the order depend on the thread count, and every curve is copied to
+  // its seed's place, so the result does not either. Up to 32 seeds a chunk, and
+  // at least 64 chunks when there are that many seeds, so that both cores stay busy.
   const std::size_t n = seeds.size();
+  if (n >= std::size_t(UINT32_MAX)) throw UsageError("too many seeds (at most 4294967294)");
+  check_trace_params(params);  // before any work
+  const std::vector<std::uint32_t> order = spatial_order(seeds, field.bounds());
   const std::size_t chunk = std::clamp<std::size_t>(n / 64, 1, 32);
   const std::size_t chunks = (n + chunk - 1) / chunk;
   std::vector<CurveSet> parts(chunks);
   std::vector<TraceStats> part_stats(chunks);
-  check_trace_params(params);  // before any work
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const auto& range) {
     for (std::size_t c = range.begin(); c != range.end(); ++c) {
       StreamlineTracer tracer(field, params);
       const std::size_t end = std::min(n, (c + 1) * chunk);
-      for (std::size_t i = c * chunk; i != end; ++i) part_stats[c] += tracer.trace(seeds[i], parts[c]);
+      for (std::size_t i = c * chunk; i != end; ++i) part_stats[c] += tracer.trace(seeds[order[i]], parts[c]);
       const std::size_t now = done += end - c * chunk;
       if (progress) {
         std::lock_guard lock(progress_mutex);
@@ -767,18 +810,43 @@ CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds,
       }
     }
   });
+
+  // Curve order[i] is curve i % chunk of part i / chunk.
   CurveSet all;
-  TraceStats total;
-  std::size_t points = 0;
-  for (const CurveSet& part : parts) points += part.points();
-  all.positions.reserve(points), all.arc_length.reserve(points), all.speed.reserve(points), all.time.reserve(points);
-  all.offsets.reserve(n + 1), all.seeds.reserve(n);
-  all.termination.reserve(n), all.termination_start.reserve(n);
-  for (std::size_t c = 0; c < chunks; ++c) {
-    all.append(parts[c]);
-    parts[c] = CurveSet{};  // give its memory back before the next part is copied
-    total += part_stats[c];
+  all.offsets.assign(n + 1, 0);
+  all.seeds.resize(n), all.termination.resize(n), all.termination_start.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const CurveSet& part = parts[i / chunk];
+    const std::size_t local = i % chunk, c = order[i];
+    all.offsets[c + 1] = std::uint32_t(part.end(local) - part.begin(local));
+    all.seeds[c] = part.seeds[local];
+    all.termination[c] = part.termination[local];
+    all.termination_start[c] = part.termination_start[local];
   }
+  std::size_t points = 0;
+  for (std::size_t c = 0; c < n; ++c) {
+    points += all.offsets[c + 1];
+    if (points >= std::size_t(UINT32_MAX)) throw UsageError("the traced curves have more than 4294967294 points");
+    all.offsets[c + 1] = std::uint32_t(points);
+  }
+  all.positions.resize(points), all.arc_length.resize(points), all.speed.resize(points), all.time.resize(points);
+  // Each part is copied to its curves' places and then freed, in parallel.
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const auto& range) {
+    for (std::size_t p = range.begin(); p != range.end(); ++p) {
+      CurveSet& part = parts[p];
+      for (std::size_t local = 0; local < part.curves(); ++local) {
+        const std::size_t from = part.begin(local), count = part.end(local) - from;
+        const std::size_t to = all.offsets[order[p * chunk + local]];
+        std::copy_n(part.positions.begin() + std::ptrdiff_t(from), count, all.positions.begin() + std::ptrdiff_t(to));
+        std::copy_n(part.arc_length.begin() + std::ptrdiff_t(from), count, all.arc_length.begin() + std::ptrdiff_t(to));
+        std::copy_n(part.speed.begin() + std::ptrdiff_t(from), count, all.speed.begin() + std::ptrdiff_t(to));
+        std::copy_n(part.time.begin() + std::ptrdiff_t(from), count, all.time.begin() + std::ptrdiff_t(to));
+      }
+      part = CurveSet{};  // its memory back before other parts are copied
+    }
+  });
+  TraceStats total;
+  for (const TraceStats& s : part_stats) total += s;
   if (stats) *stats = total;
   return all;
 }
