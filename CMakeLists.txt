@@ -18,7 +18,11 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 list(APPEND CMAKE_MODULE_PATH "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB")
 
 find_package(OpenVDB REQUIRED)
-find_package(OpenImageIO REQUIRED)
+# Images through libpng and OpenEXR, labels through FreeType (core/render/image.cpp
+# says why not OpenImageIO).
+find_package(PNG REQUIRED)
+find_package(OpenEXR 3 CONFIG REQUIRED)
+find_package(Freetype REQUIRED)
 find_package(TBB REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(CLI11 REQUIRED)

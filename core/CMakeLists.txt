@@ -61,4 +61,4 @@ add_library(flowscene::core ALIAS flowscene_core)
 target_include_directories(flowscene_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flowscene_core
   PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE flowscene_warnings embree OpenImageIO::OpenImageIO tomlplusplus::tomlplusplus ZLIB::ZLIB)
+  PRIVATE flowscene_warnings embree PNG::PNG OpenEXR::OpenEXR Freetype::Freetype tomlplusplus::tomlplusplus ZLIB::ZLIB)

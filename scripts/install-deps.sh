@@ -7,20 +7,21 @@ packages=(
   # toolchain
   build-essential cmake ninja-build pkg-config git
   # core libraries, found as CMake imported targets
-  libopenvdb-dev libnanovdb-dev libopenimageio-dev libtbb-dev libembree-dev
+  libopenvdb-dev libnanovdb-dev libtbb-dev libembree-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev zlib1g-dev
+  # images (PNG, OpenEXR) and the colour bars' labels (FreeType)
+  libpng-dev libopenexr-dev libfreetype-dev
   # the executables' allocator (Debian's Blender uses it too); found with pkg-config
   libjemalloc-dev
   # OpenVDB's CMake module also looks for these development packages
   libboost-iostreams-dev libblosc-dev
-  # OpenImageIO's exported target lists /usr/include/opencv4, which this package provides
-  libopencv-core-dev
+  # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # command-line tools used by tests and benchmarks
-  libopenvdb-tools openimageio-tools
+  libopenvdb-tools
   # the external production renderers
   blender povray povray-includes
-  # the font colour bars are labelled in (OpenImageIO's render_text finds it by name)
+  # the font colour bars are labelled in (found under the XDG data folders' fonts/)
   fonts-dejavu-core
   # Python for the add-on's pure parsing tests (numpy is what Blender uses too)
   python3 python3-numpy

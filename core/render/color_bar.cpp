@@ -2,12 +2,16 @@
 
 #include "util/errors.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
+#include <ft2build.h>
+#include FT_FREETYPE_H
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
 
 namespace flowscene {
 
@@ -26,6 +30,104 @@ std::vector<double> nice_ticks(double lo, double hi) {
 }
 
 namespace {
+
+// The first file named `name` under a fonts folder of the XDG base directories
+// ($XDG_DATA_HOME, then $XDG_DATA_DIRS, with the specification's defaults).
+std::filesystem::path find_font(const std::string& name) {
+  std::vector<std::filesystem::path> roots;
+  const char* home = std::getenv("HOME");
+  const char* data_home = std::getenv("XDG_DATA_HOME");
+  if (data_home && *data_home) roots.emplace_back(data_home);
+  else if (home && *home) roots.push_back(std::filesystem::path(home) / ".local/share");
+  const char* dirs = std::getenv("XDG_DATA_DIRS");
+  std::stringstream list(dirs && *dirs ? dirs : "/usr/local/share:/usr/share");
+  for (std::string dir; std::getline(list, dir, ':');)
+    if (!dir.empty()) roots.emplace_back(dir);
+  std::error_code ec;
+  for (const auto& root : roots) {
+    const auto fonts = root / "fonts";
+    if (!std::filesystem::is_directory(fonts, ec)) continue;
+    for (auto it = std::filesystem::recursive_directory_iterator(
+             fonts, std::filesystem::directory_options::skip_permission_denied, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
+      if (it->path().filename() == name) return it->path();
+  }
+  return {};
+}
+
+// UTF-8 to code points (a malformed byte stands for itself).
+std::vector<std::uint32_t> code_points(const std::string& s) {
+  std::vector<std::uint32_t> out;
+  for (std::size_t i = 0; i < s.size();) {
+    const auto b = static_cast<unsigned char>(s[i]);
+    const int n = b >= 0xf0 ? 3 : b >= 0xe0 ? 2 : b >= 0xc0 ? 1 : 0;
+    std::uint32_t c = n == 0 ? b : b & (0x3f >> n);
+    bool ok = i + std::size_t(n) < s.size() + (n == 0);
+    for (int k = 1; ok && k <= n; ++k) {
+      const auto t = static_cast<unsigned char>(s[i + std::size_t(k)]);
+      ok = (t & 0xc0) == 0x80;
+      c = (c << 6) | (t & 0x3f);
+    }
+    out.push_back(ok ? c : b);
+    i += ok ? std::size_t(n) + 1 : 1;
+  }
+  return out;
+}
+
+// Labels in DejaVu Sans, rasterized by FreeType. draw() blends each glyph's
+// coverage a as ink * a + old * (1 - a) on every channel, alpha too (premultiplied
+// over transparent black); (x, y) is the left end of the baseline.
+class LabelFont {
+ public:
+  LabelFont() {
+    const std::filesystem::path file = find_font("DejaVuSans.ttf");
+    if (FT_Init_FreeType(&library_)) throw RunError("colour bar: cannot start FreeType");
+    if (file.empty() || FT_New_Face(library_, file.c_str(), 0, &face_)) {
+      FT_Done_FreeType(library_);
+      throw RunError("colour bar: cannot find the font DejaVu Sans (DejaVuSans.ttf, Debian package fonts-dejavu-core)");
+    }
+  }
+  ~LabelFont() {
+    FT_Done_Face(face_);
+    FT_Done_FreeType(library_);
+  }
+  LabelFont(const LabelFont&) = delete;
+  LabelFont& operator=(const LabelFont&) = delete;
+
+  // The pen's advance over s at `size` pixels, in pixels.
+  int width(const std::string& s, int size) {
+    FT_Set_Pixel_Sizes(face_, 0, FT_UInt(size));
+    long advance = 0;
+    for (std::uint32_t c : code_points(s))
+      if (!FT_Load_Char(face_, c, FT_LOAD_DEFAULT)) advance += face_->glyph->advance.x;
+    return int(advance >> 6);
+  }
+
+  void draw(Image& image, int x, int y, const std::string& s, int size, const float ink[4]) {
+    FT_Set_Pixel_Sizes(face_, 0, FT_UInt(size));
+    long pen = long(x) << 6;
+    for (std::uint32_t c : code_points(s)) {
+      if (FT_Load_Char(face_, c, FT_LOAD_RENDER)) continue;
+      const FT_GlyphSlot g = face_->glyph;
+      const FT_Bitmap& bm = g->bitmap;
+      const int left = int(pen >> 6) + g->bitmap_left, top = y - g->bitmap_top;
+      for (int r = 0; r < int(bm.rows); ++r)
+        for (int col = 0; col < int(bm.width); ++col) {
+          const int px = left + col, py = top + r;
+          if (px < 0 || py < 0 || px >= image.width || py >= image.height) continue;
+          const float a = bm.buffer[r * bm.pitch + col] / 255.0f;
+          float* d = image.pixel(px, py);
+          for (int k = 0; k < 4; ++k) d[k] = ink[k] * a + d[k] * (1 - a);
+        }
+      pen += g->advance.x;
+    }
+  }
+
+ private:
+  FT_Library library_ = nullptr;
+  FT_Face face_ = nullptr;
+};
+
 std::string label(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.4g", std::abs(v) < 1e-12 ? 0.0 : v);
@@ -41,22 +143,16 @@ int color_bar_exponent(double lo, double hi) {
 }
 
 Image make_color_bar(const ColorBarSpec& spec, int width, int height) {
-  OIIO::ImageBuf buf(OIIO::ImageSpec(width, height, 4, OIIO::TypeDesc::FLOAT));
-  OIIO::ImageBufAlgo::zero(buf);
+  Image out(width, height);  // transparent black
+  LabelFont typeface;
   const int exponent = color_bar_exponent(spec.lo, spec.hi);
   const double unit = std::pow(10.0, exponent);
   const int bar_x0 = 2, bar_x1 = std::max(bar_x0 + 3, width / 4);
   const float ink[4] = {float(spec.text_color[0]), float(spec.text_color[1]), float(spec.text_color[2]), 1.0f};
   auto text = [&](int x, int y, const std::string& s, int size) {
-    if (s.empty()) return;
-    if (!OIIO::ImageBufAlgo::render_text(buf, x, y, s, size, "DejaVuSans", ink))
-      throw RunError("colour bar: cannot draw text with the font DejaVu Sans (Debian package fonts-dejavu-core): " +
-                     buf.geterror());
+    if (!s.empty()) typeface.draw(out, x, y, s, size, ink);
   };
-  const auto text_width = [&](const std::string& s, int size) {
-    const OIIO::ROI r = OIIO::ImageBufAlgo::text_size(s, size, "DejaVuSans");
-    return r.defined() ? r.width() : 0;
-  };
+  const auto text_width = [&](const std::string& s, int size) { return typeface.width(s, size); };
   // Ticks: at the band edges when banded (every one if few, else the round values).
   std::vector<double> ticks = spec.band_colors.empty() || spec.levels.size() > 6 ? nice_ticks(spec.lo, spec.hi)
                                                                                  : spec.levels;
@@ -96,17 +192,15 @@ Image make_color_bar(const ColorBarSpec& spec, int width, int height) {
   for (int y = top; y < bottom; ++y) {
     const Rgb c = color_at_row(y);
     const float px[4] = {float(c[0]), float(c[1]), float(c[2]), 1.0f};
-    for (int x = bar_x0; x < bar_x1; ++x) buf.setpixel(x, y, px);
+    for (int x = bar_x0; x < bar_x1; ++x) std::copy(px, px + 4, out.pixel(x, y));
   }
   for (double t : ticks) {
     if (t < spec.lo - 1e-9 * std::abs(span) || t > spec.hi + 1e-9 * std::abs(span)) continue;
     const int y = std::clamp(int(std::lround(row_of(t))), top, bottom - 1);
-    for (int x = bar_x1; x < std::min(width, bar_x1 + 3); ++x) buf.setpixel(x, y, ink);
+    for (int x = bar_x1; x < std::min(width, bar_x1 + 3); ++x) std::copy(ink, ink + 4, out.pixel(x, y));
     text(bar_x1 + 3 + std::max(2, font / 3), y + font / 3, label(t / unit), font);
   }
   for (std::size_t l = 0; l < title.size(); ++l) text(bar_x0, int(l + 1) * (title_font + 2) - 1, title[l], title_font);
-  Image out(width, height);
-  buf.get_pixels(OIIO::ROI(0, width, 0, height, 0, 1, 0, 4), OIIO::TypeDesc::FLOAT, out.rgba.data());
   // Text is blended over transparent black, which leaves premultiplied colour
   // where its edges are soft; the overlay is straight alpha.
   for (std::size_t i = 0; i < out.rgba.size(); i += 4) {

@@ -22,7 +22,7 @@ struct ColorBarSpec {
 };
 
 // The bar as a width x height RGBA image (linear RGB, straight alpha; transparent
-// around the bar and the text). Labels use DejaVu Sans through OpenImageIO.
+// around the bar and the text). Labels use DejaVu Sans through FreeType.
 Image make_color_bar(const ColorBarSpec& spec, int width, int height);
 
 // The power of ten a bar over [lo, hi] factors out of its labels (0 for ranges

@@ -1,4 +1,4 @@
-// RGBA float images in linear colour, and their PNG/EXR files through OpenImageIO.
+// RGBA float images in linear colour, and their PNG (libpng) and EXR (OpenEXR) files.
 #pragma once
 
 #include <filesystem>
@@ -33,8 +33,9 @@ void invert_png_for_print(const std::filesystem::path& path);
 // alpha kept.
 void decode_srgb(Image& image);
 
-// Reads any image OpenImageIO reads, as float RGBA in the file's own encoding
-// (no colour conversion: PNGs stay sRGB-encoded). Throws InputError.
+// Reads a .png (any colour type, 8 or 16 bits) or .exr (R, G, B or Y, and A) as
+// float RGBA in the file's own encoding (no colour conversion: PNGs stay
+// sRGB-encoded). Throws InputError, also for other formats.
 Image read_image(const std::filesystem::path& path);
 
 }  // namespace flowscene
