@@ -9,6 +9,7 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <half.h>
 #include <png.h>
 
 #include <algorithm>
@@ -138,12 +139,18 @@ void write_exr(const std::filesystem::path& path, const std::filesystem::path& t
     Imf::Header header(width, height);
     header.compression() = Imf::ZIP_COMPRESSION;
     static const char* names[] = {"R", "G", "B", "A"};
+    const std::size_t count = std::size_t(width) * std::size_t(height) * std::size_t(channels);
+    // A file's half channels need half pixels in memory: rounded to nearest here.
+    std::vector<half> halves;
+    if (type == Imf::HALF) halves.assign(values, values + count);
+    const std::size_t size = type == Imf::HALF ? sizeof(half) : sizeof(float);
+    char* base = type == Imf::HALF ? reinterpret_cast<char*>(halves.data())
+                                   : const_cast<char*>(reinterpret_cast<const char*>(values));  // only read
     Imf::FrameBuffer frame;
-    // Half channels are converted from a float copy by the library's own rounding.
     for (int c = 0; c < channels; ++c) {
       header.channels().insert(names[c], Imf::Channel(type));
-      frame.insert(names[c], Imf::Slice(Imf::FLOAT, (char*)(values + c), sizeof(float) * std::size_t(channels),
-                                        sizeof(float) * std::size_t(channels) * std::size_t(width)));
+      frame.insert(names[c], Imf::Slice(type, base + size * std::size_t(c), size * std::size_t(channels),
+                                        size * std::size_t(channels) * std::size_t(width)));
     }
     Imf::OutputFile file(tmp.c_str(), header);
     file.setFrameBuffer(frame);
