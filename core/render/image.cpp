@@ -1,7 +1,8 @@
 #include "render/image.h"
 
-#include "util/write_file.h"
+#include "io/reader_support.h"
 #include "shape/colormap.h"
+#include "util/write_file.h"
 #include "util/errors.h"
 
 #include <ImfChannelList.h>
@@ -105,6 +106,14 @@ bool read_png_pixels(std::FILE* file, PngPixels& out, PngMessage& message) {
   out.channels = png_get_channels(png, info);
   out.bit_depth = png_get_bit_depth(png, info);
   const std::size_t row = png_get_rowbytes(png, info);
+  // The samples and the float image made from them must fit in memory.
+  const double bytes = double(row) * out.height + 16.0 * out.width * out.height;
+  if (bytes > io::physical_memory_bytes()) {
+    std::snprintf(message.text, sizeof message.text, "%d x %d pixels need %.3g GB, more than this machine's memory",
+                  out.width, out.height, bytes / 1e9);
+    png_destroy_read_struct(&png, &info, nullptr);
+    return false;
+  }
   out.bytes.resize(row * std::size_t(out.height));
   for (int pass = 0; pass < passes; ++pass)
     for (int y = 0; y < out.height; ++y) png_read_row(png, out.bytes.data() + row * std::size_t(y), nullptr);
@@ -195,6 +204,7 @@ Image read_exr(const std::filesystem::path& path) {
     const long width = long(window.max.x) - window.min.x + 1, height = long(window.max.y) - window.min.y + 1;
     if (width < 1 || height < 1 || width > max_side || height > max_side)
       throw InputError(path.string(), "", "unsupported image size");
+    io::check_memory(path.string(), "", 16.0 * double(width) * double(height), "the image");
     const Imf::ChannelList& channels = file.header().channels();
     const bool rgb = channels.findChannel("R") && channels.findChannel("G") && channels.findChannel("B");
     if (!rgb && !channels.findChannel("Y"))

@@ -1,5 +1,6 @@
 // PNG (libpng) and OpenEXR image files: round trips, PNG layouts written here byte
 // by byte (not by the library under test), and refusals that name the file.
+#include "io/reader_support.h"
 #include "render/image.h"
 #include "shape/colormap.h"
 #include "util/errors.h"
@@ -179,6 +180,22 @@ TEST(ImageIo, OtherFormatsAndBrokenFilesAreRefusedByName) {
     FAIL() << "a truncated PNG was read";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("truncated.png"), std::string::npos) << e.what();
+  }
+  // A header claiming 65536 x 65536 16-bit RGBA (about 103 GB with its float
+  // copy) is refused before any pixel is allocated.
+  if (io::physical_memory_bytes() < 100e9) {
+    std::string huge = png_bytes(1, 1, 16, 6, std::string(9, '\0'));
+    const std::string ihdr_dims = {0, 1, 0, 0, 0, 1, 0, 0};  // 65536, 65536
+    std::string ihdr_body = ihdr_dims + huge.substr(8 + 8 + 8, 5);
+    huge = huge.substr(0, 8) + chunk("IHDR", ihdr_body) + huge.substr(8 + 25);
+    const auto big = temp_file("huge.png");
+    write_bytes(big, huge);
+    try {
+      read_image(big);
+      FAIL() << "a 65536^2 PNG was read";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("memory"), std::string::npos) << e.what();
+    }
   }
   const auto not_exr = temp_file("text.exr");
   write_bytes(not_exr, "plain text, not OpenEXR");
