@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <random>
 #include <string>
 
@@ -158,16 +159,20 @@ TEST(ImageIo, HalfExrRoundTripIsWithinHalfPrecision) {
     EXPECT_NEAR(back.rgba[i], image.rgba[i], std::abs(image.rgba[i]) * (1.0 / 1024)) << i;
 }
 
+// read_image(path) must throw InputError whose message holds every one of `words`.
+void expect_refused(const std::filesystem::path& path, std::initializer_list<std::string> words) {
+  try {
+    read_image(path);
+    ADD_FAILURE() << path << " was read";
+  } catch (const InputError& e) {
+    for (const std::string& w : words) EXPECT_NE(std::string(e.what()).find(w), std::string::npos) << e.what();
+  }
+}
+
 TEST(ImageIo, OtherFormatsAndBrokenFilesAreRefusedByName) {
   const auto jpg = temp_file("photo.jpg");
   write_bytes(jpg, "not read");
-  try {
-    read_image(jpg);
-    FAIL() << "a .jpg was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("photo.jpg"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(".png or .exr"), std::string::npos) << e.what();
-  }
+  expect_refused(jpg, {"photo.jpg", ".png or .exr"});
   EXPECT_THROW(write_image(temp_file("out.tif"), Image(1, 1)), RunError);
   EXPECT_FALSE(std::filesystem::exists(temp_file("out.tif")));
 
@@ -175,31 +180,22 @@ TEST(ImageIo, OtherFormatsAndBrokenFilesAreRefusedByName) {
   truncated.resize(truncated.size() / 2);
   const auto broken = temp_file("truncated.png");
   write_bytes(broken, truncated);
-  try {
-    read_image(broken);
-    FAIL() << "a truncated PNG was read";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("truncated.png"), std::string::npos) << e.what();
-  }
+  expect_refused(broken, {"truncated.png"});
+
   // A header claiming 65536 x 65536 16-bit RGBA (about 103 GB with its float
   // copy) is refused before any pixel is allocated.
   if (io::physical_memory_bytes() < 100e9) {
     std::string huge = png_bytes(1, 1, 16, 6, std::string(9, '\0'));
     const std::string ihdr_dims = {0, 1, 0, 0, 0, 1, 0, 0};  // 65536, 65536
-    std::string ihdr_body = ihdr_dims + huge.substr(8 + 8 + 8, 5);
+    const std::string ihdr_body = ihdr_dims + huge.substr(8 + 8 + 8, 5);
     huge = huge.substr(0, 8) + chunk("IHDR", ihdr_body) + huge.substr(8 + 25);
     const auto big = temp_file("huge.png");
     write_bytes(big, huge);
-    try {
-      read_image(big);
-      FAIL() << "a 65536^2 PNG was read";
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("memory"), std::string::npos) << e.what();
-    }
+    expect_refused(big, {"huge.png", "memory"});
   }
   const auto not_exr = temp_file("text.exr");
   write_bytes(not_exr, "plain text, not OpenEXR");
-  EXPECT_THROW(read_image(not_exr), InputError);
+  expect_refused(not_exr, {"text.exr"});
 }
 
 }  // namespace
