@@ -7,6 +7,7 @@
 #include "io/field_readers.h"
 #include "io/plot3d.h"
 #include "util/errors.h"
+#include "util/file_extension.h"
 
 #include <algorithm>
 #include <cctype>
@@ -27,8 +28,7 @@ using io::FieldFileContents;
 FieldFileContents read_contents(const std::string& path, const std::map<std::string, std::string>& options) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InputError(path, "", "no such file");
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lower_extension(path);
   if (ext == ".raw") return io::read_raw_sidecar(path, options);  // no header to sniff
   // PLOT3D has no magic bytes: its extensions, a solution option, or sizes that add up.
   if (ext == ".xyz" || ext == ".x" || ext == ".g" || ext == ".grd" || ext == ".p3d" || options.count("q"))

@@ -9,6 +9,7 @@
 #include "field/rectilinear_grid.h"
 #include "field/uniform_grid.h"
 #include "util/errors.h"
+#include "util/file_extension.h"
 #include "util/write_file.h"
 
 #include <nlohmann/json.hpp>
@@ -17,7 +18,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -280,8 +280,7 @@ void write_structured_grid(const CurvilinearGrid& grid, const std::string& path,
 }  // namespace
 
 void write_field_file(const Field& field, const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const std::string ext = lower_extension(path);
   if (const auto* c = dynamic_cast<const CurvilinearGrid*>(&field)) return write_structured_grid(*c, path, ext);
   if (ext == ".vdb") return write_vdb_field(field, path);
   if (ext == ".vts") throw UsageError(path + ": StructuredGrid (.vts) holds curvilinear grids; write this field as .vti or .vtr");

@@ -4,6 +4,7 @@
 #include "shape/colormap.h"
 #include "util/write_file.h"
 #include "util/errors.h"
+#include "util/file_extension.h"
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -14,7 +15,6 @@
 #include <png.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <csetjmp>
@@ -32,12 +32,6 @@
 namespace flowscene {
 
 namespace {
-
-std::string lower_extension(const std::filesystem::path& path) {
-  std::string ext = path.extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return ext;
-}
 
 constexpr int max_side = 65536;
 
