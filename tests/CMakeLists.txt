@@ -12,6 +12,7 @@ add_executable(flowscene_unit_tests
   unit/test_scene_and_manifest.cpp
   unit/test_render.cpp
   unit/test_image_io.cpp
+  unit/test_vdb_file.cpp
   unit/test_raycaster.cpp
   unit/test_field_io.cpp
   unit/test_derived_quantities.cpp

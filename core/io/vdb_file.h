@@ -1,8 +1,10 @@
-// Opening a .vdb for reading, the same way everywhere.
+// Opening and reading .vdb files, the same way everywhere.
 #pragma once
 
 #include <openvdb/io/File.h>
 
+#include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -19,12 +21,39 @@ inline void open_for_reading(openvdb::io::File& file) {
   file.open(/*delayLoad=*/true);
 }
 
-// The named grids of one file, read whole, each by its own file handle, in
-// parallel: for a trace volume's three 64 MB grids this is faster than one handle's
-// delayed loading. An empty name gives a null grid. Throws InputError naming the
-// file (and the grid, when one is missing or unreadable), the first problem in
-// `names` order whatever the schedule.
+// OpenVDB trusts the sizes and offsets in a file: a truncated file makes it read
+// past the end and allocate whatever garbage says. This checks the file's layout
+// against its size first; throws InputError naming the file and the byte.
+void check_vdb_layout(const std::string& path);
+
+// The named grids of one file (checked by check_vdb_layout), read whole, each
+// through a stream of its own, in parallel: for a trace volume's three 64 MB grids
+// this is faster than one handle's delayed loading, and the streams seek inside a
+// buffer of their own where io::File makes a system call per leaf (183 MB trace
+// volume: 0.55-0.65 s -> 0.13-0.19 s). An empty name gives a null grid. Throws
+// InputError naming the file (and the grid, when one is missing or unreadable),
+// the first problem in `names` order whatever the schedule.
 std::vector<openvdb::GridBase::Ptr> read_grids_in_parallel(const std::string& path,
                                                            const std::vector<std::string>& names);
+
+// OpenVDB prints some warnings about damaged files to std::cerr; errors here are one
+// line, so its output is held back while it reads and added to our message.
+class HoldBackCerr {
+ public:
+  HoldBackCerr() : saved_(std::cerr.rdbuf(held_.rdbuf())) {}
+  ~HoldBackCerr() { std::cerr.rdbuf(saved_); }
+  HoldBackCerr(const HoldBackCerr&) = delete;
+  HoldBackCerr& operator=(const HoldBackCerr&) = delete;
+  // The first line OpenVDB printed, as " (OpenVDB: ...)", or "".
+  std::string note() const {
+    std::string text = held_.str();
+    text = text.substr(0, text.find('\n'));
+    return text.empty() ? "" : " (OpenVDB: " + text + ")";
+  }
+
+ private:
+  std::ostringstream held_;
+  std::streambuf* saved_;
+};
 
 }  // namespace flowscene
