@@ -683,6 +683,16 @@ TEST_F(FieldIo, VdbSparseGridBackgroundAndGridOption) {
   expect_input_error([&] { read(file("s.vdb"), {{"grid", "density"}}); }, {"s.vdb", "grid 'density'", "not a Vec3SGrid"});
   expect_usage_error([&] { read(file("s.vdb"), {{"grid", "nope"}}); }, {"s.vdb", "grid=nope", "wind"});
 
+  // A grid sharing another's tree is written as an instance (its block offset 0):
+  // the file's layout check once refused it as out of order.
+  openvdb::GridBase::Ptr twin = b->copyGrid();
+  twin->setName("twin");
+  {
+    openvdb::io::File out(file("twin.vdb"));
+    out.write(openvdb::GridPtrVec{b, twin});
+  }
+  EXPECT_EQ(as_uniform(read(file("twin.vdb"), {{"grid", "twin"}})).node(2, 1, 0)[2], 6);
+
   // A rotated transform cannot become a uniform grid.
   auto rotated = openvdb::Vec3SGrid::create(openvdb::Vec3f(0.0f));
   auto xf = openvdb::math::Transform::createLinearTransform(1.0);
