@@ -10,7 +10,6 @@
 #include "util/write_file.h"
 
 #include <openvdb/openvdb.h>
-#include <openvdb/io/File.h>
 
 #include "shape/mesh.h"  // frame_around
 
@@ -337,17 +336,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   for (const auto& v : m.volumes) {
     openvdb::initialize();
     const std::string path = (scene_dir / v.file).string();
-    openvdb::io::File file(path);
-    openvdb::FloatGrid::Ptr grid;
-    openvdb::Vec3SGrid::Ptr color;
-    try {
-      open_for_reading(file);
-      grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(v.grid));
-      if (!v.color_grid.empty()) color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(v.color_grid));
-      file.close();
-    } catch (const openvdb::Exception& e) {
-      throw InputError(path, "grid '" + v.grid + "'", e.what());
-    }
+    const std::vector<openvdb::GridBase::Ptr> grids = read_grids_in_parallel(path, {v.grid, v.color_grid});
+    const openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(grids[0]);
+    const openvdb::Vec3SGrid::Ptr color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(grids[1]);
     if (!grid) throw InputError(path, "grid '" + v.grid + "'", "not a float grid");
     if (!v.color_grid.empty() && !color) throw InputError(path, "grid '" + v.color_grid + "'", "not a Vec3 float grid");
     const std::string id = povray_identifier(v.name);
@@ -479,15 +470,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
   for (const auto& iso : m.isosurfaces) {
     openvdb::initialize();
     const std::string path = (scene_dir / iso.file).string();
-    openvdb::FloatGrid::Ptr grid;
-    try {
-      openvdb::io::File file(path);
-      open_for_reading(file);
-      grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(iso.grid));
-      file.close();
-    } catch (const openvdb::Exception& e) {
-      throw InputError(path, "grid '" + iso.grid + "'", e.what());
-    }
+    const openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(read_grids_in_parallel(path, {iso.grid})[0]);
     if (!grid) throw InputError(path, "grid '" + iso.grid + "'", "not a float grid");
     double lo = grid->background(), hi = lo;
     for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));

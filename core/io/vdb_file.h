@@ -1,7 +1,7 @@
-// Opening and reading .vdb files, the same way everywhere.
+// Reading .vdb files, the same way everywhere.
 #pragma once
 
-#include <openvdb/io/File.h>
+#include <openvdb/Grid.h>
 
 #include <iostream>
 #include <sstream>
@@ -9,17 +9,6 @@
 #include <vector>
 
 namespace flowscene {
-
-// Opens `file` with delayed loading (leaf values are read when first touched, from
-// a memory map, so callers that touch the leaves in parallel load them in
-// parallel) and without OpenVDB's private copy of the file, which it otherwise
-// writes for any file under 500 MB before reading a value: for a 180 MB trace
-// volume that copy took longer than reading it. flowscene replaces its files by
-// renaming a new one over the old, so a map of the old one stays valid.
-inline void open_for_reading(openvdb::io::File& file) {
-  file.setCopyMaxBytes(0);
-  file.open(/*delayLoad=*/true);
-}
 
 // OpenVDB trusts the sizes and offsets in a file: a truncated file makes it read
 // past the end and allocate whatever garbage says. This checks the file's layout

@@ -3,7 +3,6 @@
 #include "io/vdb_file.h"
 #include "util/errors.h"
 
-#include <openvdb/io/File.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -15,15 +14,7 @@ IsosurfaceMarcher::IsosurfaceMarcher(const std::filesystem::path& manifest_dir, 
     : desc_(desc) {
   openvdb::initialize();
   const std::string path = (manifest_dir / desc.file).string();
-  openvdb::FloatGrid::Ptr grid;
-  try {
-    openvdb::io::File file(path);
-    open_for_reading(file);
-    grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
-    file.close();
-  } catch (const openvdb::Exception& e) {
-    throw InputError(path, "grid '" + desc.grid + "'", e.what());
-  }
+  const openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(read_grids_in_parallel(path, {desc.grid})[0]);
   if (!grid) throw InputError(path, "grid '" + desc.grid + "'", "not a float grid");
   const openvdb::math::Transform& xf = grid->transform();
   if (xf.mapType() != openvdb::math::UniformScaleTranslateMap::mapType() &&

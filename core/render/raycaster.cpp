@@ -14,7 +14,6 @@
 
 #include <embree3/rtcore.h>
 #include <openvdb/openvdb.h>
-#include <openvdb/io/File.h>
 #include <openvdb/tools/Interpolation.h>
 #include <tbb/parallel_for.h>
 
@@ -261,17 +260,11 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
   const std::string path = (dir / desc.file).string();
   VolumeGeometry vol;
   vol.desc = desc;
-  try {
-    openvdb::io::File file(path);
-    open_for_reading(file);
-    vol.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(desc.grid));
-    if (!desc.color_grid.empty()) {
-      vol.color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(desc.color_grid));
-      if (!vol.color) throw InputError(path, "grid '" + desc.color_grid + "'", "not a Vec3 float grid");
-    }
-    file.close();
-  } catch (const openvdb::Exception& e) {
-    throw InputError(path, "grid '" + desc.grid + "'", e.what());
+  const std::vector<openvdb::GridBase::Ptr> grids = read_grids_in_parallel(path, {desc.grid, desc.color_grid});
+  vol.grid = openvdb::gridPtrCast<openvdb::FloatGrid>(grids[0]);
+  if (!desc.color_grid.empty()) {
+    vol.color = openvdb::gridPtrCast<openvdb::Vec3SGrid>(grids[1]);
+    if (!vol.color) throw InputError(path, "grid '" + desc.color_grid + "'", "not a Vec3 float grid");
   }
   if (!vol.grid) throw InputError(path, "grid '" + desc.grid + "'", "not a float grid");
   vol.voxel = vol.grid->voxelSize()[0];

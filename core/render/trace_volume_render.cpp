@@ -6,7 +6,6 @@
 #include "shape/colormap.h"
 #include "util/errors.h"
 
-#include <openvdb/io/File.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -136,17 +135,21 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
   dv.march_until(
       ray.cursor_, t_limit, [&] { return transmittance > 1e-4; },
       [&](double tm, double dt, double x, double y, double z, bool inside) {
-        const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
-        if (!(alpha > 0)) return;
         // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
         // line its tuple too, so this never reads the background).
         if (!(x > -0.5 && y > -0.5 && z > -0.5)) return;  // lround would give -1 (rejected below it)
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
         // Samples half a voxel apart share their nearest voxel about every other
-        // time: its look is kept until the nearest voxel changes.
+        // time: its look is kept until the nearest voxel changes. A sample whose
+        // kept look is transparent shows nothing whatever its coverage, so its
+        // trilinear alpha is not read (the strokes' tails).
         int* last = ray.last_;
-        if (i != last[0] || j != last[1] || k != last[2]) {
+        const bool same_voxel = i == last[0] && j == last[1] && k == last[2];
+        if (same_voxel && !(ray.look_.opacity > 0)) return;
+        const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
+        if (!(alpha > 0)) return;
+        if (!same_voxel) {
           ray.look_ = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
