@@ -19,7 +19,7 @@ void check_vdb_layout(const std::string& path);
 // through a stream of its own, in parallel: for a trace volume's three 64 MB grids
 // this is faster than one handle's delayed loading, and the streams seek inside a
 // buffer of their own where io::File makes a system call per leaf (183 MB trace
-// volume: 0.55-0.65 s -> 0.13-0.19 s). An empty name gives a null grid. Throws
+// volume: 0.55-0.92 s -> 0.14-0.23 s). An empty name gives a null grid. Throws
 // InputError naming the file (and the grid, when one is missing or unreadable),
 // the first problem in `names` order whatever the schedule.
 std::vector<openvdb::GridBase::Ptr> read_grids_in_parallel(const std::string& path,
