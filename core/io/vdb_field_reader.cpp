@@ -15,11 +15,33 @@
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
 
+#include <iostream>
 #include <new>
+#include <sstream>
 
 namespace flowscene::io {
 
 namespace {
+
+// OpenVDB prints some warnings about damaged files to std::cerr; errors here are one
+// line, so its output is held back while it reads and added to our message.
+class HoldBackCerr {
+ public:
+  HoldBackCerr() : saved_(std::cerr.rdbuf(held_.rdbuf())) {}
+  ~HoldBackCerr() { std::cerr.rdbuf(saved_); }
+  HoldBackCerr(const HoldBackCerr&) = delete;
+  HoldBackCerr& operator=(const HoldBackCerr&) = delete;
+  // The first line OpenVDB printed, as " (OpenVDB: ...)", or "".
+  std::string note() const {
+    std::string text = held_.str();
+    text = text.substr(0, text.find('\n'));
+    return text.empty() ? "" : " (OpenVDB: " + text + ")";
+  }
+
+ private:
+  std::ostringstream held_;
+  std::streambuf* saved_;
+};
 
 openvdb::Vec3SGrid::Ptr read_vector_grid(const std::string& path, const std::string& wanted,
                                          std::vector<std::string>& rows) {

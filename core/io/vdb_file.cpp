@@ -281,12 +281,15 @@ class GridArchive final : public openvdb::io::Archive {
       if (names[i].empty()) return;
       try {
         const openvdb::io::GridDescriptor* gd = find(names[i]);
+        if (!gd) throw openvdb::KeyError("no such grid in the file");
         grids[i] = read_one(*gd);
         if (gd->isInstance()) {  // a grid that shares another's tree
           const openvdb::io::GridDescriptor* parent = find(openvdb::io::GridDescriptor::nameAsString(gd->instanceParentName()));
           if (!parent) throw openvdb::KeyError("its instance parent is missing");
           grids[i]->setTree(read_one(*parent)->baseTreePtr());
         }
+      } catch (const std::bad_alloc&) {
+        errors[i] = "OpenVDB ran out of memory reading it (corrupt sizes?)";
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -371,14 +374,15 @@ std::vector<openvdb::GridBase::Ptr> read_grids_in_parallel(const std::string& pa
                                                            const std::vector<std::string>& names) {
   openvdb::initialize();
   check_vdb_layout(path);
-  HoldBackCerr held;
+  // (OpenVDB's warnings go to std::cerr as they come: held back in a string, as
+  // the field reader does, two reading threads would race on it.)
   try {
     const GridArchive archive(path);  // one look at the header first: a missing grid is named once
     for (const std::string& name : names)
       if (!name.empty() && !archive.has(name)) throw InputError(path, "grid '" + name + "'", "no such grid in the file");
     return archive.read(names);
   } catch (const std::bad_alloc&) {
-    throw InputError(path, "", "OpenVDB ran out of memory reading the file (corrupt sizes?)" + held.note());
+    throw InputError(path, "", "OpenVDB ran out of memory reading the file (corrupt sizes?)");
   }
 }
 

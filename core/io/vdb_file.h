@@ -3,8 +3,6 @@
 
 #include <openvdb/Grid.h>
 
-#include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -24,25 +22,5 @@ void check_vdb_layout(const std::string& path);
 // the first problem in `names` order whatever the schedule.
 std::vector<openvdb::GridBase::Ptr> read_grids_in_parallel(const std::string& path,
                                                            const std::vector<std::string>& names);
-
-// OpenVDB prints some warnings about damaged files to std::cerr; errors here are one
-// line, so its output is held back while it reads and added to our message.
-class HoldBackCerr {
- public:
-  HoldBackCerr() : saved_(std::cerr.rdbuf(held_.rdbuf())) {}
-  ~HoldBackCerr() { std::cerr.rdbuf(saved_); }
-  HoldBackCerr(const HoldBackCerr&) = delete;
-  HoldBackCerr& operator=(const HoldBackCerr&) = delete;
-  // The first line OpenVDB printed, as " (OpenVDB: ...)", or "".
-  std::string note() const {
-    std::string text = held_.str();
-    text = text.substr(0, text.find('\n'));
-    return text.empty() ? "" : " (OpenVDB: " + text + ")";
-  }
-
- private:
-  std::ostringstream held_;
-  std::streambuf* saved_;
-};
 
 }  // namespace flowscene
