@@ -7,9 +7,10 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
-#include <iterator>
 #include <string>
+#include <vector>
 
 namespace flowscene {
 
@@ -19,32 +20,51 @@ constexpr std::size_t uuid_offset = 8 + 4 + 4 + 4 + 1;  // magic, file version, 
 constexpr std::size_t uuid_length = 36;
 
 // Two FNV-1a 64-bit hashes with different offsets: 128 bits for the UUID text.
-std::string content_uuid(const std::string& bytes, std::size_t from) {
-  std::uint64_t a = 0xcbf29ce484222325ull, b = 0x84222325cbf29ce4ull;
-  for (std::size_t i = from; i < bytes.size(); ++i) {
-    auto c = static_cast<unsigned char>(bytes[i]);
-    a = (a ^ c) * 0x100000001b3ull;
-    b = (b ^ c) * 0x100000001b3ull;
+class ContentHash {
+ public:
+  void add(const unsigned char* p, std::size_t n) {
+    std::uint64_t a = a_, b = b_;
+    for (std::size_t i = 0; i < n; ++i) {
+      a = (a ^ p[i]) * 0x100000001b3ull;
+      b = (b ^ p[i]) * 0x100000001b3ull;
+    }
+    a_ = a, b_ = b;
   }
-  char text[40];
-  std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(a >> 32), unsigned((a >> 16) & 0xffff),
-                unsigned(a & 0xffff), unsigned(b >> 48), static_cast<unsigned long long>(b & 0xffffffffffffull));
-  return text;
-}
+  std::string uuid() const {
+    char text[40];
+    std::snprintf(text, sizeof text, "%08x-%04x-%04x-%04x-%012llx", unsigned(a_ >> 32), unsigned((a_ >> 16) & 0xffff),
+                  unsigned(a_ & 0xffff), unsigned(b_ >> 48), static_cast<unsigned long long>(b_ & 0xffffffffffffull));
+    return text;
+  }
 
+ private:
+  std::uint64_t a_ = 0xcbf29ce484222325ull, b_ = 0x84222325cbf29ce4ull;
+};
+
+// OpenVDB writes a random UUID; this replaces it, in place, by a hash of the bytes
+// after it. The file is hashed in 1 MiB pieces and only the 36 UUID bytes are
+// rewritten (the whole file read into a string and written again took 1.1 s of a
+// 183 MB trace volume's 2.2 s).
 void replace_uuid(const std::filesystem::path& file) {
-  std::string bytes;
-  {
-    std::ifstream in(file, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  const bool looks_right = bytes.size() > uuid_offset + uuid_length && bytes.compare(0, 4, " BDV") == 0 &&
-                           bytes[uuid_offset + 8] == '-' && bytes[uuid_offset + 13] == '-';
+  std::fstream io(file, std::ios::binary | std::ios::in | std::ios::out);
+  char head[uuid_offset + uuid_length];
+  io.read(head, sizeof head);
+  const bool looks_right = io && std::memcmp(head, " BDV", 4) == 0 && head[uuid_offset + 8] == '-' &&
+                           head[uuid_offset + 13] == '-';
   if (!looks_right) throw RunError(file.string() + ": unexpected OpenVDB header layout; cannot make it deterministic");
-  bytes.replace(uuid_offset, uuid_length, content_uuid(bytes, uuid_offset + uuid_length));
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), std::streamsize(bytes.size()));
-  if (!out) throw RunError(file.string() + ": cannot write");
+  ContentHash hash;
+  std::vector<unsigned char> piece(std::size_t(1) << 20);
+  while (io) {
+    io.read(reinterpret_cast<char*>(piece.data()), std::streamsize(piece.size()));
+    hash.add(piece.data(), std::size_t(io.gcount()));
+  }
+  if (!io.eof()) throw RunError(file.string() + ": cannot read it back");
+  io.clear();
+  const std::string uuid = hash.uuid();
+  io.seekp(std::streamoff(uuid_offset));
+  io.write(uuid.data(), std::streamsize(uuid.size()));
+  io.flush();
+  if (!io) throw RunError(file.string() + ": cannot write");
 }
 
 }  // namespace

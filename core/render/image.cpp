@@ -11,8 +11,10 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfThreading.h>
 #include <half.h>
 #include <png.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -22,6 +24,7 @@
 #include <cstring>
 #include <exception>
 #include <memory>
+#include <mutex>
 #include <string>
 
 // PNG through libpng and OpenEXR through its own library, rather than through
@@ -135,6 +138,19 @@ void write_png(const std::filesystem::path& path, const std::filesystem::path& t
   if (std::fflush(file.get()) != 0) throw RunError(path.string() + ": cannot write: " + std::strerror(errno));
 }
 
+// OpenEXR (de)compresses its 16-row ZIP blocks on the threads of its global pool,
+// which starts empty (every block on the calling thread): here one thread per
+// core flowscene may use. Blocks are written in order, so the bytes are the same
+// for any count. Returns the count, which a file also takes as its number of
+// blocks in flight.
+int exr_threads() {
+  static std::mutex pool;
+  const int n = tbb::this_task_arena::max_concurrency() > 1 ? tbb::this_task_arena::max_concurrency() : 0;
+  const std::lock_guard<std::mutex> lock(pool);
+  if (Imf::globalThreadCount() != n) Imf::setGlobalThreadCount(n);
+  return n;
+}
+
 // Rows from the top, `channels` floats a pixel, named R, G, B (, A).
 void write_exr(const std::filesystem::path& path, const std::filesystem::path& tmp, int width, int height,
                int channels, const float* values, Imf::PixelType type) {
@@ -155,7 +171,7 @@ void write_exr(const std::filesystem::path& path, const std::filesystem::path& t
       frame.insert(names[c], Imf::Slice(type, base + size * std::size_t(c), size * std::size_t(channels),
                                         size * std::size_t(channels) * std::size_t(width)));
     }
-    Imf::OutputFile file(tmp.c_str(), header);
+    Imf::OutputFile file(tmp.c_str(), header, exr_threads());
     file.setFrameBuffer(frame);
     file.writePixels(height);
   } catch (const std::exception& e) {
@@ -193,7 +209,7 @@ Image read_png(const std::filesystem::path& path) {
 
 Image read_exr(const std::filesystem::path& path) {
   try {
-    Imf::InputFile file(path.c_str());
+    Imf::InputFile file(path.c_str(), exr_threads());
     const Imath::Box2i window = file.header().dataWindow();
     const long width = long(window.max.x) - window.min.x + 1, height = long(window.max.y) - window.min.y + 1;
     if (width < 1 || height < 1 || width > max_side || height > max_side)

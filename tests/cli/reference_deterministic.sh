@@ -78,4 +78,8 @@ TOML
 "$flowscene" --threads 1 render "$tmp/traces.toml" --backends reference --out "$tmp/t1" >/dev/null
 "$flowscene" --threads 2 render "$tmp/traces.toml" --backends reference --out "$tmp/t2" >/dev/null
 cmp "$tmp/t1/reference.png" "$tmp/t2/reference.png"
-echo "two trace volumes with shadows: reference images identical for 1 and 2 threads"
+# The whole export too: the tuple atlases' OpenEXR blocks are compressed on one
+# thread per core, and written in order.
+ls "$tmp/t1/volumes/"*_tuples.exr >/dev/null
+diff -r --exclude=report.json "$tmp/t1" "$tmp/t2"
+echo "two trace volumes with shadows: reference images and exports identical for 1 and 2 threads"
