@@ -10,6 +10,8 @@
 #include "util/write_file.h"
 
 #include <openvdb/openvdb.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "shape/mesh.h"  // frame_around
 
@@ -189,9 +191,12 @@ struct Df3Volume {
 // voxel's number in [0, 1], stored in `bits` = 8, 16 or 32 bits (big-endian
 // integers over their full range; POV-Ray tells the depth from the file's size).
 // POV-Ray puts sample m of n at unit coordinate m/n (measured), so the df3 unit
-// cube spans index [start, start + n).
-template <typename Value>
-Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, int bits, Value value) {
+// cube spans index [start, start + n). Slices are filled in parallel: make_value()
+// gives each task its own `value` (OpenVDB's accessors cache nodes, so a task
+// needs its own); each voxel's bytes have their own place, the same for any
+// thread count.
+template <typename MakeValue>
+Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, int bits, const MakeValue& make_value) {
   Df3Volume out;
   openvdb::CoordBBox bbox = grid.evalActiveVoxelBoundingBox();
   if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
@@ -204,18 +209,23 @@ Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, int b
   const int nx = dim.x(), ny = dim.z(), nz = dim.y();
   const int bytes_per_value = bits / 8;
   const double full = bits == 32 ? 4294967295.0 : bits == 16 ? 65535.0 : 255.0;
-  out.bytes.reserve(6 + std::size_t(bytes_per_value) * nx * ny * nz);
-  auto put = [&](std::uint32_t v, int bytes) {
-    for (int b = bytes - 1; b >= 0; --b) out.bytes.push_back(char((v >> (8 * b)) & 0xff));
+  out.bytes.assign(6 + std::size_t(bytes_per_value) * nx * ny * nz, '\0');
+  auto put = [&](std::size_t at, std::uint32_t v, int bytes) {  // big-endian
+    for (int b = bytes - 1; b >= 0; --b) out.bytes[at++] = char((v >> (8 * b)) & 0xff);
   };
-  put(std::uint32_t(nx), 2);
-  put(std::uint32_t(ny), 2);
-  put(std::uint32_t(nz), 2);
-  for (int pz = 0; pz < nz; ++pz)
-    for (int py = 0; py < ny; ++py)
-      for (int px = 0; px < nx; ++px)
-        put(std::uint32_t(std::llround(std::clamp(value(lo + openvdb::Coord(px, pz, py)), 0.0, 1.0) * full)),
-            bytes_per_value);
+  put(0, std::uint32_t(nx), 2);
+  put(2, std::uint32_t(ny), 2);
+  put(4, std::uint32_t(nz), 2);
+  tbb::parallel_for(tbb::blocked_range<int>(0, nz), [&](const tbb::blocked_range<int>& slices) {
+    auto value = make_value();
+    for (int pz = slices.begin(); pz != slices.end(); ++pz)
+      for (int py = 0; py < ny; ++py) {
+        std::size_t at = 6 + std::size_t(bytes_per_value) * nx * (std::size_t(py) + std::size_t(ny) * pz);
+        for (int px = 0; px < nx; ++px, at += std::size_t(bytes_per_value))
+          put(at, std::uint32_t(std::llround(std::clamp(value(lo + openvdb::Coord(px, pz, py)), 0.0, 1.0) * full)),
+              bytes_per_value);
+      }
+  });
   openvdb::Vec3d a = grid.indexToWorld(lo.asVec3d()), b = grid.indexToWorld((lo + dim).asVec3d());
   out.box_min = {a.x(), a.y(), a.z()};
   out.box_max = {b.x(), b.y(), b.z()};
@@ -342,8 +352,6 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     if (!grid) throw InputError(path, "grid '" + v.grid + "'", "not a float grid");
     if (!v.color_grid.empty() && !color) throw InputError(path, "grid '" + v.color_grid + "'", "not a Vec3 float grid");
     const std::string id = povray_identifier(v.name);
-    auto acc = grid->getConstAccessor();
-    auto t_of = [&](const openvdb::Coord& ijk) { return v.normalized(acc.getValue(ijk)); };
     // The df3 holds u, the value over the data's whole extent (background 0
     // included), not t: POV-Ray then interpolates values, as the other renderers
     // do, before the color_map clamps them to the range. Storing the clamped t
@@ -352,7 +360,9 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
     auto u_of_value = [&](double value) { return (value - lo) / (hi - lo); };
     const std::string df3_name = id + ".df3";
-    Df3Volume df3 = make_df3(*grid, path, bits, [&](const openvdb::Coord& ijk) { return u_of_value(acc.getValue(ijk)); });
+    Df3Volume df3 = make_df3(*grid, path, bits, [&] {
+      return [&u_of_value, a = grid->getConstAccessor()](const openvdb::Coord& ijk) mutable { return u_of_value(a.getValue(ijk)); };
+    });
     write_file_atomic(dir / df3_name, df3.bytes);
     const double voxel = grid->voxelSize()[0];
     const double diagonal = length(df3.box_max - df3.box_min);
@@ -379,12 +389,13 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       continue;
     }
     // Per-voxel colour: one df3 per channel holding A(t) * colour (both in [0, 1]).
-    auto cacc = color->getConstAccessor();
     std::string channel_files[3];
     for (int k = 0; k < 3; ++k) {
       channel_files[k] = id + "_" + "rgb"[k] + ".df3";
-      Df3Volume ch = make_df3(*grid, path, bits, [&](const openvdb::Coord& ijk) {
-        return v.transfer.absorption_at(t_of(ijk)) * double(cacc.getValue(ijk)[k]);
+      Df3Volume ch = make_df3(*grid, path, bits, [&] {
+        return [&v, k, a = grid->getConstAccessor(), c = color->getConstAccessor()](const openvdb::Coord& ijk) mutable {
+          return v.transfer.absorption_at(v.normalized(a.getValue(ijk))) * double(c.getValue(ijk)[k]);
+        };
       });
       write_file_atomic(dir / channel_files[k], ch.bytes);
     }
@@ -415,15 +426,18 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     Df3Volume box;
     // Every df3 spans the box of trace_id (the lines and their shell), so one unit
     // cube maps them all.
-    auto write_channel = [&](const std::string& suffix, const std::function<double(const openvdb::Coord&)>& value) {
-      box = make_df3(*shape, path, std::max(bits, 16), value);  // identifiers and parameters: 16 bits at least
+    using Value = std::function<double(const openvdb::Coord&)>;
+    auto write_channel = [&](const std::string& suffix, const std::function<Value()>& make_value) {
+      box = make_df3(*shape, path, std::max(bits, 16), make_value);  // identifiers and parameters: 16 bits at least
       write_file_atomic(dir / (id + "_" + suffix + ".df3"), box.bytes);
       return "\"" + id + "_" + suffix + ".df3\"";
     };
     auto float_channel = [&](const std::string& grid, const std::string& suffix, double scale) {
       if (grid.empty()) return std::string("\"\"");
-      auto acc = float_grid(grid)->getConstAccessor();
-      return write_channel(suffix, [&](const openvdb::Coord& ijk) { return double(acc.getValue(ijk)) * scale; });
+      const openvdb::FloatGrid::Ptr g = float_grid(grid);
+      return write_channel(suffix, [&]() -> Value {
+        return [a = g->getConstAccessor(), scale](const openvdb::Coord& ijk) mutable { return double(a.getValue(ijk)) * scale; };
+      });
     };
     const std::string f_id = float_channel(tv.trace_id, "trace_id", 1.0);
     const std::string f_param = float_channel(tv.trace_param, "trace_param", 1.0);
@@ -434,12 +448,13 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     if (!tv.normal.empty()) {
       auto normal = openvdb::gridPtrCast<openvdb::Vec3SGrid>(grids.at(tv.normal));
       if (!normal) throw InputError(path, "grid '" + tv.normal + "'", "not a Vec3 float grid");
-      auto acc = normal->getConstAccessor();
       // POV-Ray's axes (x, z, y), each component stored as (n + 1) / 2.
       const int world_axis[3] = {0, 2, 1};
       for (int k = 0; k < 3; ++k)
-        f_normal[k] = write_channel(std::string("normal_") + "xyz"[k], [&](const openvdb::Coord& ijk) {
-          return 0.5 * (double(acc.getValue(ijk)[world_axis[k]]) + 1.0);
+        f_normal[k] = write_channel(std::string("normal_") + "xyz"[k], [&]() -> Value {
+          return [a = normal->getConstAccessor(), axis = world_axis[k]](const openvdb::Coord& ijk) mutable {
+            return 0.5 * (double(a.getValue(ijk)[axis]) + 1.0);
+          };
         });
     }
     const double voxel = alpha->voxelSize()[0];
@@ -476,10 +491,13 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
     if (!(hi > iso.level && lo < iso.level)) throw InputError(path, "grid '" + iso.grid + "'", "the level is outside the values");
     auto acc = grid->getConstAccessor();
-    auto u_at = [&](const openvdb::Coord& ijk) { return (double(acc.getValue(ijk)) - lo) / (hi - lo); };
+    auto u_of = [&](double value) { return (value - lo) / (hi - lo); };
+    auto u_at = [&](const openvdb::Coord& ijk) { return u_of(acc.getValue(ijk)); };
     const std::string id = povray_identifier(iso.name);
     const std::string df3_name = "isosurface_" + id + ".df3";
-    const Df3Volume df3 = make_df3(*grid, path, std::max(bits, 16), u_at);  // the surface: 16 bits at least
+    const Df3Volume df3 = make_df3(*grid, path, std::max(bits, 16), [&] {  // the surface: 16 bits at least
+      return [&u_of, a = grid->getConstAccessor()](const openvdb::Coord& ijk) mutable { return u_of(a.getValue(ijk)); };
+    });
     write_file_atomic(dir / df3_name, df3.bytes);
     // max_gradient bounds |grad u| in the isosurface's unit cube, where one voxel
     // along an axis is 1/n of it: each component of the trilinear gradient is a
