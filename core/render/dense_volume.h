@@ -117,7 +117,8 @@ class LeafTable {
     blocks_.assign(std::size_t(n_.x()) * n_.y() * n_.z(), constant_[0].data());
     std::vector<const Leaf*> leaves;
     for (auto leaf = grid_->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
-    // Reading a value loads a delay-loaded leaf (io/vdb_file.h): in parallel here.
+    // A grid opened with delayed loading (io::File's default; flowscene's own reader
+    // reads whole) loads a leaf when a value is first read: in parallel here.
     std::vector<const Value*> first(leaves.size());
     tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) { first[l] = &leaves[l]->getFirstValue(); });
     for (std::size_t l = 0; l < leaves.size(); ++l)
