@@ -51,8 +51,13 @@ class VdbLayoutCheck {
     bytes(20, &offsets, 1, "the grid offsets flag");
     if (!offsets) return;  // a stream without offsets: nothing to check ahead of OpenVDB
     char uuid[36];
-    bytes(21, uuid, sizeof uuid, "the file's UUID");
-    std::uint64_t at = 21 + sizeof uuid;
+    // Versions 220-221 hold a file-wide compression byte before the UUID.
+    const std::uint64_t uuid_at = version >= openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION &&
+                                          version < openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION
+                                      ? 22
+                                      : 21;
+    bytes(uuid_at, uuid, sizeof uuid, "the file's UUID");
+    std::uint64_t at = uuid_at + sizeof uuid;
     const std::uint32_t entries = u32(at, "the metadata count");
     at += 4;
     for (std::uint32_t e = 0; e < entries; ++e) {
@@ -113,7 +118,7 @@ class VdbLayoutCheck {
   // per entry) and its transform's type name; OpenVDB allocates each length it reads.
   void check_grid_header(std::uint32_t g, std::uint32_t version, std::uint64_t at, std::uint64_t end) {
     const std::string grid = "grid " + std::to_string(g) + ": ";
-    if (version >= openvdb::OPENVDB_FILE_VERSION_SELECTIVE_COMPRESSION) at += 4;
+    if (version >= openvdb::OPENVDB_FILE_VERSION_NODE_MASK_COMPRESSION) at += 4;  // the grid's compression flags
     const std::uint32_t entries = u32(at, grid + "the metadata count");
     at += 4;
     if (double(entries) * 12 > double(end - std::min(end, at)))
@@ -203,7 +208,7 @@ class ChunkedFileBuf final : public std::streambuf {
     return done;
   }
   pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode which) override {
-    if (which & std::ios_base::out) return pos_type(off_type(-1));
+    if (!(which & std::ios_base::in)) return pos_type(off_type(-1));
     const off_t here = start_ + (gptr() - eback());
     const off_t target = dir == std::ios_base::beg ? off_t(off) : dir == std::ios_base::cur ? here + off : size_ + off;
     if (target < 0 || target > size_) return pos_type(off_type(-1));
@@ -250,9 +255,11 @@ class GridArchive final : public openvdb::io::Archive {
     std::istream in(&buffer);
     try {
       readHeader(in);
-      openvdb::io::StreamMetadata::Ptr meta = tag(in);
+      openvdb::io::StreamMetadata::Ptr meta;
+      tag(in, meta);
       openvdb::MetaMap().readMeta(in);
       has_offsets_ = inputHasGridOffsets();
+      grids_at_ = in.tellg();
       if (!has_offsets_) return;  // a stream's layout: read() takes the grids in order
       for (std::int32_t i = 0, n = readGridCount(in); i < n && in; ++i) {
         openvdb::io::GridDescriptor gd;
@@ -284,7 +291,9 @@ class GridArchive final : public openvdb::io::Archive {
         if (!gd) throw openvdb::KeyError("no such grid in the file");
         grids[i] = read_one(*gd);
         if (gd->isInstance()) {  // a grid that shares another's tree
-          const openvdb::io::GridDescriptor* parent = find(openvdb::io::GridDescriptor::nameAsString(gd->instanceParentName()));
+          const openvdb::io::GridDescriptor* parent = nullptr;
+          for (const auto& other : descriptors_)
+            if (other.uniqueName() == gd->instanceParentName()) parent = &other;
           if (!parent) throw openvdb::KeyError("its instance parent is missing");
           grids[i]->setTree(read_one(*parent)->baseTreePtr());
         }
@@ -301,23 +310,28 @@ class GridArchive final : public openvdb::io::Archive {
 
  private:
   // Tags a stream with the file's version and compression, as OpenVDB's readers
-  // expect; the returned pointer must outlive the reading.
-  openvdb::io::StreamMetadata::Ptr tag(std::istream& in) const {
-    openvdb::io::StreamMetadata::Ptr meta(new openvdb::io::StreamMetadata);
+  // expect. The stream keeps the address of `meta` (the shared pointer itself),
+  // which must outlive the reading.
+  void tag(std::istream& in, openvdb::io::StreamMetadata::Ptr& meta) const {
+    meta.reset(new openvdb::io::StreamMetadata);
     meta->setSeekable(true);
     openvdb::io::setStreamMetadataPtr(in, meta, /*transfer=*/false);
     auto* self = const_cast<GridArchive*>(this);  // these only read the archive's fields
     self->setFormatVersion(in);
     self->setLibraryVersion(in);
     self->setDataCompression(in);
-    return meta;
   }
 
+  // A grid's name, or its unique name ("name[N]" for the N-th of a name).
+  static bool named(const openvdb::io::GridDescriptor& gd, const std::string& name) {
+    return gd.gridName() == name || gd.uniqueName() == name ||
+           openvdb::io::GridDescriptor::nameAsString(gd.uniqueName()) == name;
+  }
   const openvdb::io::GridDescriptor* find(const std::string& name) const {
     for (const auto& gd : descriptors_)
       if (gd.gridName() == name) return &gd;
     for (const auto& gd : descriptors_)
-      if (gd.uniqueName() == name || openvdb::io::GridDescriptor::nameAsString(gd.uniqueName()) == name) return &gd;
+      if (named(gd, name)) return &gd;
     return nullptr;
   }
 
@@ -325,7 +339,8 @@ class GridArchive final : public openvdb::io::Archive {
     ChunkedFileBuf buffer(path_);
     if (!buffer.is_open()) throw openvdb::IoError("cannot open the file again");
     std::istream in(&buffer);
-    const openvdb::io::StreamMetadata::Ptr meta = tag(in);
+    openvdb::io::StreamMetadata::Ptr meta;
+    tag(in, meta);
     if (!openvdb::GridBase::isRegistered(gd.gridType())) throw openvdb::KeyError("unknown grid type " + gd.gridType());
     openvdb::GridBase::Ptr grid = openvdb::GridBase::createGrid(gd.gridType());
     grid->setSaveFloatAsHalf(gd.saveFloatAsHalf());
@@ -335,25 +350,31 @@ class GridArchive final : public openvdb::io::Archive {
     return grid;
   }
 
-  // A file without grid offsets (written as a stream): every grid in order, the
-  // named ones kept.
+  // A file without grid offsets (written as a stream): every grid in order from
+  // where the constructor stopped, the named ones kept, instances connected to
+  // their parents' trees.
   void read_in_order(const std::vector<std::string>& names, std::vector<openvdb::GridBase::Ptr>& grids) const {
     ChunkedFileBuf buffer(path_);
+    if (!buffer.is_open()) throw InputError(path_, "", "cannot open the file again");
     std::istream in(&buffer);
     try {
-      auto* self = const_cast<GridArchive*>(this);
-      self->readHeader(in);
-      const openvdb::io::StreamMetadata::Ptr meta = tag(in);
-      openvdb::MetaMap().readMeta(in);
+      openvdb::io::StreamMetadata::Ptr meta;
+      tag(in, meta);
+      in.seekg(grids_at_);
+      std::vector<openvdb::io::GridDescriptor> read;
+      NamedGridMap by_unique_name;
       for (std::int32_t i = 0, n = readGridCount(in); i < n && in; ++i) {
         openvdb::io::GridDescriptor gd;
         openvdb::GridBase::Ptr grid = gd.read(in);
         grid->setSaveFloatAsHalf(gd.saveFloatAsHalf());
         Archive::readGrid(grid, gd, in);
+        read.push_back(gd);
+        by_unique_name[gd.uniqueName()] = grid;
         for (std::size_t k = 0; k < names.size(); ++k)
-          if (!grids[k] && !names[k].empty() && (gd.gridName() == names[k] || gd.uniqueName() == names[k])) grids[k] = grid;
+          if (!grids[k] && !names[k].empty() && named(gd, names[k])) grids[k] = grid;
       }
       if (!in) throw InputError(path_, "", "the file ends inside a grid (truncated?)");
+      for (const auto& gd : read) connectInstance(gd, by_unique_name);
     } catch (const openvdb::Exception& e) {
       throw InputError(path_, "", e.what());
     }
@@ -363,6 +384,7 @@ class GridArchive final : public openvdb::io::Archive {
 
   std::string path_;
   bool has_offsets_ = false;
+  std::streamoff grids_at_ = 0;  // where the grid count follows the file's metadata
   std::vector<openvdb::io::GridDescriptor> descriptors_;
 };
 

@@ -115,14 +115,17 @@ TEST_F(VdbFile, ReadsWhatOpenVdbReadsInAnyOrder) {
 
 TEST_F(VdbFile, ReadsAStreamWithoutGridOffsets) {
   auto a = random_float_grid("a", 3), b = random_float_grid("b", 4);
+  openvdb::GridBase::Ptr twin = a->copyGrid();  // shares a's tree: written as an instance
+  twin->setName("twin");
   const std::string path = file("stream.vdb");
   {
     std::ofstream out(path, std::ios::binary);
-    openvdb::io::Stream(out).write({a, b});
+    openvdb::io::Stream(out).write({a, b, twin});
   }
-  const auto grids = read_grids_in_parallel(path, {"b", "a"});
+  const auto grids = read_grids_in_parallel(path, {"b", "a", "twin"});
   expect_same_grid<openvdb::FloatGrid>(grids[0], b);
   expect_same_grid<openvdb::FloatGrid>(grids[1], a);
+  expect_same_grid<openvdb::FloatGrid>(grids[2], twin);  // connected to a's tree, not left empty
   expect_input_error([&] { read_grids_in_parallel(path, {"a", "c"}); }, {"stream.vdb", "grid 'c'", "no such grid"});
 }
 
