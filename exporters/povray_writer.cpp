@@ -232,6 +232,15 @@ Df3Volume make_df3(const openvdb::GridBase& grid, const std::string& file, int b
   return out;
 }
 
+// A make_value for make_df3: each task reads `grid` through an accessor of its
+// own and maps each value by f.
+template <typename GridT, typename F>
+auto through_accessor(const GridT& grid, F f) {
+  return [&grid, f] {
+    return [a = grid.getConstAccessor(), f](const openvdb::Coord& ijk) mutable { return f(a.getValue(ijk)); };
+  };
+}
+
 }  // namespace
 
 std::filesystem::path write_povray_scene(const Manifest& m, const std::filesystem::path& scene_dir) {
@@ -360,9 +369,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     for (auto it = grid->cbeginValueOn(); it; ++it) lo = std::min(lo, double(*it)), hi = std::max(hi, double(*it));
     auto u_of_value = [&](double value) { return (value - lo) / (hi - lo); };
     const std::string df3_name = id + ".df3";
-    Df3Volume df3 = make_df3(*grid, path, bits, [&] {
-      return [&u_of_value, a = grid->getConstAccessor()](const openvdb::Coord& ijk) mutable { return u_of_value(a.getValue(ijk)); };
-    });
+    Df3Volume df3 = make_df3(*grid, path, bits, through_accessor(*grid, u_of_value));
     write_file_atomic(dir / df3_name, df3.bytes);
     const double voxel = grid->voxelSize()[0];
     const double diagonal = length(df3.box_max - df3.box_min);
@@ -435,9 +442,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     auto float_channel = [&](const std::string& grid, const std::string& suffix, double scale) {
       if (grid.empty()) return std::string("\"\"");
       const openvdb::FloatGrid::Ptr g = float_grid(grid);
-      return write_channel(suffix, [&]() -> Value {
-        return [a = g->getConstAccessor(), scale](const openvdb::Coord& ijk) mutable { return double(a.getValue(ijk)) * scale; };
-      });
+      return write_channel(suffix, through_accessor(*g, [scale](float value) { return double(value) * scale; }));
     };
     const std::string f_id = float_channel(tv.trace_id, "trace_id", 1.0);
     const std::string f_param = float_channel(tv.trace_param, "trace_param", 1.0);
@@ -451,11 +456,10 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
       // POV-Ray's axes (x, z, y), each component stored as (n + 1) / 2.
       const int world_axis[3] = {0, 2, 1};
       for (int k = 0; k < 3; ++k)
-        f_normal[k] = write_channel(std::string("normal_") + "xyz"[k], [&]() -> Value {
-          return [a = normal->getConstAccessor(), axis = world_axis[k]](const openvdb::Coord& ijk) mutable {
-            return 0.5 * (double(a.getValue(ijk)[axis]) + 1.0);
-          };
-        });
+        f_normal[k] = write_channel(std::string("normal_") + "xyz"[k],
+                                    through_accessor(*normal, [axis = world_axis[k]](const openvdb::Vec3s& n) {
+                                      return 0.5 * (double(n[axis]) + 1.0);
+                                    }));
     }
     const double voxel = alpha->voxelSize()[0];
     const int samples = std::clamp(int(std::ceil(length(box.box_max - box.box_min) / (voxel * tv.step_voxels))), 8, 4096);
@@ -495,9 +499,7 @@ std::filesystem::path write_povray_scene(const Manifest& m, const std::filesyste
     auto u_at = [&](const openvdb::Coord& ijk) { return u_of(acc.getValue(ijk)); };
     const std::string id = povray_identifier(iso.name);
     const std::string df3_name = "isosurface_" + id + ".df3";
-    const Df3Volume df3 = make_df3(*grid, path, std::max(bits, 16), [&] {  // the surface: 16 bits at least
-      return [&u_of, a = grid->getConstAccessor()](const openvdb::Coord& ijk) mutable { return u_of(a.getValue(ijk)); };
-    });
+    const Df3Volume df3 = make_df3(*grid, path, std::max(bits, 16), through_accessor(*grid, u_of));  // the surface: 16 bits at least
     write_file_atomic(dir / df3_name, df3.bytes);
     // max_gradient bounds |grad u| in the isosurface's unit cube, where one voxel
     // along an axis is 1/n of it: each component of the trilinear gradient is a

@@ -341,7 +341,7 @@ class GridArchive final : public openvdb::io::Archive {
     std::istream in(&buffer);
     openvdb::io::StreamMetadata::Ptr meta;
     tag(in, meta);
-    if (!openvdb::GridBase::isRegistered(gd.gridType())) throw openvdb::KeyError("unknown grid type " + gd.gridType());
+    // (The constructor's GridDescriptor::read refused any unregistered grid type.)
     openvdb::GridBase::Ptr grid = openvdb::GridBase::createGrid(gd.gridType());
     grid->setSaveFloatAsHalf(gd.saveFloatAsHalf());
     gd.seekToGrid(in);
