@@ -62,3 +62,8 @@ target_include_directories(flowscene_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(flowscene_core
   PUBLIC OpenVDB::openvdb TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE flowscene_warnings embree PNG::PNG OpenEXR::OpenEXR Freetype::Freetype tomlplusplus::tomlplusplus ZLIB::ZLIB)
+# The reference finds the texture footprints of a trace volume's every voxel at
+# load (AppearanceSampler::footprints): GCC vectorizes that loop's clamps only when
+# it may evaluate a float comparison whose operand could be NaN without trapping.
+# flowscene reads no floating-point exception flags, and no result changes.
+set_source_files_properties(render/trace_volume_render.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <optional>
 #include <vector>
 
 namespace flowscene {
@@ -94,6 +95,34 @@ struct LeafIndex {
   unsigned offset;
 };
 
+// The 8^3 blocks over a box (in a grid's index space), x fastest, and where a
+// voxel lies in them: tables built over the same box agree on it.
+struct BlockLayout {
+  openvdb::Coord lo{0}, n{0};  // the first block's index (voxel / 8), blocks per axis
+  BlockLayout() = default;
+  explicit BlockLayout(const openvdb::CoordBBox& box)
+      : lo(box.min().x() >> 3, box.min().y() >> 3, box.min().z() >> 3),
+        n((box.max().x() >> 3) - lo.x() + 1, (box.max().y() >> 3) - lo.y() + 1, (box.max().z() >> 3) - lo.z() + 1) {}
+  std::size_t count() const { return std::size_t(n.x()) * std::size_t(n.y()) * std::size_t(n.z()); }
+  // Voxel ijk (inside the box): its block and its offset in it, z fastest as a leaf stores it.
+  LeafIndex where(int i, int j, int k) const {
+    const std::size_t b = std::size_t((i >> 3) - lo.x()) +
+                          std::size_t(n.x()) * (std::size_t((j >> 3) - lo.y()) + std::size_t(n.y()) * std::size_t((k >> 3) - lo.z()));
+    return {b, unsigned((i & 7) << 6 | (j & 7) << 3 | (k & 7))};
+  }
+  // The block whose first voxel is `origin`, or none outside the box.
+  std::optional<std::size_t> block_at(const openvdb::Coord& origin) const {
+    const int x = (origin.x() >> 3) - lo.x(), y = (origin.y() >> 3) - lo.y(), z = (origin.z() >> 3) - lo.z();
+    if (x < 0 || y < 0 || z < 0 || x >= n.x() || y >= n.y() || z >= n.z()) return std::nullopt;
+    return std::size_t(x) + std::size_t(n.x()) * (std::size_t(y) + std::size_t(n.y()) * std::size_t(z));
+  }
+  // The blocks' voxels, as a box.
+  openvdb::CoordBBox voxels() const {
+    return openvdb::CoordBBox(openvdb::Coord(lo.x() * 8, lo.y() * 8, lo.z() * 8),
+                              openvdb::Coord((lo.x() + n.x()) * 8 - 1, (lo.y() + n.y()) * 8 - 1, (lo.z() + n.z()) * 8 - 1));
+  }
+};
+
 template <typename GridT>
 class LeafTable {
  public:
@@ -109,12 +138,10 @@ class LeafTable {
   LeafTable& operator=(const LeafTable&) = delete;
   LeafTable(LeafTable&&) noexcept = default;
   LeafTable& operator=(LeafTable&&) noexcept = default;
-  LeafTable(typename GridT::ConstPtr grid, const openvdb::CoordBBox& box) : grid_(std::move(grid)) {
-    lo_ = {box.min().x() >> 3, box.min().y() >> 3, box.min().z() >> 3};
-    const openvdb::Coord hi{box.max().x() >> 3, box.max().y() >> 3, box.max().z() >> 3};
-    n_ = {hi.x() - lo_.x() + 1, hi.y() - lo_.y() + 1, hi.z() - lo_.z() + 1};
+  LeafTable(typename GridT::ConstPtr grid, const openvdb::CoordBBox& box) : grid_(std::move(grid)), layout_(box) {
     constant_.push_back(std::vector<Value>(Leaf::SIZE, grid_->background()));
-    blocks_.assign(std::size_t(n_.x()) * n_.y() * n_.z(), constant_[0].data());
+    blocks_.assign(layout_.count(), constant_[0].data());
+    leaf_.assign(layout_.count(), 0);
     std::vector<const Leaf*> leaves;
     for (auto leaf = grid_->tree().cbeginLeaf(); leaf; ++leaf) leaves.push_back(leaf.getLeaf());
     // A grid opened with delayed loading (io::File's default; flowscene's own reader
@@ -122,43 +149,38 @@ class LeafTable {
     std::vector<const Value*> first(leaves.size());
     tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t l) { first[l] = &leaves[l]->getFirstValue(); });
     for (std::size_t l = 0; l < leaves.size(); ++l)
-      if (auto* b = slot(leaves[l]->origin())) *b = first[l];
+      if (const auto b = layout_.block_at(leaves[l]->origin())) blocks_[*b] = first[l], leaf_[*b] = 1;
     // Tiles of leaf size or larger (active or not) over the box's blocks.
     auto tiles = grid_->cbeginValueAll();
     tiles.setMaxDepth(GridT::ValueAllCIter::LEAF_DEPTH - 1);
     for (auto it = tiles; it; ++it) {
       if (*it == grid_->background()) continue;
       openvdb::CoordBBox t = it.getBoundingBox();
-      t.intersect(openvdb::CoordBBox(openvdb::Coord(lo_.x() * 8, lo_.y() * 8, lo_.z() * 8),
-                                     openvdb::Coord((lo_.x() + n_.x()) * 8 - 1, (lo_.y() + n_.y()) * 8 - 1, (lo_.z() + n_.z()) * 8 - 1)));
+      t.intersect(layout_.voxels());
       if (t.empty()) continue;
       constant_.push_back(std::vector<Value>(Leaf::SIZE, *it));
       for (int z = t.min().z() >> 3; z <= t.max().z() >> 3; ++z)
         for (int y = t.min().y() >> 3; y <= t.max().y() >> 3; ++y)
           for (int x = t.min().x() >> 3; x <= t.max().x() >> 3; ++x)
-            if (auto* b = slot(openvdb::Coord(x << 3, y << 3, z << 3))) *b = constant_.back().data();
+            if (const auto b = layout_.block_at(openvdb::Coord(x << 3, y << 3, z << 3))) blocks_[*b] = constant_.back().data();
     }
   }
 
   // Where voxel ijk (inside the box) is found: its block and its offset in it.
-  // Tables built over the same box agree on it.
-  LeafIndex where(int i, int j, int k) const {
-    const std::size_t b = std::size_t((i >> 3) - lo_.x()) +
-                          std::size_t(n_.x()) * (std::size_t((j >> 3) - lo_.y()) + std::size_t(n_.y()) * std::size_t((k >> 3) - lo_.z()));
-    return {b, unsigned((i & 7) << 6 | (j & 7) << 3 | (k & 7))};
-  }
+  LeafIndex where(int i, int j, int k) const { return layout_.where(i, j, k); }
   const Value& operator[](const LeafIndex& w) const { return blocks_[w.block][w.offset]; }
   bool empty() const { return !grid_; }
+  const BlockLayout& layout() const { return layout_; }
+  // Block b's 512 values, and whether a leaf holds them (else they are all one
+  // tile's value or the background).
+  const Value* block_values(std::size_t b) const { return blocks_[b]; }
+  bool block_has_leaf(std::size_t b) const { return leaf_[b] != 0; }
 
  private:
-  const Value** slot(const openvdb::Coord& origin) {
-    const int x = (origin.x() >> 3) - lo_.x(), y = (origin.y() >> 3) - lo_.y(), z = (origin.z() >> 3) - lo_.z();
-    if (x < 0 || y < 0 || z < 0 || x >= n_.x() || y >= n_.y() || z >= n_.z()) return nullptr;
-    return &blocks_[std::size_t(x) + std::size_t(n_.x()) * (std::size_t(y) + std::size_t(n_.y()) * std::size_t(z))];
-  }
   typename GridT::ConstPtr grid_;
-  openvdb::Coord lo_{0}, n_{0};
+  BlockLayout layout_;
   std::vector<const Value*> blocks_;
+  std::vector<unsigned char> leaf_;           // per block: does a leaf hold it?
   std::vector<std::vector<Value>> constant_;  // the background's and the tiles' blocks
 };
 

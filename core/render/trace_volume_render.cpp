@@ -9,15 +9,17 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <limits>
+#include <map>
 #include <optional>
-#include <type_traits>
 
 namespace flowscene {
-
-// appearance_ points into texture_: a copy would read the original's pixels.
-static_assert(!std::is_copy_constructible_v<TraceVolumeMarcher>);
 
 TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const TraceVolumeDesc& desc)
     : desc_(desc), full_step_(desc.absorption, 0.0) {
@@ -53,9 +55,6 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   dv.origin = alpha->indexToWorld(bbox.min().asVec3d());
   copy_to_dense(*alpha, bbox, dv.values);
   box_min_ = bbox.min();
-  id_ = LeafTable<openvdb::FloatGrid>(id, bbox), param_ = LeafTable<openvdb::FloatGrid>(param, bbox);
-  if (id2) id2_ = LeafTable<openvdb::FloatGrid>(id2, bbox);
-  if (speed) speed_ = LeafTable<openvdb::FloatGrid>(speed, bbox);
   if (normal) normal_ = LeafTable<openvdb::Vec3SGrid>(normal, bbox);
   // A block shows when any voxel its samples read has coverage.
   dv.flag_blocks_where_any([](float v) { return v > 0; });
@@ -63,31 +62,162 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   box_ = {{lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()}};
   full_step_ = OpacityStepTable(desc.absorption, dv.voxel * desc.step_voxels);
 
-  texture_ = read_image(dir / desc.appearance);
-  if (texture_.width % desc.slices != 0)
-    throw InputError((dir / desc.appearance).string(), "", "width is not a multiple of " + std::to_string(desc.slices) + " slices");
-  decode_srgb(texture_);
-  appearance_ = AppearanceSampler(texture_, desc.slices);
+  const std::filesystem::path texture_path = dir / desc.appearance;
+  Image texture = read_image(texture_path);
+  if (texture.width % desc.slices != 0)
+    throw InputError(texture_path.string(), "", "width is not a multiple of " + std::to_string(desc.slices) + " slices");
+  decode_srgb(texture);
+  // The tuple is read once per voxel, here: the tables (and the grids) go after.
+  LeafTable<openvdb::FloatGrid> id_table(id, bbox), param_table(param, bbox), id2_table, speed_table;
+  if (id2) id2_table = LeafTable<openvdb::FloatGrid>(id2, bbox);
+  if (speed) speed_table = LeafTable<openvdb::FloatGrid>(speed, bbox);
+  bake_looks(texture_path.string(), texture, id, param, id_table, param_table, id2_table, speed_table);
+}
+
+void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image& texture, const openvdb::FloatGrid::Ptr& id_grid,
+                                    const openvdb::FloatGrid::Ptr& param_grid, const LeafTable<openvdb::FloatGrid>& id,
+                                    const LeafTable<openvdb::FloatGrid>& param, const LeafTable<openvdb::FloatGrid>& id2,
+                                    const LeafTable<openvdb::FloatGrid>& speed) {
+  const TraceVolumeDesc& d = desc_;
+  // Each channel's range over the texture: bilinear blends stay inside it. The
+  // opacity's starts at 0, so that a hidden look is 0 exactly (q = 0).
+  double lo[4], hi[4];
+  for (int c = 0; c < 4; ++c) lo[c] = c == 3 ? 0.0 : HUGE_VAL, hi[c] = c == 3 ? 0.0 : -HUGE_VAL;
+  for (std::size_t i = 0; i < texture.rgba.size(); ++i) {
+    const double x = texture.rgba[i];
+    if (!std::isfinite(x)) {
+      const std::size_t texel = i / 4;
+      throw InputError(texture_path, "texel (" + std::to_string(texel % std::size_t(texture.width)) + ", " +
+                                         std::to_string(texel / std::size_t(texture.width)) + ")", "holds a NaN or infinite value");
+    }
+    lo[i % 4] = std::min(lo[i % 4], x), hi[i % 4] = std::max(hi[i % 4], x);
+  }
+  for (int c = 0; c < 4; ++c) {
+    if (!(lo[c] <= hi[c])) lo[c] = hi[c] = 0;  // an empty texture
+    range_.lo[c] = lo[c], range_.step[c] = (hi[c] - lo[c]) / 65535.0;
+  }
+  // Single precision from here: 16-bit levels need no more, and a run of voxels'
+  // footprints, or a texel's four channels, then go as vectors.
+  float lo_f[4], scale_f[4];
+  for (int c = 0; c < 4; ++c) lo_f[c] = float(lo[c]), scale_f[c] = hi[c] > lo[c] ? float(65535.0 / (hi[c] - lo[c])) : 0.0f;
+  const AppearanceSampler appearance(texture, d.slices);
+  // A block's tuples, in arrays.
+  struct Tuples {
+    float u[512], v[512], w[512], speed[512];
+  };
+  auto read_tuples = [&](std::size_t b, unsigned count, Tuples& t) {
+    for (unsigned o = 0; o < count; ++o) {
+      const LeafIndex n{b, o};
+      t.u[o] = id[n], t.v[o] = param[n], t.w[o] = id2.empty() ? 0.5f : id2[n], t.speed[o] = speed.empty() ? 0.0f : speed[n];
+    }
+  };
+  // Does a tuple show? One with a NaN or infinite entry (a grid from elsewhere) shows
+  // nothing: the texture would be indexed with undefined integers. It is then set
+  // to 0, which indexes it safely.
+  auto shows = [&](Tuples& t, unsigned o) {
+    if (!(std::isfinite(t.u[o]) && std::isfinite(t.v[o] + d.param_shift) && std::isfinite(t.w[o]))) {
+      t.u[o] = t.v[o] = t.w[o] = 0;
+      return false;
+    }
+    if (!speed.empty()) {  // the opacity transfer on speed (fig 3.25 b)
+      const double s = t.speed[o] / d.speed_max;
+      if (s < d.speed_low || s > d.speed_high) return false;
+    }
+    return true;
+  };
+  auto pack = [&](const std::array<float, 4>& rgba) {
+    PackedLook p{{0, 0, 0, 0}};  // shows nothing
+    float level[4];  // in levels of each channel's range, plus a half: rounded below
+    for (int c = 0; c < 4; ++c) level[c] = std::clamp((rgba[c] - lo_f[c]) * scale_f[c], 0.0f, 65535.0f) + 0.5f;
+    if (!(level[3] >= 1.0f)) return p;  // opacity 0 (or below half a level)
+    for (int c = 0; c < 4; ++c) p.q[c] = std::uint16_t(level[c]);
+    return p;
+  };
+  const float v_shift = float(d.param_shift);
+  // The looks of a block's first `count` voxels (its tuples are read first: the
+  // looks may be written over them). Runs of 64 find their texels together and
+  // fetch them ahead: a voxel's texels are anywhere in the texture, its line's
+  // identifier picks the stripe.
+  auto bake_block = [&](std::size_t b, unsigned count, const auto& write) {
+    constexpr int run = 64;
+    Tuples t;
+    AppearanceSampler::Footprints<run> f;
+    bool show[run];
+    read_tuples(b, count, t);
+    for (unsigned first = 0; first < count; first += run) {
+      const int n = int(std::min<unsigned>(run, count - first));
+      for (int o = 0; o < n; ++o) show[o] = shows(t, first + o);
+      for (int o = n; o < run; ++o) t.u[first + o] = t.v[first + o] = t.w[first + o] = 0;  // (only when count < 512)
+      appearance.footprints(t.u + first, t.v + first, t.w + first, v_shift, f);
+      for (int o = 0; o < n; ++o)
+        if (show[o]) appearance.prefetch(f, o);
+      for (int o = 0; o < n; ++o) write(first + o, show[o] ? pack(appearance.blend(f, o)) : PackedLook{{0, 0, 0, 0}});
+    }
+  };
+
+  // Where each block's halves go: the two grids' leaf buffers where both hold the
+  // block in a leaf (distinct leaves: an instanced grid shares its parent's), else a
+  // block of the marcher's own. A block whose tuple grids all hold tiles there has
+  // one look, packed once; each look depends on its voxel alone, so any thread
+  // count gives the same bytes.
+  layout_ = id.layout();
+  const std::size_t blocks = layout_.count();
+  auto leaf_buffers = [&](openvdb::FloatGrid& grid) {
+    std::vector<std::byte*> out(blocks, nullptr);
+    for (auto leaf = grid.tree().beginLeaf(); leaf; ++leaf)
+      if (const auto b = layout_.block_at(leaf->origin())) out[*b] = reinterpret_cast<std::byte*>(leaf->buffer().data());
+    return out;
+  };
+  const std::vector<std::byte*> id_leaves = leaf_buffers(*id_grid), param_leaves = leaf_buffers(*param_grid);
+  auto has_leaf = [](const LeafTable<openvdb::FloatGrid>& t, std::size_t b) { return !t.empty() && t.block_has_leaf(b); };
+  std::vector<std::byte*> halves(2 * blocks, nullptr);
+  std::vector<std::size_t> baked;  // the blocks packed voxel by voxel
+  std::map<std::uint64_t, std::size_t> uniform_block;  // a packed look's block in own_looks_
+  for (std::size_t b = 0; b < blocks; ++b) {
+    std::byte*& lower = halves[2 * b];
+    std::byte*& upper = halves[2 * b + 1];
+    if (id_leaves[b] && param_leaves[b] && id_leaves[b] != param_leaves[b]) {
+      lower = id_leaves[b], upper = param_leaves[b];
+      baked.push_back(b);
+      continue;
+    }
+    std::size_t own = own_looks_.size();
+    if (has_leaf(id, b) || has_leaf(param, b) || has_leaf(id2, b) || has_leaf(speed, b)) {
+      own_looks_.emplace_back(std::size_t(512));
+      baked.push_back(b);
+    } else {  // one look: a tile's or the background's, shared by the blocks that have it
+      PackedLook p;
+      bake_block(b, 1, [&](unsigned, const PackedLook& look) { p = look; });
+      const auto [at, fresh] = uniform_block.try_emplace(std::bit_cast<std::uint64_t>(p), own);
+      if (fresh) own_looks_.emplace_back(std::size_t(512), p);
+      own = at->second;
+    }
+    lower = reinterpret_cast<std::byte*>(own_looks_[own].data()), upper = lower + 256 * sizeof(PackedLook);
+  }
+  static_assert(sizeof(PackedLook) * 256 == sizeof(float) * 512, "a half of a block's looks fills a leaf's buffer");
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, baked.size(), 16), [&](const auto& r) {
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      const std::size_t b = baked[l];
+      bake_block(b, 512, [&](unsigned o, const PackedLook& p) {
+        std::memcpy(halves[2 * b + (o >> 8)] + sizeof(PackedLook) * (o & 255), &p, sizeof p);
+      });
+    }
+  });
+  look_halves_.assign(halves.begin(), halves.end());
+  look_storage_[0] = id_grid, look_storage_[1] = param_grid;
 }
 
 TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye, bool colour_too) const {
   const TraceVolumeDesc& d = desc_;
-  const double u = id_[n], v = param_[n] + d.param_shift, w = id2_.empty() ? 0.5 : id2_[n];
+  const PackedLook p = packed_look(n);
   VoxelLook look;
-  // A tuple with a NaN or infinite entry (a grid from elsewhere) shows nothing:
-  // the texture would be indexed with undefined integers.
-  if (!(std::isfinite(u) && std::isfinite(v) && std::isfinite(w))) return look;
-  const AppearanceSampler::Footprint tex = appearance_.footprint(u, v, w);
-  look.opacity = tex[3];
-  if (!speed_.empty()) {  // the opacity transfer on speed (fig 3.25 b)
-    const double s = speed_[n] / d.speed_max;
-    if (s < d.speed_low || s > d.speed_high) look.opacity = 0;
-  }
+  look.opacity = p.q[3] * range_.step[3];  // the opacity's range starts at 0
   // A transparent look shows nothing: its colour is never read (the strokes'
   // tails are 44 % of that look's samples).
   if (!(look.opacity > 0) || !colour_too) return look;
   Rgb& colour = look.colour;
-  const Rgb C{tex[0], tex[1], tex[2]};
+  const Rgb C{range_.lo[0] + p.q[0] * range_.step[0], range_.lo[1] + p.q[1] * range_.step[1],
+              range_.lo[2] + p.q[2] * range_.step[2]};
   colour = C;
   if (d.cue == DepthCue::none || normal_.empty()) return look;
   const openvdb::Vec3s nv = normal_[n];
@@ -141,19 +271,19 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
         if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
         // Samples half a voxel apart share their nearest voxel about every other
-        // time: its look is kept until the nearest voxel changes. A sample whose
-        // kept look is transparent shows nothing whatever its coverage, so its
-        // trilinear alpha is not read (the strokes' tails).
+        // time: its look is kept until the nearest voxel changes. A look is one
+        // read (baked at load), the trilinear alpha eight: a sample whose look is
+        // transparent shows nothing whatever its coverage, and its alpha is not
+        // read (the strokes' tails: 16.4 M of that look's 37.6 M samples).
         int* last = ray.last_;
-        const bool same_voxel = i == last[0] && j == last[1] && k == last[2];
-        if (same_voxel && !(ray.look_.opacity > 0)) return;
-        const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
-        if (!(alpha > 0)) return;
-        if (!same_voxel) {
-          ray.look_ = look_at(id_.where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), ray.eye_, !shadow);
+        if (!(i == last[0] && j == last[1] && k == last[2])) {
+          ray.look_ = look_at(where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
         const VoxelLook& look = ray.look_;
+        if (!(look.opacity > 0)) return;
+        const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
+        if (!(alpha > 0)) return;
         double a = alpha * look.opacity;
         if (!desc_.clip_planes.empty()) {
           const Point3 p = ray.o_ + ray.d_ * tm;

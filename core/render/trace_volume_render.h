@@ -11,9 +11,12 @@
 #include "render/emission_absorption.h"
 #include "render/image.h"
 #include "scene/manifest.h"
-#include "shape/appearance_texture.h"
 
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 namespace flowscene {
@@ -29,6 +32,12 @@ class TraceVolumeMarcher {
   // light too). step_voxels as for Ray; d is a unit vector.
   void attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const;
 
+  TraceVolumeMarcher(TraceVolumeMarcher&&) noexcept = default;
+  TraceVolumeMarcher& operator=(TraceVolumeMarcher&&) noexcept = default;
+  // The looks' halves point into the marcher's arrays and grids: a copy would read the original's.
+  TraceVolumeMarcher(const TraceVolumeMarcher&) = delete;
+  TraceVolumeMarcher& operator=(const TraceVolumeMarcher&) = delete;
+
   // What a sample's nearest voxel decides of its look (the manifest's formula): the
   // texture's opacity, after the speed transfer, and the colour after the depth
   // cue; eye: unit vector towards the eye. A sample's opacity is its trilinear
@@ -39,6 +48,8 @@ class TraceVolumeMarcher {
   };
   // With `colour` false only the opacity is computed (shadow rays).
   VoxelLook look_at(const LeafIndex& at, Vec3 eye, bool colour) const;
+  // Where look_at finds voxel ijk (the grids' index space) of the volume's box.
+  LeafIndex where(int i, int j, int k) const { return layout_.where(i, j, k); }
 
   const Bounds3& world_box() const { return box_; }
 
@@ -71,16 +82,41 @@ class TraceVolumeMarcher {
   template <bool shadow>
   void take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const;
 
+  // The part of every voxel's look that no view changes: the texture at its tuple
+  // (opacity after the speed transfer, colour before the depth cue), each channel in
+  // 16 bits over the texture's range of it (an error below 1/131070 of the range).
+  // Worked out for all voxels at load, leaf by leaf: a 512^2 frame of a 256^3 volume
+  // reads a look 13.4 M times for its 16.8 M voxels, and reading the tuple, then the
+  // texels, at a sample waited on two dependent cache misses, half the render's time.
+  struct PackedLook {
+    std::uint16_t q[4];  // red, green, blue, opacity
+  };
+  struct LookRange {
+    double lo[4], step[4];  // channel c = lo[c] + q[c] step[c]
+  };
+  void bake_looks(const std::string& texture_path, const Image& texture, const openvdb::FloatGrid::Ptr& id_grid,
+                  const openvdb::FloatGrid::Ptr& param_grid, const LeafTable<openvdb::FloatGrid>& id,
+                  const LeafTable<openvdb::FloatGrid>& param, const LeafTable<openvdb::FloatGrid>& id2,
+                  const LeafTable<openvdb::FloatGrid>& speed);
+  PackedLook packed_look(const LeafIndex& n) const {
+    PackedLook p;
+    std::memcpy(&p, look_halves_[2 * n.block + (n.offset >> 8)] + sizeof(PackedLook) * (n.offset & 255), sizeof p);
+    return p;
+  }
   TraceVolumeDesc desc_;
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
   openvdb::Coord box_min_;                     // index of alpha_'s dense voxel (0, 0, 0)
-  // The tuple, read nearest from the grids' leaves (empty when the look lacks the grid).
-  LeafTable<openvdb::FloatGrid> id_, id2_, param_, speed_;
-  LeafTable<openvdb::Vec3SGrid> normal_;
-  Image texture_;                              // linear RGB, straight alpha
-  // Points into texture_'s pixels: moving the marcher moves them along, and it
-  // cannot be copied (its LeafTables cannot).
-  AppearanceSampler appearance_;
+  BlockLayout layout_;                         // the blocks of the looks and the normals
+  // Per block, its looks in two halves of 256 (leaf offsets below and from 256, z
+  // fastest). A block that the trace_id and trace_param grids both hold in leaves
+  // keeps its halves in those leaves' buffers, 2 KiB each, which hold no tuple
+  // after the bake: fresh memory is slow to fault in (134 MB of looks for a 256^3
+  // volume took 0.14 s), the grids' pages are already there.
+  std::vector<const std::byte*> look_halves_;
+  openvdb::FloatGrid::Ptr look_storage_[2];    // the trace_id and trace_param grids
+  std::vector<std::vector<PackedLook>> own_looks_;  // blocks not in both grids' leaves (uniform ones shared)
+  LookRange range_;
+  LeafTable<openvdb::Vec3SGrid> normal_;       // empty unless a depth cue reads it
   OpacityStepTable full_step_;                 // the manifest step's exp, tabulated
   Bounds3 box_;
 };

@@ -87,6 +87,58 @@ class AppearanceSampler {
             texel(slice * sw + x1, y1), x - x0, y - yf};
   }
 
+  // footprint() for N tuples at once, in single precision and without branches so
+  // that the compiler vectorizes it (the reference finds every voxel's footprint
+  // when it loads a trace volume: 17 M of them for 256^3). Tuples must be finite.
+  template <int N>
+  struct Footprints {
+    int t00[N], t10[N], t01[N], t11[N];  // the four texels, as pixel indices y * width + x
+    float fx[N], fy[N];
+  };
+  // (std::clamp returns a reference, which keeps GCC from making the loop's
+  // selects branch-free.)
+  static float clamp_value(float x, float lo, float hi) {
+    x = x < lo ? lo : x;
+    return x > hi ? hi : x;
+  }
+  template <int N>
+  void footprints(const float* u, const float* v, const float* w, float v_shift, Footprints<N>& out) const {
+    const float sw = float(slice_width_), h = float(height_), slices = float(slices_);
+    const int width = width_, last_x = slice_width_ - 1, rows = height_;
+    for (int o = 0; o < N; ++o) {
+      // Truncation is floor for the clamped, non-negative positions; beyond 2^23 a
+      // float is an integer, so v's fraction is 0 there as it is.
+      const int slice = int(clamp_value(w[o] * slices, 0.0f, slices - 1));
+      const float x = clamp_value(u[o] * sw - 0.5f, 0.0f, sw - 1);
+      const int x0 = int(x), x1 = x0 + int(x0 < last_x);
+      const float vc = clamp_value(v[o] + v_shift, -8388608.0f, 8388608.0f);
+      const float t = float(int(vc)), fraction = vc - (t - float(t > vc));
+      const float y = (1 - fraction) * h - 0.5f;  // in (-1/2, h - 1/2]
+      const int yf = int(y + 1) - 1, y0 = yf + rows * int(yf < 0), y1 = (y0 + 1) * int(y0 + 1 != rows);
+      const int base = slice * slice_width_;
+      out.t00[o] = y0 * width + base + x0, out.t10[o] = y0 * width + base + x1;
+      out.t01[o] = y1 * width + base + x0, out.t11[o] = y1 * width + base + x1;
+      out.fx[o] = x - float(x0), out.fy[o] = y - float(yf);
+    }
+  }
+  // Footprint o of a batch, blended: RGBA.
+  template <int N>
+  std::array<float, 4> blend(const Footprints<N>& f, int o) const {
+    const float *p00 = texels_ + 4 * std::size_t(f.t00[o]), *p10 = texels_ + 4 * std::size_t(f.t10[o]);
+    const float *p01 = texels_ + 4 * std::size_t(f.t01[o]), *p11 = texels_ + 4 * std::size_t(f.t11[o]);
+    const float fx = f.fx[o], fy = f.fy[o];
+    const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+    std::array<float, 4> rgba;
+    for (int c = 0; c < 4; ++c) rgba[c] = w00 * p00[c] + w10 * p10[c] + w01 * p01[c] + w11 * p11[c];
+    return rgba;
+  }
+  // Where footprint o's texel rows lie, to fetch them ahead.
+  template <int N>
+  void prefetch(const Footprints<N>& f, int o) const {
+    __builtin_prefetch(texels_ + 4 * std::size_t(f.t00[o]));
+    __builtin_prefetch(texels_ + 4 * std::size_t(f.t01[o]));
+  }
+
   std::array<double, 4> operator()(double u, double v, double w) const {
     const Footprint f = footprint(u, v, w);
     return {f[0], f[1], f[2], f[3]};

@@ -5,6 +5,7 @@
 // the reference's deferred appearance on a line whose picture is known.
 #include "render/camera.h"
 #include "render/raycaster.h"
+#include "render/trace_volume_render.h"
 #include "shape/appearance_texture.h"
 #include "shape/thick_line.h"
 #include "volume/trace_volume.h"
@@ -20,9 +21,11 @@
 #include "util/write_file.h"
 
 #include <gtest/gtest.h>
+#include <openvdb/io/Stream.h>
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <numbers>
 #include <set>
@@ -477,6 +480,101 @@ TEST_F(TraceVolumeRender, NonFiniteTuplesShowNothing) {
   ASSERT_TRUE(camera.project({0.9 - 2.0 / 64, 0.5, 0.5}, end_x, end_y));
   EXPECT_LT(image.pixel(int(hole_x), int(hole_y))[0], 0.1f);
   EXPECT_GT(image.pixel(int(end_x), int(end_y))[0], 0.2f);
+}
+
+// The reference packs every voxel's look (the texture at its tuple, the speed
+// transfer) at load, in 16 bits per channel, half of each block over its trace_id
+// leaf and half over its trace_param leaf. Every voxel's look must be the texture
+// at its tuple within half a level of each channel's range (and single
+// precision's texel position): in blocks held by
+// leaves of both grids, where the parameter grid holds a tile, where both hold
+// tiles, outside the lines, and with the identifiers' grid (or an instance of it,
+// which shares its leaves) named for both coordinates.
+TEST_F(TraceVolumeRender, EachVoxelsPackedLookIsTheTextureAtItsTuple) {
+  auto grid = [](const char* name) {
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName(name);
+    auto transform = openvdb::math::Transform::createLinearTransform(1.0 / 32);
+    transform->postTranslate(openvdb::Vec3d(1.0 / 64));  // voxel centres inside the unit cube, as trace volumes have
+    g->setTransform(transform);
+    return g;
+  };
+  auto alpha = grid("alpha"), id = grid("trace_id"), param = grid("trace_param"), speed = grid("speed");
+  const openvdb::CoordBBox box(openvdb::Coord(0), openvdb::Coord(31));
+  for (auto ijk = box.begin(); ijk; ++ijk) {
+    const openvdb::Coord c = *ijk;
+    alpha->tree().setValue(c, 1.0f);
+    id->tree().setValue(c, float(std::fmod(0.37 * c.x() + 0.053 * c.y() + 0.011 * c.z(), 1.0)));
+    param->tree().setValue(c, float(0.029 * c.z() + 0.17 * c.x() - 0.7));
+    speed->tree().setValue(c, float(c.y()) / 31);
+  }
+  const openvdb::CoordBBox param_tile(openvdb::Coord(8), openvdb::Coord(15)), both_tiles(openvdb::Coord(16), openvdb::Coord(23));
+  param->tree().fill(param_tile, 0.41f, true);
+  param->tree().fill(both_tiles, 0.23f, true);
+  id->tree().fill(both_tiles, 0.64f, true);
+  speed->tree().fill(both_tiles, 0.5f, true);
+  write_vdb(dir_ / "volumes/line.vdb", {alpha, id, param, speed});
+  // The same as a stream with an instance of the identifiers: OpenVDB writes a
+  // grid that shares another's tree once, and reading a stream connects it to that
+  // tree again, so the two grids share their leaves.
+  auto id_instance = id->copyGrid();
+  id_instance->setName("trace_id_instance");
+  {
+    std::ofstream out(dir_ / "volumes/stream.vdb", std::ios::binary);
+    openvdb::io::Stream(out).write(openvdb::GridCPtrVec{alpha, id, param, speed, id_instance});
+  }
+  // The fills left the tiles intended.
+  {
+    const LeafTable<openvdb::FloatGrid> params(param, box), ids(id, box);
+    ASSERT_FALSE(params.block_has_leaf(params.where(8, 8, 8).block));
+    ASSERT_TRUE(ids.block_has_leaf(ids.where(8, 8, 8).block));
+    ASSERT_FALSE(ids.block_has_leaf(ids.where(16, 16, 16).block));
+    ASSERT_TRUE(params.block_has_leaf(params.where(0, 0, 0).block));
+  }
+  // Colours and opacities over a range of each, transparent texels among them.
+  Image texture(16, 8);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 16; ++x) {
+      float* t = texture.rgba.data() + 4 * (y * 16 + x);
+      t[0] = 0.1f + 0.05f * x, t[1] = 0.9f - 0.1f * y, t[2] = float((x * 7 + y * 3) % 11) / 10, t[3] = (x + y) % 5 ? 0.2f + 0.05f * x : 0.0f;
+    }
+  write_image(dir_ / "appearance/line.png", texture);
+  Image linear = read_image(dir_ / "appearance/line.png");
+  decode_srgb(linear);
+  double lo[4] = {1e9, 1e9, 1e9, 0}, hi[4] = {-1e9, -1e9, -1e9, 0};
+  for (std::size_t i = 0; i < linear.rgba.size(); ++i) lo[i % 4] = std::min(lo[i % 4], double(linear.rgba[i])), hi[i % 4] = std::max(hi[i % 4], double(linear.rgba[i]));
+
+  TraceVolumeDesc d;
+  d.name = "line", d.file = "volumes/line.vdb", d.appearance = "appearance/line.png", d.speed = "speed";
+  d.param_shift = 0.125, d.speed_max = 1, d.speed_low = 0.1, d.speed_high = 0.8;
+  // The parameter grid, the identifier grid again, and an instance of it.
+  for (const std::string v_name : {"trace_param", "trace_id", "trace_id_instance"}) {
+    d.trace_param = v_name;
+    d.file = v_name == "trace_id_instance" ? "volumes/stream.vdb" : "volumes/line.vdb";
+    const bool one_grid_twice = v_name != "trace_param";
+    const TraceVolumeMarcher marcher(dir_, d);
+    const openvdb::FloatGrid& v_grid = one_grid_twice ? *id : *param;
+    int shown = 0, hidden_by_speed = 0;
+    for (auto ijk = openvdb::CoordBBox(openvdb::Coord(-1), openvdb::Coord(32)).begin(); ijk; ++ijk) {
+      const openvdb::Coord c = *ijk;
+      const double u = id->tree().getValue(c), v = v_grid.tree().getValue(c), s = speed->tree().getValue(c);
+      const std::array<double, 4> want = sample_appearance(linear, 1, u, v + d.param_shift, 0.5);
+      const bool hidden = s < d.speed_low || s > d.speed_high;
+      const auto look = marcher.look_at(marcher.where(c.x(), c.y(), c.z()), {0, 0, 1}, true);
+      const double want_opacity = hidden ? 0.0 : want[3];
+      // Half a level of 16 bits over each channel's range, plus the single-precision
+      // texel position: v up to 5.5 carries an ulp of 5e-7, across 8 rows of up to
+      // 0.95 from one to the next.
+      const double position = 8 * 5e-7 * 0.95 * 2;
+      ASSERT_NEAR(look.opacity, want_opacity, hi[3] / 131070 + position) << c << " with " << v_name;
+      hidden_by_speed += hidden && want[3] > 0;
+      if (want_opacity < 1e-4) continue;
+      ++shown;
+      for (int k = 0; k < 3; ++k) ASSERT_NEAR(look.colour[k], want[k], (hi[k] - lo[k]) / 131070 + position) << c << " channel " << k;
+    }
+    EXPECT_GT(shown, 10000);
+    EXPECT_GT(hidden_by_speed, 5000);
+  }
 }
 
 }  // namespace
