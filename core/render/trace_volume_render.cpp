@@ -133,7 +133,8 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
     for (int c = 0; c < 4; ++c) p.q[c] = std::uint16_t(level[c]);
     return p;
   };
-  const float v_shift = float(d.param_shift);
+  // v repeats with period 1: only the shift's fraction matters (and it fits a float).
+  const float v_shift = float(d.param_shift - std::floor(d.param_shift));
   // The looks of a block's first `count` voxels (its tuples are read first: the
   // looks may be written over them). Runs of 64 find their texels together and
   // fetch them ahead: a voxel's texels are anywhere in the texture, its line's

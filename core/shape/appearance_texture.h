@@ -132,7 +132,7 @@ class AppearanceSampler {
     for (int c = 0; c < 4; ++c) rgba[c] = w00 * p00[c] + w10 * p10[c] + w01 * p01[c] + w11 * p11[c];
     return rgba;
   }
-  // Where footprint o's texel rows lie, to fetch them ahead.
+  // Fetches footprint o's two texel rows ahead of blend().
   template <int N>
   void prefetch(const Footprints<N>& f, int o) const {
     __builtin_prefetch(texels_ + 4 * std::size_t(f.t00[o]));
