@@ -84,7 +84,7 @@ class TraceVolumeMarcher {
 
   // The part of every voxel's look that no view changes: the texture at its tuple
   // (opacity after the speed transfer, colour before the depth cue), each channel in
-  // 16 bits over the texture's range of it (an error below 1/131070 of the range).
+  // 16 bits over the texture's range of it (rounding: at most 1/131070 of the range).
   // Worked out for all voxels at load, leaf by leaf: a 512^2 frame of a 256^3 volume
   // reads a look 13.4 M times for its 16.8 M voxels, and reading the tuple, then the
   // texels, at a sample waited on two dependent cache misses, half the render's time.
