@@ -32,6 +32,9 @@ class UniformGrid final : public Field {
   double cell_size(Point3 p) const override;
   Bounds3 cell_at(Point3 p, Vec3 dir) const override;
   GridKind kind() const override { return GridKind::uniform; }
+  // Asks the cache for the nodes a sample at p reads, without waiting for them;
+  // a point outside the domain asks for nothing.
+  void prefetch(Point3 p) const;
   std::string describe() const override;
 
   GridDims dims() const { return dims_; }
@@ -135,6 +138,23 @@ template <bool exact_ends>
   if (is_finite(v)) [[likely]]
     return {v, SampleStatus::ok};
   return sample_near_holes(c, f[0], f[1], f[2]);
+}
+
+[[gnu::always_inline]] inline void UniformGrid::prefetch(Point3 p) const {
+  const double u[3] = {(p.x - origin_.x) * inv_spacing_.x, (p.y - origin_.y) * inv_spacing_.y,
+                       (p.z - origin_.z) * inv_spacing_.z};
+  if (!(u[0] >= 0.0 && u[1] >= 0.0 && u[2] >= 0.0 && u[0] <= max_coord_[0] && u[1] <= max_coord_[1] &&
+        u[2] <= max_coord_[2]))
+    return;
+  const std::size_t sy = stride_[1], sz = stride_[2];
+  const float* c = &data_[3 * std::size_t(std::min(int(u[0]), last_cell_[0])) +
+                          sy * std::size_t(std::min(int(u[1]), last_cell_[1])) +
+                          sz * std::size_t(std::min(int(u[2]), last_cell_[2]))];
+  // The cell's four rows of two nodes (24 bytes each way in x: one cache line, or two).
+  for (const float* row : {c, c + sy, c + sz, c + sy + sz}) {
+    __builtin_prefetch(row);
+    __builtin_prefetch(row + 5);
+  }
 }
 
 }  // namespace flowscene

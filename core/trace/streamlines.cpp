@@ -64,6 +64,7 @@ class LoopDetector {
   // a tracer that reuses one detector allocates nothing per curve.
   void reset(double cell) {
     cell_ = cell > 0 ? cell : 1.0;
+    inv_cell_ = 1.0 / cell_;
     for (std::uint32_t i : occupied_) slots_[i] = Slot{};
     occupied_.clear(), nodes_.clear();
     for (int a = 0; a < 3; ++a) lo_[a] = LONG_MAX, hi_[a] = LONG_MIN;
@@ -102,8 +103,9 @@ class LoopDetector {
     // axis: in the 2x2x2 block of cells nearest q.
     long base[3];
     for (int a = 0; a < 3; ++a) {
-      double u = q[a] / cell_;
-      base[a] = long(std::floor(u)) - (u - std::floor(u) < 0.5 ? 1 : 0);
+      const double u = q[a] * inv_cell_;
+      const long cell = floor_to_long(u);
+      base[a] = cell - (u - double(cell) < 0.5 ? 1 : 0);
       // No stored midpoint in the block's cells on this axis: nothing to look up.
       if (base[a] + 1 < lo_[a] || base[a] > hi_[a]) return false;
     }
@@ -143,7 +145,13 @@ class LoopDetector {
     std::uint32_t next;  // 1-based, 0 = end of chain
   };
 
-  long cell_index(double x) const { return long(std::floor(x / cell_)); }
+  long cell_index(double x) const { return floor_to_long(x * inv_cell_); }
+  // floor(x) for finite x within long's range, without a call into libm (floor
+  // is an instruction only from SSE4.1 on).
+  static long floor_to_long(double x) {
+    const long i = long(x);
+    return i - (double(i) > x ? 1 : 0);
+  }
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
@@ -177,7 +185,7 @@ class LoopDetector {
       }
   }
 
-  double cell_ = 1.0;
+  double cell_ = 1.0, inv_cell_ = 1.0;
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
   std::vector<std::uint32_t> occupied_;  // indices of the slots in use: their count, and what reset() clears
@@ -192,7 +200,7 @@ class DirectionTracer {
  public:
   DirectionTracer(const FieldT& field, const TraceParams& params, double sign, TraceStats& stats,
                   const StopPredicate& too_close, LoopDetector& loops)
-      : field_(field), params_(params), sign_(sign), stats_(stats), too_close_(too_close), loops_(loops) {
+      : field_(field), params_(params), sign_(sign), total_(stats), too_close_(too_close), loops_(loops) {
     const Bounds3 b = field.bounds();
     diagonal_ = std::max(length(b.extent()), 1e-300);
     // Uniform and rectilinear grids: the domain is the bounding box and cells are
@@ -201,42 +209,120 @@ class DirectionTracer {
     // Analytic fields are defined on their bounding box too.
     box_domain_ = box_cells_ || field.kind() == GridKind::analytic;
   }
+  ~DirectionTracer() { total_ += stats_; }
+  DirectionTracer(const DirectionTracer&) = delete;
+  DirectionTracer& operator=(const DirectionTracer&) = delete;
 
   // Traces into `path`, which must be empty.
   void run(Point3 seed, Path& path) {
-    const std::size_t expected = std::size_t(std::min(params_.max_steps, 256)) + 2;
-    path.points.reserve(expected), path.arc.reserve(expected), path.speed.reserve(expected), path.time.reserve(expected);
-    Derivative k1 = rhs(seed);
-    if (k1.status == SampleStatus::outside) return finish(path, Termination::seed_outside);
-    if (k1.status == SampleStatus::invalid) return finish(path, Termination::invalid_value);
-    cell_ = field_.cell_size(seed);
-    expected_segment_length_ = expected_segment(k1);
-    loops_.reset(2.0 * std::max(cell_, expected_segment_length_));
-    push(path, seed, k1.speed, 0.0);
-
-    h_ = params_.step;
-    if (params_.integrator == Integrator::dopri5 && !(h_ > 0)) h_ = 0.5 * cell_length_along(seed, k1.d) * time_scale(k1);
-    for (long long n = 0;; ++n) {
-      if (k1.speed <= params_.min_speed) return finish(path, Termination::low_speed);
-      if (n >= params_.max_steps) return finish(path, Termination::max_steps);
-      // Summed steps can fall short of max_length by a rounding error; a step that
-      // short would add a point on top of the last one.
-      if (path.arc.back() >= params_.max_length - 1e-9 * cell_) return finish(path, Termination::max_length);
+    if (!start(seed, path)) return;
+    Rk4Step rk4;
+    for (;;) {
+      if (stop_at_limit(path)) return;
+      if (params_.integrator == Integrator::rk4) {
+        begin_rk4(path, rk4);
+        for (int stage = 0; stage < Rk4Step::stages; ++stage) rk4_stage(stage, rk4);
+        if (end_rk4(path, rk4)) return;
+        continue;
+      }
       std::optional<Termination> end;
       switch (params_.integrator) {
-        case Integrator::euler: end = fixed_step(path, k1, false); break;
-        case Integrator::rk4: end = fixed_step(path, k1, true); break;
-        case Integrator::dopri5: end = dopri5_step(path, k1); break;
-        case Integrator::cellface: end = cellface_step(path, k1); break;
+        case Integrator::euler: end = euler_step(path); break;
+        case Integrator::rk4: break;  // above
+        case Integrator::dopri5: end = dopri5_step(path, k1_); break;
+        case Integrator::cellface: end = cellface_step(path, k1_); break;
       }
-      if (end) return finish(path, *end);
-      if (stalled(path)) return finish(path, classify_stuck(path.points.back()));
+      if (after_step(path, end)) return;
     }
+  }
+
+  // The curve's first point, into empty `path`; false when the curve ends there.
+  bool start(Point3 seed, Path& path) {
+    const std::size_t expected = std::size_t(std::min(params_.max_steps, 256)) + 2;
+    path.points.reserve(expected), path.arc.reserve(expected), path.speed.reserve(expected), path.time.reserve(expected);
+    k1_ = rhs(seed);
+    if (k1_.status == SampleStatus::outside) return finish(path, Termination::seed_outside), false;
+    if (k1_.status == SampleStatus::invalid) return finish(path, Termination::invalid_value), false;
+    cell_ = field_.cell_size(seed);
+    expected_segment_length_ = expected_segment(k1_);
+    loops_.reset(2.0 * std::max(cell_, expected_segment_length_));
+    push(path, seed, k1_.speed, 0.0);
+
+    h_ = params_.step;
+    if (params_.integrator == Integrator::dopri5 && !(h_ > 0)) h_ = 0.5 * cell_length_along(seed, k1_.d) * time_scale(k1_);
+    return true;
+  }
+
+  // Tests the limits checked before every step; true when one has ended the curve.
+  bool stop_at_limit(Path& path) const {
+    if (k1_.speed <= params_.min_speed) return finish(path, Termination::low_speed), true;
+    if (steps_taken_ >= params_.max_steps) return finish(path, Termination::max_steps), true;
+    // Summed steps can fall short of max_length by a rounding error; a step that
+    // short would add a point on top of the last one.
+    if (path.arc.back() >= params_.max_length - 1e-9 * cell_) return finish(path, Termination::max_length), true;
+    return false;
+  }
+
+  // An RK4 step (seed 003, sec. 3.2.1) in four dependent field samples, taken
+  // stage by stage so that a lockstep tracer can interleave the stages of several
+  // curves (trace_lockstep below): the arithmetic and its order are the same
+  // either way, and so are the bits.
+  struct Rk4Step {
+    static constexpr int stages = 4;
+    Point3 p;
+    double h = 0;
+    Derivative k2, k3, k4, kn;
+    Vec3 dir;
+    bool stuck = false;  // the 15th disagreeing step in a row: ends before kn is sampled
+  };
+
+  void begin_rk4(const Path& path, Rk4Step& s) const {
+    s.p = path.points.back();
+    s.h = capped_step(path, h_);
+    s.stuck = false;
+  }
+
+  // Stage 0 samples k2, 1 k3, 2 k4 and 3 the next point's k1 (kn). A stage after
+  // a failed sample copies that sample's status forward.
+  [[gnu::always_inline]] void rk4_stage(int stage, Rk4Step& s) {
+    switch (stage) {
+      case 0:
+        // The cells the curve reaches in about three steps, fetched while these
+        // stages compute: on a large grid a curve that enters a new cell row
+        // otherwise waits for memory.
+        if constexpr (requires { field_.prefetch(s.p); }) field_.prefetch(s.p + k1_.d * (3.0 * s.h));
+        s.k2 = rhs(s.p + k1_.d * (0.5 * s.h));
+        return;
+      case 1: s.k3 = s.k2.status == SampleStatus::ok ? rhs(s.p + s.k2.d * (0.5 * s.h)) : s.k2; return;
+      case 2: s.k4 = s.k3.status == SampleStatus::ok ? rhs(s.p + s.k3.d * s.h) : s.k3; return;
+      default:
+        if (s.k4.status != SampleStatus::ok) return;
+        s.dir = (k1_.d + 2.0 * s.k2.d + 2.0 * s.k3.d + s.k4.d) / 6.0;
+        // In arc length the stages are unit vectors; when their average is short they
+        // disagree: the step is too long for how fast the field turns here. 15 such
+        // steps in a row end the curve (it would otherwise crawl at a fraction of h a
+        // step): at a critical point, or stiff.
+        s.stuck = params_.parametrization == Parametrization::arc_length && length(s.dir) < 0.5 &&
+                  disagreeing_steps_ + 1 >= 15;
+        if (!s.stuck) s.kn = rhs(s.p + s.dir * s.h);
+        return;
+    }
+  }
+
+  // Applies a sampled RK4 step; true when the curve has ended.
+  bool end_rk4(Path& path, const Rk4Step& s) { return after_step(path, rk4_result(path, s)); }
+
+  // Counts a step and applies the stall test; true when the curve has ended.
+  bool after_step(Path& path, std::optional<Termination> end) {
+    ++steps_taken_;
+    if (end) return finish(path, *end), true;
+    if (stalled(path)) return finish(path, classify_stuck(path.points.back())), true;
+    return false;
   }
 
  private:
   // dx/ds = v/|v| (arc length) or dx/dt = v (time), signed for backward tracing.
-  Derivative rhs(Point3 p) {
+  [[gnu::always_inline]] Derivative rhs(Point3 p) {
     ++stats_.evaluations;
     Sample s = field_.sample(p);
     if (s.status != SampleStatus::ok) return {{}, 0, s.status};
@@ -491,36 +577,35 @@ class DirectionTracer {
     return Termination::left_domain;
   }
 
-  // Euler (seed 001: x += h v/|v|) or classic RK4 (seed 003), fixed step h.
-  std::optional<Termination> fixed_step(Path& path, Derivative& k1, bool rk4) {
+  // What a sampled RK4 step adds to the path, and how the curve ends if it does.
+  std::optional<Termination> rk4_result(Path& path, const Rk4Step& s) {
+    const SampleStatus worst = s.k2.status != SampleStatus::ok   ? s.k2.status
+                               : s.k3.status != SampleStatus::ok ? s.k3.status
+                                                                 : s.k4.status;
+    if (worst == SampleStatus::invalid) return Termination::invalid_value;
+    if (worst == SampleStatus::outside) return leave(path, k1_, s.h * length(k1_.d));
+    if (s.stuck) return classify_stuck(s.p);
+    if (params_.parametrization == Parametrization::arc_length && length(s.dir) < 0.5) ++disagreeing_steps_;
+    else disagreeing_steps_ = 0;
+    return take_step(path, s.p + s.dir * s.h, s.kn, s.h, length(s.dir));
+  }
+
+  // Unit-speed Euler, fixed step h (seed 001: x += h v/|v|).
+  std::optional<Termination> euler_step(Path& path) {
     const Point3 p = path.points.back();
     const double h = capped_step(path, h_);
-    Vec3 dir = k1.d;
-    if (rk4) {
-      Derivative k2 = rhs(p + k1.d * (0.5 * h));
-      Derivative k3 = k2.status == SampleStatus::ok ? rhs(p + k2.d * (0.5 * h)) : k2;
-      Derivative k4 = k3.status == SampleStatus::ok ? rhs(p + k3.d * h) : k3;
-      SampleStatus worst = k2.status != SampleStatus::ok ? k2.status : k3.status != SampleStatus::ok ? k3.status : k4.status;
-      if (worst == SampleStatus::invalid) return Termination::invalid_value;
-      if (worst == SampleStatus::outside) return leave(path, k1, h * length(k1.d));
-      dir = (k1.d + 2.0 * k2.d + 2.0 * k3.d + k4.d) / 6.0;
-      // In arc length the stages are unit vectors; when their average is short they
-      // disagree: the step is too long for how fast the field turns here. 15 such
-      // steps in a row end the curve (it would otherwise crawl at a fraction of h a
-      // step): at a critical point, or stiff.
-      if (params_.parametrization == Parametrization::arc_length && length(dir) < 0.5) {
-        if (++disagreeing_steps_ >= 15) return classify_stuck(p);
-      } else {
-        disagreeing_steps_ = 0;
-      }
-    }
-    const Point3 next = p + dir * h;
-    Derivative kn = rhs(next);
+    const Point3 next = p + k1_.d * h;
+    return take_step(path, next, rhs(next), h, length(k1_.d));
+  }
+
+  // Moves to `next`, where the field sampled as kn, after a fixed step h whose
+  // direction had length dir_length.
+  std::optional<Termination> take_step(Path& path, Point3 next, const Derivative& kn, double h, double dir_length) {
     if (kn.status == SampleStatus::invalid) return Termination::invalid_value;
-    if (kn.status == SampleStatus::outside) return leave(path, k1, h * length(dir));
+    if (kn.status == SampleStatus::outside) return leave(path, k1_, h * dir_length);
     ++stats_.steps;
     auto end = add_point(path, next, kn.speed, h);
-    k1 = kn;
+    k1_ = kn;
     return end;
   }
 
@@ -651,14 +736,143 @@ class DirectionTracer {
   const FieldT& field_;
   const TraceParams& params_;
   const double sign_;
-  TraceStats& stats_;
+  // Counted here and added to total_ at the end: tracers in lockstep would
+  // otherwise wait on each other's increments of one shared counter.
+  TraceStats stats_;
+  TraceStats& total_;
   const StopPredicate& too_close_;
   LoopDetector& loops_;
   double diagonal_ = 1, cell_ = 1, h_ = 0;
+  Derivative k1_;  // the field at the path's last point
+  long long steps_taken_ = 0;
   int disagreeing_steps_ = 0;
   bool box_cells_ = false, box_domain_ = false;
   double expected_segment_length_ = 0;
   StiffnessDetector stiffness_;
+};
+
+// Appends the curve traced from seed, its forward and backward parts as traced
+// (either may be unused), to `out`.
+void append_curve(Point3 seed, const Path& forward, const Path& backward, bool go_forward, bool go_backward,
+                  CurveSet& out) {
+  // Backward part reversed (negative arc length and time), then the forward part;
+  // the seed appears once.
+  const std::size_t nb = backward.points.size(), nf = forward.points.size();
+  const std::size_t from_backward = nf > 0 && nb > 0 ? nb - 1 : nb;  // the seed once
+  const std::size_t base = out.positions.size();
+  const std::size_t total = base + from_backward + nf;
+  out.positions.resize(total), out.arc_length.resize(total), out.speed.resize(total), out.time.resize(total);
+  for (std::size_t r = 0; r < from_backward; ++r) {
+    const std::size_t i = nb - 1 - r, o = base + r;
+    out.positions[o] = backward.points[i];
+    out.arc_length[o] = -backward.arc[i];
+    out.speed[o] = backward.speed[i];
+    out.time[o] = -backward.time[i];
+  }
+  const std::size_t fb = base + from_backward;
+  std::copy(forward.points.begin(), forward.points.end(), out.positions.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.arc.begin(), forward.arc.end(), out.arc_length.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.speed.begin(), forward.speed.end(), out.speed.begin() + std::ptrdiff_t(fb));
+  std::copy(forward.time.begin(), forward.time.end(), out.time.begin() + std::ptrdiff_t(fb));
+  out.offsets.push_back(std::uint32_t(out.positions.size()));
+  out.seeds.push_back(seed);
+  if (go_forward && go_backward) {
+    out.termination.push_back(forward.end);
+    out.termination_start.push_back(forward.end == Termination::closed_loop ? Termination::seed : backward.end);
+  } else if (go_forward) {
+    out.termination.push_back(forward.end);
+    out.termination_start.push_back(Termination::seed);
+  } else {
+    out.termination.push_back(Termination::seed);
+    out.termination_start.push_back(backward.end);
+  }
+}
+
+
+// Traces seeds[i] for every i into `out`, in that order, with RK4 on a uniform
+// grid, up to Lanes curves at a time on this thread: each RK4 stage is taken for
+// every curve in flight before the next stage. A lone curve's stages form one
+// chain of dependent samples and divisions, and its thread waits on their
+// latency; the other curves' stages fill that wait. Each curve's arithmetic is
+// the same as when it is traced alone (DirectionTracer::run), and so are its bits.
+class LockstepTracer {
+ public:
+  static constexpr int lanes = 8;
+
+  LockstepTracer(const UniformGrid& grid, const TraceParams& params) : grid_(grid), params_(params) {}
+
+  TraceStats trace(const std::vector<Point3>& seeds, CurveSet& out) {
+    TraceStats stats;
+    const bool go_forward = params_.direction != TraceDirection::backward;
+    const bool go_backward = params_.direction != TraceDirection::forward;
+    const std::size_t n = seeds.size();
+    if (forward_.size() < n) forward_.resize(n), backward_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) forward_[i].clear(), backward_[i].clear();
+    // A job is a seed's index times 2, plus 1 for its backward part. A backward
+    // part waits for its forward part: a closed orbit needs none.
+    jobs_.clear();
+    for (std::size_t i = 0; i < n; ++i) jobs_.push_back(std::uint32_t(2 * i + (go_forward ? 0 : 1)));
+    std::size_t next_job = 0;
+    auto path_of = [&](std::uint32_t job) -> Path& { return (job & 1 ? backward_ : forward_)[job >> 1]; };
+    auto ended = [&](std::uint32_t job) {
+      if (!(job & 1) && go_backward && forward_[job >> 1].end != Termination::closed_loop) jobs_.push_back(job | 1);
+    };
+    // Starts the next job that does not end at its seed; false when none is left.
+    auto refill = [&](Lane& lane) {
+      while (next_job < jobs_.size()) {
+        const std::uint32_t job = jobs_[next_job++];
+        lane.tracer.emplace(grid_, params_, job & 1 ? -1.0 : 1.0, stats, no_stop_, lane.loops);
+        lane.job = job;
+        if (lane.tracer->start(seeds[job >> 1], path_of(job))) return true;
+        ended(job);
+      }
+      lane.tracer.reset();
+      return false;
+    };
+
+    Lane* flight[lanes];
+    for (;;) {
+      int in_flight = 0;
+      for (Lane& lane : lanes_) {
+        if (!lane.tracer && !refill(lane)) continue;
+        while (lane.tracer->stop_at_limit(path_of(lane.job))) {
+          ended(lane.job);
+          if (!refill(lane)) break;
+        }
+        if (!lane.tracer) continue;
+        lane.tracer->begin_rk4(path_of(lane.job), lane.step);
+        flight[in_flight++] = &lane;
+      }
+      if (in_flight == 0) break;
+      // Stage by stage: one loop each, so that each loop's stage is a constant.
+      for (int i = 0; i < in_flight; ++i) flight[i]->tracer->rk4_stage(0, flight[i]->step);
+      for (int i = 0; i < in_flight; ++i) flight[i]->tracer->rk4_stage(1, flight[i]->step);
+      for (int i = 0; i < in_flight; ++i) flight[i]->tracer->rk4_stage(2, flight[i]->step);
+      for (int i = 0; i < in_flight; ++i) flight[i]->tracer->rk4_stage(3, flight[i]->step);
+      for (int i = 0; i < in_flight; ++i) {
+        Lane& lane = *flight[i];
+        if (lane.tracer->end_rk4(path_of(lane.job), lane.step)) ended(lane.job), lane.tracer.reset();
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i) append_curve(seeds[i], forward_[i], backward_[i], go_forward, go_backward, out);
+    return stats;
+  }
+
+ private:
+  using Tracer = DirectionTracer<UniformGrid>;
+  struct Lane {
+    std::optional<Tracer> tracer;  // empty: no curve in this lane
+    std::uint32_t job = 0;
+    Tracer::Rk4Step step;
+    LoopDetector loops;
+  };
+
+  const UniformGrid& grid_;
+  const TraceParams& params_;
+  const StopPredicate no_stop_;
+  Lane lanes_[lanes];
+  std::vector<Path> forward_, backward_;  // per seed; they keep their capacity
+  std::vector<std::uint32_t> jobs_;
 };
 
 }  // namespace
@@ -704,37 +918,7 @@ TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredica
   // A closed orbit traced forward is complete: tracing it backward would repeat it.
   if (go_backward && !(go_forward && forward.end == Termination::closed_loop)) run(-1.0, backward);
 
-  // Backward part reversed (negative arc length and time), then the forward part;
-  // the seed appears once.
-  const std::size_t nb = backward.points.size(), nf = forward.points.size();
-  const std::size_t from_backward = nf > 0 && nb > 0 ? nb - 1 : nb;  // the seed once
-  const std::size_t base = out.positions.size();
-  const std::size_t total = base + from_backward + nf;
-  out.positions.resize(total), out.arc_length.resize(total), out.speed.resize(total), out.time.resize(total);
-  for (std::size_t r = 0; r < from_backward; ++r) {
-    const std::size_t i = nb - 1 - r, o = base + r;
-    out.positions[o] = backward.points[i];
-    out.arc_length[o] = -backward.arc[i];
-    out.speed[o] = backward.speed[i];
-    out.time[o] = -backward.time[i];
-  }
-  const std::size_t fb = base + from_backward;
-  std::copy(forward.points.begin(), forward.points.end(), out.positions.begin() + std::ptrdiff_t(fb));
-  std::copy(forward.arc.begin(), forward.arc.end(), out.arc_length.begin() + std::ptrdiff_t(fb));
-  std::copy(forward.speed.begin(), forward.speed.end(), out.speed.begin() + std::ptrdiff_t(fb));
-  std::copy(forward.time.begin(), forward.time.end(), out.time.begin() + std::ptrdiff_t(fb));
-  out.offsets.push_back(std::uint32_t(out.positions.size()));
-  out.seeds.push_back(seed);
-  if (go_forward && go_backward) {
-    out.termination.push_back(forward.end);
-    out.termination_start.push_back(forward.end == Termination::closed_loop ? Termination::seed : backward.end);
-  } else if (go_forward) {
-    out.termination.push_back(forward.end);
-    out.termination_start.push_back(Termination::seed);
-  } else {
-    out.termination.push_back(Termination::seed);
-    out.termination_start.push_back(backward.end);
-  }
+  append_curve(seed, forward, backward, go_forward, go_backward, out);
   return stats;
 }
 
@@ -798,11 +982,23 @@ CurveSet trace_streamlines(const Field& field, const std::vector<Point3>& seeds,
   std::vector<TraceStats> part_stats(chunks);
   std::atomic<std::size_t> done{0};
   std::mutex progress_mutex;
+  // RK4 on a uniform grid, the common case, traces a chunk's curves in lockstep.
+  const auto* grid = dynamic_cast<const UniformGrid*>(&field);
+  const bool use_lockstep = grid && params.integrator == Integrator::rk4;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const auto& range) {
+    std::optional<LockstepTracer> lockstep;
+    if (use_lockstep) lockstep.emplace(*grid, params);
+    std::vector<Point3> chunk_seeds;
     for (std::size_t c = range.begin(); c != range.end(); ++c) {
-      StreamlineTracer tracer(field, params);
       const std::size_t end = std::min(n, (c + 1) * chunk);
-      for (std::size_t i = c * chunk; i != end; ++i) part_stats[c] += tracer.trace(seeds[order[i]], parts[c]);
+      if (lockstep) {
+        chunk_seeds.clear();
+        for (std::size_t i = c * chunk; i != end; ++i) chunk_seeds.push_back(seeds[order[i]]);
+        part_stats[c] = lockstep->trace(chunk_seeds, parts[c]);
+      } else {
+        StreamlineTracer tracer(field, params);
+        for (std::size_t i = c * chunk; i != end; ++i) part_stats[c] += tracer.trace(seeds[order[i]], parts[c]);
+      }
       const std::size_t now = done += end - c * chunk;
       if (progress) {
         std::lock_guard lock(progress_mutex);
