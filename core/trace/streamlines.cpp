@@ -155,7 +155,10 @@ class LoopDetector {
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
-  static std::size_t hash(std::uint64_t k) { return std::size_t((k * 0x9E3779B97F4A7C15ull) >> 20); }
+  // Fibonacci hashing: the product's top bits, which every bit of the key reaches.
+  // (Its low bits never see x, which sits in the key's top bits: cells along x
+  // then all fell into one run of slots.)
+  std::size_t hash(std::uint64_t k) const { return std::size_t((k * 0x9E3779B97F4A7C15ull) >> hash_shift_); }
 
   // The slot of key k: its own, or the empty one where it belongs.
   std::size_t find(std::uint64_t k) {
@@ -176,6 +179,7 @@ class LoopDetector {
   void grow() {
     std::vector<Slot> old(slots_.size() * 2);
     old.swap(slots_);
+    --hash_shift_;
     occupied_.clear();
     for (const Slot& s : old)
       if (s.head != 0) {
@@ -186,6 +190,7 @@ class LoopDetector {
   }
 
   double cell_ = 1.0, inv_cell_ = 1.0;
+  int hash_shift_ = 64 - 6;  // 64 - log2(slots_.size())
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
   std::vector<std::uint32_t> occupied_;  // indices of the slots in use: their count, and what reset() clears
@@ -854,6 +859,13 @@ class LockstepTracer {
         if (lane.tracer->end_rk4(path_of(lane.job), lane.step)) ended(lane.job), lane.tracer.reset();
       }
     }
+    // Sized once: growing curve by curve would copy the chunk's points again.
+    std::size_t points = 0;
+    for (std::size_t i = 0; i < n; ++i) points += forward_[i].points.size() + backward_[i].points.size();
+    out.positions.reserve(out.positions.size() + points), out.arc_length.reserve(out.arc_length.size() + points);
+    out.speed.reserve(out.speed.size() + points), out.time.reserve(out.time.size() + points);
+    out.offsets.reserve(out.offsets.size() + n), out.seeds.reserve(out.seeds.size() + n);
+    out.termination.reserve(out.termination.size() + n), out.termination_start.reserve(out.termination_start.size() + n);
     for (std::size_t i = 0; i < n; ++i) append_curve(seeds[i], forward_[i], backward_[i], go_forward, go_backward, out);
     return stats;
   }

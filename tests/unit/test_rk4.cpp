@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <set>
 
 namespace flowscene {
 namespace {
@@ -133,6 +134,44 @@ TEST(Rk4, ReusedTracerTracesAsAFreshOne) {
     ASSERT_EQ(reused.arc_length[i], fresh.arc_length[i]) << i;
     ASSERT_EQ(reused.speed[i], fresh.speed[i]) << i;
     ASSERT_EQ(reused.time[i], fresh.time[i]) << i;
+  }
+}
+
+// trace_streamlines takes RK4 on a uniform grid stage by stage for several curves
+// at once; each curve must come out as it does traced alone, bit for bit, with
+// the same counts. Enough seeds that every chunk keeps all lanes busy and refills
+// them, both directions (a backward part waits for its forward part), and a field
+// with NaN nodes, closed orbits and a centre, so the curves end in many ways.
+TEST(Rk4, LockstepTracingMatchesOneCurveAtATime) {
+  UniformGrid g = make_builtin_field("rotation", {{"res", "24"}});
+  for (int k = 8; k < 12; ++k) g.set_node(18, 12, k, {NAN, NAN, NAN});  // a hole some orbits run into
+  TraceParams p;
+  p.step = 0.01;
+  p.max_steps = 150;  // the widest orbits need more
+  p.direction = TraceDirection::both;
+  const auto seeds = seed_random_box(g.bounds(), 1500, 7);
+  TraceStats batch_stats, single_stats;
+  const CurveSet batch = trace_streamlines(g, seeds, p, &batch_stats);
+  CurveSet single;
+  for (const Point3& s : seeds) single_stats += trace_streamline(g, s, p, single);
+
+  std::set<Termination> ends(batch.termination.begin(), batch.termination.end());
+  ends.insert(batch.termination_start.begin(), batch.termination_start.end());
+  for (Termination t : {Termination::closed_loop, Termination::left_domain, Termination::invalid_value,
+                        Termination::max_steps})
+    EXPECT_TRUE(ends.count(t)) << to_string(t);
+  EXPECT_EQ(batch_stats.steps, single_stats.steps);
+  EXPECT_EQ(batch_stats.evaluations, single_stats.evaluations);
+  ASSERT_EQ(batch.offsets, single.offsets);
+  EXPECT_EQ(batch.termination, single.termination);
+  EXPECT_EQ(batch.termination_start, single.termination_start);
+  for (std::size_t i = 0; i < batch.points(); ++i) {
+    ASSERT_EQ(batch.positions[i].x, single.positions[i].x) << i;
+    ASSERT_EQ(batch.positions[i].y, single.positions[i].y) << i;
+    ASSERT_EQ(batch.positions[i].z, single.positions[i].z) << i;
+    ASSERT_EQ(batch.arc_length[i], single.arc_length[i]) << i;
+    ASSERT_EQ(batch.speed[i], single.speed[i]) << i;
+    ASSERT_EQ(batch.time[i], single.time[i]) << i;
   }
 }
 
