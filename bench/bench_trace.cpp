@@ -97,15 +97,15 @@ void BM_SampleChain(benchmark::State& state) {
 }
 BENCHMARK(BM_SampleChain)->Args({1,0})->Args({1,1})->Args({8,0})->Args({8,1})->Unit(benchmark::kMillisecond);
 
-// The arithmetic floor of an RK4 streamline step on the 256^3 tornado: four
-// dependent samples and normalizations, nothing recorded. Compare with
-// BM_Rk4Tornado256 to see what bookkeeping costs. Stepping two or four such
-// curves in turn on one thread (tried) gained 9 % and nothing: a whole step is
-// too long for the out-of-order window to overlap two curves' chains. Taking each
-// stage for 2, 4 or 8 curves in lockstep (tried) gained 1.2, 1.36 and 1.39 times
-// here (5.0 -> 6.9 M steps/s on one core): the eight curves' cache misses then
-// bound it. Holding x, y, z in one AVX register (tried, same bits) was 10-15 %
-// slower: the chain is latency-bound, and the lane shuffles lengthen it.
+// The arithmetic floor of one RK4 streamline traced alone on the 256^3 tornado:
+// four dependent samples and normalizations, nothing recorded. Stepping two or
+// four such curves in turn on one thread (tried) gained 9 % and nothing: a whole
+// step is too long for the out-of-order window to overlap two curves' chains.
+// Taking each stage for several curves in lockstep, as trace_streamlines now does
+// for RK4 on uniform grids, overlaps them: with a prefetch of the cells each curve
+// reaches in about three steps, 8 curves did 1.4-1.6x this loop's steps (a probe).
+// Holding x, y, z in one AVX register (tried, same bits) was 10-15 % slower: the
+// chain is latency-bound, and the lane shuffles lengthen it.
 void BM_BareRk4Steps(benchmark::State& state) {
   const UniformGrid& g = tornado256();
   const Bounds3 b = g.bounds();
