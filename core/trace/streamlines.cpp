@@ -270,7 +270,7 @@ class DirectionTracer {
 
   // An RK4 step (seed 003, sec. 3.2.1) in four dependent field samples, taken
   // stage by stage so that a lockstep tracer can interleave the stages of several
-  // curves (trace_lockstep below): the arithmetic and its order are the same
+  // curves (LockstepTracer below): the arithmetic and its order are the same
   // either way, and so are the bits.
   struct Rk4Step {
     static constexpr int stages = 4;
