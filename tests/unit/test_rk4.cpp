@@ -1,6 +1,7 @@
 // Fixed-step RK4 streamlines: accuracy on circles, order of convergence,
 // termination reasons and determinism.
 #include "analytic_fields.h"
+#include "same_curves.h"
 #include "field/builtin_fields.h"
 #include "trace/seeding.h"
 #include "trace/streamlines.h"
@@ -124,17 +125,7 @@ TEST(Rk4, ReusedTracerTracesAsAFreshOne) {
   EXPECT_GT(reused.end(0) - reused.begin(0), 1000u);  // the long orbit really grew the table
   EXPECT_EQ(reused.termination[0], Termination::closed_loop);
   EXPECT_EQ(reused.termination[1], Termination::seed_outside);
-  ASSERT_EQ(reused.offsets, fresh.offsets);
-  EXPECT_EQ(reused.termination, fresh.termination);
-  EXPECT_EQ(reused.termination_start, fresh.termination_start);
-  for (std::size_t i = 0; i < reused.points(); ++i) {
-    ASSERT_EQ(reused.positions[i].x, fresh.positions[i].x) << i;
-    ASSERT_EQ(reused.positions[i].y, fresh.positions[i].y) << i;
-    ASSERT_EQ(reused.positions[i].z, fresh.positions[i].z) << i;
-    ASSERT_EQ(reused.arc_length[i], fresh.arc_length[i]) << i;
-    ASSERT_EQ(reused.speed[i], fresh.speed[i]) << i;
-    ASSERT_EQ(reused.time[i], fresh.time[i]) << i;
-  }
+  testing::expect_same_curves(reused, fresh);
 }
 
 // trace_streamlines takes RK4 on a uniform grid stage by stage for several curves
@@ -162,17 +153,7 @@ TEST(Rk4, LockstepTracingMatchesOneCurveAtATime) {
     EXPECT_TRUE(ends.count(t)) << to_string(t);
   EXPECT_EQ(batch_stats.steps, single_stats.steps);
   EXPECT_EQ(batch_stats.evaluations, single_stats.evaluations);
-  ASSERT_EQ(batch.offsets, single.offsets);
-  EXPECT_EQ(batch.termination, single.termination);
-  EXPECT_EQ(batch.termination_start, single.termination_start);
-  for (std::size_t i = 0; i < batch.points(); ++i) {
-    ASSERT_EQ(batch.positions[i].x, single.positions[i].x) << i;
-    ASSERT_EQ(batch.positions[i].y, single.positions[i].y) << i;
-    ASSERT_EQ(batch.positions[i].z, single.positions[i].z) << i;
-    ASSERT_EQ(batch.arc_length[i], single.arc_length[i]) << i;
-    ASSERT_EQ(batch.speed[i], single.speed[i]) << i;
-    ASSERT_EQ(batch.time[i], single.time[i]) << i;
-  }
+  testing::expect_same_curves(batch, single);
 }
 
 }  // namespace
