@@ -75,6 +75,10 @@ class UniformGrid final : public Field {
   std::size_t stride_[3];
   Storage data_;
 
+  // The first node of the cell holding p, and p's fractions f in it; nullptr
+  // outside the domain (or for NaN).
+  const float* locate(Point3 p, double f[3]) const;
+
   // Rare: some corner of the cell at c is NaN or Inf. Only nodes with nonzero
   // weight may count. Out of line, so that the common path keeps no corner values
   // live for it (they spilled to the stack and lengthened every sample).
@@ -118,40 +122,39 @@ template <bool exact_ends>
 }  // namespace uniform_grid_detail
 
 // Defined here so that tracers that know the concrete type inline it.
-[[gnu::always_inline]] inline Sample UniformGrid::sample(Point3 p) const {
-  using namespace uniform_grid_detail;
+[[gnu::always_inline]] inline const float* UniformGrid::locate(Point3 p, double f[3]) const {
   const double u[3] = {(p.x - origin_.x) * inv_spacing_.x, (p.y - origin_.y) * inv_spacing_.y,
                        (p.z - origin_.z) * inv_spacing_.z};
   // One test for all three axes; NaN fails it too.
   if (!(u[0] >= 0.0 && u[1] >= 0.0 && u[2] >= 0.0 && u[0] <= max_coord_[0] && u[1] <= max_coord_[1] &&
         u[2] <= max_coord_[2]))
-    return {{}, SampleStatus::outside};
+    return nullptr;
   int cell[3];
-  double f[3];
   for (int a = 0; a < 3; ++a) {
     cell[a] = std::min(int(u[a]), last_cell_[a]);
     f[a] = u[a] - cell[a];
   }
-  const std::size_t sx = stride_[0], sy = stride_[1], sz = stride_[2];
-  const float* c = &data_[3 * std::size_t(cell[0]) + sy * std::size_t(cell[1]) + sz * std::size_t(cell[2])];
-  const Vec3 v = trilinear<false>(c, sx, sy, sz, f[0], f[1], f[2]);
+  return &data_[3 * std::size_t(cell[0]) + stride_[1] * std::size_t(cell[1]) + stride_[2] * std::size_t(cell[2])];
+}
+
+// Defined here so that tracers that know the concrete type inline it.
+[[gnu::always_inline]] inline Sample UniformGrid::sample(Point3 p) const {
+  using namespace uniform_grid_detail;
+  double f[3];
+  const float* c = locate(p, f);
+  if (!c) return {{}, SampleStatus::outside};
+  const Vec3 v = trilinear<false>(c, stride_[0], stride_[1], stride_[2], f[0], f[1], f[2]);
   if (is_finite(v)) [[likely]]
     return {v, SampleStatus::ok};
   return sample_near_holes(c, f[0], f[1], f[2]);
 }
 
 [[gnu::always_inline]] inline void UniformGrid::prefetch(Point3 p) const {
-  const double u[3] = {(p.x - origin_.x) * inv_spacing_.x, (p.y - origin_.y) * inv_spacing_.y,
-                       (p.z - origin_.z) * inv_spacing_.z};
-  if (!(u[0] >= 0.0 && u[1] >= 0.0 && u[2] >= 0.0 && u[0] <= max_coord_[0] && u[1] <= max_coord_[1] &&
-        u[2] <= max_coord_[2]))
-    return;
-  const std::size_t sy = stride_[1], sz = stride_[2];
-  const float* c = &data_[3 * std::size_t(std::min(int(u[0]), last_cell_[0])) +
-                          sy * std::size_t(std::min(int(u[1]), last_cell_[1])) +
-                          sz * std::size_t(std::min(int(u[2]), last_cell_[2]))];
+  double f[3];
+  const float* c = locate(p, f);
+  if (!c) return;
   // The cell's four rows of two nodes (24 bytes each way in x: one cache line, or two).
-  for (const float* row : {c, c + sy, c + sz, c + sy + sz}) {
+  for (const float* row : {c, c + stride_[1], c + stride_[2], c + stride_[1] + stride_[2]}) {
     __builtin_prefetch(row);
     __builtin_prefetch(row + 5);
   }
