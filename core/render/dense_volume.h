@@ -3,6 +3,7 @@
 // axis-aligned voxels).
 #pragma once
 
+#include "util/floor_int.h"
 #include "util/large_page_allocator.h"
 #include "util/vec3.h"
 
@@ -208,7 +209,7 @@ struct DenseVolume {
   // at integers, as OpenVDB's BoxSampler.
   template <typename Value>
   static double trilinear(double x, double y, double z, const Value& value) {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    const int i = floor_int(x), j = floor_int(y), k = floor_int(z);
     const double fx = x - i, fy = y - j, fz = z - k;
     auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
     const double c00 = lerp(value(i, j, k), value(i + 1, j, k), fx);
@@ -218,7 +219,7 @@ struct DenseVolume {
     return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
   }
   double sample(double x, double y, double z) const {
-    const int i = int(std::floor(x)), j = int(std::floor(y)), k = int(std::floor(z));
+    const int i = floor_int(x), j = floor_int(y), k = floor_int(z);
     if (i >= 0 && j >= 0 && k >= 0 && i + 1 < nx && j + 1 < ny && k + 1 < nz) {
       // All eight corners inside: read them by stride, no bounds checks (the same
       // arithmetic as trilinear(), so the same values).
@@ -246,7 +247,7 @@ struct DenseVolume {
   // Is the block holding (x, y, z) surrounded by blocks on every side? Samples
   // that belong to it, even rounded a voxel astray, then read inside the array.
   bool block_interior(double x, double y, double z) const {
-    const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
+    const int i = floor_int(x) / block, j = floor_int(y) / block, k = floor_int(z) / block;
     // Rounded past its far face, a sample's corners reach voxel (i + 1) block + 1.
     return x >= block && y >= block && z >= block && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny &&
            (k + 1) * block + 2 <= nz;
@@ -279,7 +280,7 @@ struct DenseVolume {
     });
   }
   bool block_shows(double x, double y, double z) const {
-    const int i = int(std::floor(x)) / block, j = int(std::floor(y)) / block, k = int(std::floor(z)) / block;
+    const int i = floor_int(x) / block, j = floor_int(y) / block, k = floor_int(z) / block;
     if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
     return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
   }
@@ -357,8 +358,8 @@ struct DenseVolume {
   // Where the ray io + t id (dense index space) leaves the block holding (x, y, z):
   // its t, or 1e300 for a ray that never does.
   double block_exit(const Vec3& io, const Vec3& id, double x, double y, double z) const {
-    const double b[3] = {std::floor(std::floor(x) / block) * block, std::floor(std::floor(y) / block) * block,
-                         std::floor(std::floor(z) / block) * block};
+    const double b[3] = {double(floor_div(floor_int(x), block) * block), double(floor_div(floor_int(y), block) * block),
+                         double(floor_div(floor_int(z), block) * block)};
     const double q[3] = {io.x, io.y, io.z}, v[3] = {id.x, id.y, id.z};
     double exit = 1e300;
     for (int a = 0; a < 3; ++a)

@@ -3,6 +3,7 @@
 #include "trace/seeding.h"
 #include "trace/streamlines.h"
 #include "util/errors.h"
+#include "util/floor_int.h"
 #include "util/large_page_allocator.h"
 
 #include <cmath>
@@ -103,7 +104,7 @@ class PointGrid {
     return x < edge_lo ? edge_lo - x : (x > edge_hi ? x - edge_hi : 0.0);
   }
   int cell_of(double x, int axis) const {  // clamped: points on or just outside the boundary use its cells
-    const int c = int(std::floor((x - origin_[axis]) / cell_));
+    const int c = floor_int((x - origin_[axis]) / cell_);
     return c < 0 ? 0 : (c >= n_[std::size_t(axis)] ? n_[std::size_t(axis)] - 1 : c);
   }
   std::size_t index(int i, int j, int k) const {

@@ -4,6 +4,7 @@
 #include "field/uniform_grid.h"
 #include "trace/dopri5.h"
 #include "util/errors.h"
+#include "util/floor_int.h"
 
 #include <tbb/parallel_for.h>
 
@@ -104,7 +105,7 @@ class LoopDetector {
     long base[3];
     for (int a = 0; a < 3; ++a) {
       const double u = q[a] * inv_cell_;
-      const long cell = floor_to_long(u);
+      const long cell = floor_int<long>(u);
       base[a] = cell - (u - double(cell) < 0.5 ? 1 : 0);
       // No stored midpoint in the block's cells on this axis: nothing to look up.
       if (base[a] + 1 < lo_[a] || base[a] > hi_[a]) return false;
@@ -145,13 +146,7 @@ class LoopDetector {
     std::uint32_t next;  // 1-based, 0 = end of chain
   };
 
-  long cell_index(double x) const { return floor_to_long(x * inv_cell_); }
-  // floor(x) for finite x within long's range, without a call into libm (floor
-  // is an instruction only from SSE4.1 on).
-  static long floor_to_long(double x) {
-    const long i = long(x);
-    return i - (double(i) > x ? 1 : 0);
-  }
+  long cell_index(double x) const { return floor_int<long>(x * inv_cell_); }
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }

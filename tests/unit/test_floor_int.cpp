@@ -1,0 +1,41 @@
+// floor_int and floor_div against the library's floor, on the values where a
+// truncating conversion and a floor differ: negatives, integers, just below them.
+#include "util/floor_int.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace flowscene {
+namespace {
+
+TEST(FloorInt, EqualsTheLibraryFloor) {
+  const std::vector<double> edges = {0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1e-300, -1e-300, 7.999999999999999, -7.999999999999999,
+                            8.0, -8.0, 2147483647.0, 2147483646.5, -2147483648.0, -2147483647.5};
+  std::vector<double> xs = edges;
+  for (double x : edges) xs.push_back(std::nextafter(x, -1e300)), xs.push_back(std::nextafter(x, 1e300));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> wide(-3e9, 3e9), narrow(-20, 20);
+  for (int n = 0; n < 100000; ++n) xs.push_back(n % 2 ? wide(rng) : narrow(rng));
+  for (double x : xs) {
+    if (std::floor(x) >= -2147483648.0 && std::floor(x) < 2147483648.0) {
+      ASSERT_EQ(floor_int(x), int(std::floor(x))) << x;
+    }
+    ASSERT_EQ(floor_int<long>(x), long(std::floor(x))) << x;
+  }
+  // Out of int's range and NaN: the same path as int(std::floor(x)).
+  for (double x : {3e9, -3e9, -2147483648.5, std::numeric_limits<double>::quiet_NaN()})
+    EXPECT_EQ(floor_int(x), int(std::floor(x))) << x;
+}
+
+TEST(FloorInt, FloorDivRoundsDown) {
+  for (int n = -100; n <= 100; ++n)
+    for (int d : {1, 3, 8}) ASSERT_EQ(floor_div(n, d), int(std::floor(double(n) / d))) << n << " / " << d;
+  EXPECT_EQ(floor_div(std::numeric_limits<int>::min(), 8), std::numeric_limits<int>::min() / 8);
+}
+
+}  // namespace
+}  // namespace flowscene
