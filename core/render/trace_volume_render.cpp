@@ -210,16 +210,10 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
 
 TraceVolumeMarcher::VoxelLook TraceVolumeMarcher::look_at(const LeafIndex& n, Vec3 eye, bool colour_too) const {
   const TraceVolumeDesc& d = desc_;
-  const PackedLook p = packed_look(n);
-  VoxelLook look;
-  look.opacity = p.q[3] * range_.step[3];  // the opacity's range starts at 0
-  // A transparent look shows nothing: its colour is never read (the strokes'
-  // tails are 44 % of that look's samples).
+  VoxelLook look = plain_look(n, colour_too);
   if (!(look.opacity > 0) || !colour_too) return look;
   Rgb& colour = look.colour;
-  const Rgb C{range_.lo[0] + p.q[0] * range_.step[0], range_.lo[1] + p.q[1] * range_.step[1],
-              range_.lo[2] + p.q[2] * range_.step[2]};
-  colour = C;
+  const Rgb C = colour;
   if (d.cue == DepthCue::none || normal_.empty()) return look;
   const openvdb::Vec3s nv = normal_[n];
   const Vec3 N = normalize(Vec3{nv.x(), nv.y(), nv.z()});
@@ -263,6 +257,8 @@ void TraceVolumeMarcher::Ray::advance(double t_limit, double& transmittance, Rgb
 template <bool shadow>
 void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const {
   const DenseVolume& dv = alpha_;
+  // Without a depth cue a look is decoded here, not in a call.
+  const bool plain = shadow || desc_.cue == DepthCue::none || normal_.empty();
   dv.march_until(
       ray.cursor_, t_limit, [&] { return transmittance > 1e-4; },
       [&](double tm, double dt, double x, double y, double z, bool inside) {
@@ -278,7 +274,8 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         // read (the strokes' tails: 16.4 M of that look's 37.6 M samples).
         int* last = ray.last_;
         if (!(i == last[0] && j == last[1] && k == last[2])) {
-          ray.look_ = look_at(where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k), ray.eye_, !shadow);
+          const LeafIndex n = where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k);
+          ray.look_ = plain ? plain_look(n, !shadow) : look_at(n, ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
         const VoxelLook& look = ray.look_;

@@ -98,6 +98,19 @@ class TraceVolumeMarcher {
                   const openvdb::FloatGrid::Ptr& param_grid, const LeafTable<openvdb::FloatGrid>& id,
                   const LeafTable<openvdb::FloatGrid>& param, const LeafTable<openvdb::FloatGrid>& id2,
                   const LeafTable<openvdb::FloatGrid>& speed);
+  // A voxel's look before any depth cue: its packed look decoded (the colour only
+  // where it shows and is asked for).
+  VoxelLook plain_look(const LeafIndex& n, bool colour_too) const {
+    const PackedLook p = packed_look(n);
+    VoxelLook look;
+    look.opacity = p.q[3] * range_.step[3];  // the opacity's range starts at 0
+    // A transparent look shows nothing: its colour is never read (the strokes'
+    // tails are 44 % of that look's samples).
+    if (look.opacity > 0 && colour_too)
+      look.colour = {range_.lo[0] + p.q[0] * range_.step[0], range_.lo[1] + p.q[1] * range_.step[1],
+                     range_.lo[2] + p.q[2] * range_.step[2]};
+    return look;
+  }
   PackedLook packed_look(const LeafIndex& n) const {
     PackedLook p;
     std::memcpy(&p, look_halves_[2 * n.block + (n.offset >> 8)] + sizeof(PackedLook) * (n.offset & 255), sizeof p);
