@@ -98,7 +98,7 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
   }
   // Single precision from here: 16-bit levels need no more, and a run of voxels'
   // footprints, or a texel's four channels, then go as vectors.
-  float lo_f[4], scale_f[4];
+  Rgba4 lo_f, scale_f;
   for (int c = 0; c < 4; ++c) lo_f[c] = float(lo[c]), scale_f[c] = hi[c] > lo[c] ? float(65535.0 / (hi[c] - lo[c])) : 0.0f;
   const AppearanceSampler appearance(texture, d.slices);
   // A block's tuples, in arrays.
@@ -127,8 +127,12 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
   };
   auto pack = [&](const std::array<float, 4>& rgba) {
     PackedLook p{{0, 0, 0, 0}};  // shows nothing
-    float level[4];  // in levels of each channel's range, plus a half: rounded below
-    for (int c = 0; c < 4; ++c) level[c] = std::clamp((rgba[c] - lo_f[c]) * scale_f[c], 0.0f, 65535.0f) + 0.5f;
+    // In levels of each channel's range, plus a half: rounded below (std::clamp's
+    // selects, the four channels at once).
+    Rgba4 level = (load4(rgba.data()) - lo_f) * scale_f;
+    level = level < 0.0f ? 0.0f : level;
+    level = level > 65535.0f ? 65535.0f : level;
+    level += 0.5f;
     if (!(level[3] >= 1.0f)) return p;  // opacity 0 (or below half a level)
     for (int c = 0; c < 4; ++c) p.q[c] = std::uint16_t(level[c]);
     return p;
@@ -162,6 +166,18 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
   // one look, packed once; each look depends on its voxel alone, so any thread
   // count gives the same bytes.
   layout_ = id.layout();
+  {
+    const int n[3] = {alpha_.nx, alpha_.ny, alpha_.nz}, first[3] = {layout_.lo.x(), layout_.lo.y(), layout_.lo.z()};
+    const std::size_t stride[3] = {1, std::size_t(layout_.n.x()), std::size_t(layout_.n.x()) * std::size_t(layout_.n.y())};
+    const unsigned shift[3] = {6, 3, 0};  // a leaf's offset runs z fastest
+    for (int a = 0; a < 3; ++a) {
+      place_[a].resize(std::size_t(n[a]));
+      for (int i = 0; i < n[a]; ++i) {
+        const int v = box_min_[a] + i;
+        place_[a][std::size_t(i)] = {std::size_t((v >> 3) - first[a]) * stride[a], unsigned(v & 7) << shift[a]};
+      }
+    }
+  }
   const std::size_t blocks = layout_.count();
   auto leaf_buffers = [&](openvdb::FloatGrid& grid) {
     std::vector<std::byte*> out(blocks, nullptr);
@@ -264,9 +280,10 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
       [&](double tm, double dt, double x, double y, double z, bool inside) {
         // The nearest voxel holds the tuple (the voxelizer gives the voxels around a
         // line its tuple too, so this never reads the background).
-        if (!(x > -0.5 && y > -0.5 && z > -0.5)) return;  // lround would give -1 (rejected below it)
+        // (An interior block's samples, most of them, have their nearest voxel inside.)
+        if (!inside && !(x > -0.5 && y > -0.5 && z > -0.5)) return;  // lround would give -1 (rejected below it)
         const int i = int(x + 0.5), j = int(y + 0.5), k = int(z + 0.5);  // rounding, for x > -1/2
-        if (i >= dv.nx || j >= dv.ny || k >= dv.nz) return;
+        if (!inside && (i >= dv.nx || j >= dv.ny || k >= dv.nz)) return;
         // Samples half a voxel apart share their nearest voxel about every other
         // time: its look is kept until the nearest voxel changes. A look is one
         // read (baked at load), the trilinear alpha eight: a sample whose look is
@@ -274,7 +291,7 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         // read (the strokes' tails: 16.4 M of that look's 37.6 M samples).
         int* last = ray.last_;
         if (!(i == last[0] && j == last[1] && k == last[2])) {
-          const LeafIndex n = where(box_min_.x() + i, box_min_.y() + j, box_min_.z() + k);
+          const LeafIndex n = where_dense(i, j, k);
           ray.look_ = plain ? plain_look(n, !shadow) : look_at(n, ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstring>
 #include <cmath>
 #include <string>
 
@@ -55,6 +56,15 @@ inline double floor_exact(double x) {
 // (clamped at its sides), repeating along v, nearest slice in w. `linear` is the
 // texture's image decoded to linear RGB. The reference calls it at every visible
 // voxel of a trace volume, so the layout's sizes are worked out once.
+// Four floats as one vector (GCC's and Clang's vector extension): RGBA texels
+// blended channel by channel in one instruction each.
+typedef float Rgba4 __attribute__((vector_size(16)));
+inline Rgba4 load4(const float* p) {
+  Rgba4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
 class AppearanceSampler {
  public:
   AppearanceSampler() = default;
@@ -128,8 +138,10 @@ class AppearanceSampler {
     const float *p01 = texels_ + 4 * std::size_t(f.t01[o]), *p11 = texels_ + 4 * std::size_t(f.t11[o]);
     const float fx = f.fx[o], fy = f.fy[o];
     const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
+    // The four channels in one vector (each channel's sum in the scalar order).
+    const Rgba4 sum = w00 * load4(p00) + w10 * load4(p10) + w01 * load4(p01) + w11 * load4(p11);
     std::array<float, 4> rgba;
-    for (int c = 0; c < 4; ++c) rgba[c] = w00 * p00[c] + w10 * p10[c] + w01 * p01[c] + w11 * p11[c];
+    std::memcpy(rgba.data(), &sum, sizeof rgba);
     return rgba;
   }
   // Fetches footprint o's two texel rows ahead of blend().

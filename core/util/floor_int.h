@@ -11,7 +11,7 @@
 namespace flowscene {
 
 template <typename Int = int>
-inline Int floor_int(double x) {
+[[gnu::always_inline]] inline Int floor_int(double x) {
   constexpr double lo = double(std::numeric_limits<Int>::min()), hi = -lo;  // [-2^(n-1), 2^(n-1))
   if (!(x >= lo && x < hi)) return Int(std::floor(x));
   const Int i = Int(x);  // truncation toward zero, exact in range
