@@ -61,24 +61,6 @@ CurveFrames rotation_minimizing_frames(const CurveSet& curves, std::size_t curve
   return f;
 }
 
-double radial_alpha(double r, double radius, double edge) {
-  if (r >= radius) return 0.0;
-  const double inner = (1.0 - edge) * radius;
-  if (r <= inner || edge <= 0) return 1.0;
-  return (radius - r) / (radius - inner);
-}
-
-double along_alpha(double l, double total, double end_fade) {
-  if (end_fade <= 0) return 1.0;
-  return std::clamp(std::min(l, total - l) / end_fade, 0.0, 1.0);
-}
-
-double trace_param_of(double s, double segment_length) {
-  const double w = s / segment_length;
-  const double f = w - std::floor(w);
-  return f < 1.0 ? f : 0.0;
-}
-
 std::vector<int> curve_stripes(const CurveSet& curves, const ThickLineParams& p) {
   const std::size_t n = curves.curves();
   std::vector<int> stripe(n, 0);

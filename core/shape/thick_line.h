@@ -19,9 +19,12 @@
 #pragma once
 
 #include "trace/curve_set.h"
+#include "util/floor_int.h"
 #include "util/vec3.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -64,10 +67,18 @@ struct CurveFrames {
 CurveFrames rotation_minimizing_frames(const CurveSet& curves, std::size_t curve);
 
 // ar of fig 3.12: 1 up to (1 - edge) R, then linearly to 0 at R (r in world units).
-double radial_alpha(double r, double radius, double edge);
+inline double radial_alpha(double r, double radius, double edge) {
+  if (r >= radius) return 0.0;
+  const double inner = (1.0 - edge) * radius;
+  if (r <= inner || edge <= 0) return 1.0;
+  return (radius - r) / (radius - inner);
+}
 // al of fig 3.12: a linear ramp over end_fade at each end (l from the start, of
 // total length `total`); 1 when end_fade is 0.
-double along_alpha(double l, double total, double end_fade);
+inline double along_alpha(double l, double total, double end_fade) {
+  if (end_fade <= 0) return 1.0;
+  return std::clamp(std::min(l, total - l) / end_fade, 0.0, 1.0);
+}
 
 // The illuminated-streamline normal (Zockler, Stalling & Hege 1996): the unit
 // vector of the L-T plane perpendicular to the unit tangent t, towards the unit
@@ -86,8 +97,14 @@ inline double trace_id_of(int stripe, double a, const ThickLineParams& p) {
   return (stripe + 0.5 + 0.5 * p.stripe_fill * a) / p.stripes;
 }
 inline double trace_id2_of(double b) { return 0.5 + 0.5 * b; }
-// trace_param of arc length s (world units from the line's start).
-double trace_param_of(double s, double segment_length);
+// trace_param of arc length s (world units from the line's start). (Inline, with
+// floor_int: the voxelizer calls it for every voxel.)
+inline double trace_param_of(double s, double segment_length) {
+  const double w = s / segment_length;
+  const double whole = std::fabs(w) < 4503599627370496.0 ? double(floor_int<long long>(w)) : std::floor(w);  // 2^52
+  const double f = w - whole;
+  return f < 1.0 ? f : 0.0;
+}
 
 // The satellite strips of every curve, as one CurveSet with the trace tuple per
 // vertex. Strip k of a line uses mask point mask[k]; `medial[c]` is strip c's line.

@@ -228,8 +228,23 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
       for (int ib = 0; ib < bx; ++ib) {
         BlockLeaves& leaves = blocks[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)];
         const openvdb::Coord origin(ib * B, jb * B, kb * B);
+        const bool near = near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] != 0;
+        // A row of the block at a time, in phases: each phase's loop holds one
+        // step of every voxel's tuple, whose long chains of divisions and square
+        // roots then overlap from voxel to voxel (the arithmetic per voxel is
+        // unchanged).
+        struct Voxel {
+          const Chord* ch;
+          int i;
+          bool shell;
+          double tr, t, r, s, cap;
+          Vec3 off, u;
+          double fa, fb;
+        };
+        Voxel row[B];
         for (int k = kb * B; k < std::min(L.nz, kb * B + B); ++k)
-          for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j)
+          for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j) {
+            int n = 0;
             for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
               std::uint64_t key = winner[L.index(i, j, k)];
               // A voxel next to a covered one holds the tuple of its neighbours'
@@ -237,7 +252,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               // outside a line still finds that line's tuple, in every renderer.
               const bool shell = key == no_line;
               if (shell) {
-                if (!near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)]) continue;
+                if (!near) continue;
                 for (int dz = -1; dz <= 1; ++dz)
                   for (int dy = -1; dy <= 1; ++dy)
                     for (int dx = -1; dx <= 1; ++dx) {
@@ -247,51 +262,69 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
                     }
                 if (key == no_line) continue;
               }
-              const Chord& ch = chords[std::size_t(key & 0xffffffffULL)];
-              const Vec3 x{double(i), double(j), double(k)};
-              const Vec3& dhat = ch.dhat;
+              Voxel& v = row[n++];
+              v.ch = &chords[std::size_t(key & 0xffffffffULL)], v.i = i, v.shell = shell;
+            }
+            // Where along the chord, and how far from it.
+            for (int m = 0; m < n; ++m) {
+              Voxel& v = row[m];
+              const Chord& ch = *v.ch;
+              const Vec3 x{double(v.i), double(j), double(k)};
               const double len = ch.len;
-              const double tr = ch.len2 > 0 ? dot(x - ch.a, ch.d) / ch.len2 : 0.0, t = std::clamp(tr, 0.0, 1.0);
-              Vec3 off = x - (ch.a + ch.d * t);
+              v.tr = ch.len2 > 0 ? dot(x - ch.a, ch.d) / ch.len2 : 0.0, v.t = std::clamp(v.tr, 0.0, 1.0);
+              v.off = x - (ch.a + ch.d * v.t);
               // A line's ends are flat: beyond its first or last point the distance
               // across is measured from the axis, and the coverage ramps from 1 half
               // a voxel inside the end plane to 0 half a voxel outside it.
-              double cap = 1;
-              if (ch.first) cap = std::min(cap, std::clamp(0.5 + tr * len, 0.0, 1.0));
-              if (ch.last) cap = std::min(cap, std::clamp(0.5 + (1 - tr) * len, 0.0, 1.0));
-              if ((ch.first && tr < 0) || (ch.last && tr > 1)) off = off - dhat * dot(off, dhat);
-              const double r = length(off);
-              const double s = ch.s0 + t * (ch.s1 - ch.s0);
-              const double coverage = std::clamp(R - r + 0.5, 0.0, 1.0) * cap;
-              const double ar = p.edge > 0 ? radial_alpha(r * L.voxel, p.radius, p.edge) : 1.0;
-              const float alpha = shell ? 0.0f : float(coverage * ar * along_alpha(s, ch.total, p.end_fade));
-              // Across the line in its rotation-minimizing frame: fractions of R.
-              Vec3 u = ch.u0 * (1 - t) + ch.u1 * t;
+              v.cap = 1;
+              if (ch.first) v.cap = std::min(v.cap, std::clamp(0.5 + v.tr * len, 0.0, 1.0));
+              if (ch.last) v.cap = std::min(v.cap, std::clamp(0.5 + (1 - v.tr) * len, 0.0, 1.0));
+              if ((ch.first && v.tr < 0) || (ch.last && v.tr > 1)) v.off = v.off - ch.dhat * dot(v.off, ch.dhat);
+              v.r = length(v.off);
+              v.s = ch.s0 + v.t * (ch.s1 - ch.s0);
+            }
+            // Across the line in its rotation-minimizing frame: fractions of R.
+            for (int m = 0; m < n; ++m) {
+              Voxel& v = row[m];
+              const Chord& ch = *v.ch;
+              const Vec3& dhat = ch.dhat;
+              Vec3 u = ch.u0 * (1 - v.t) + ch.u1 * v.t;
               u = u - dhat * dot(u, dhat);
               const double u_len = length(u);
-              u = u_len > 1e-12 ? u / u_len : ch.u0;  // normalize(u), its length taken once
-              const Vec3 w = cross(dhat, u);
-              double fa = dot(off, u) / R, fb = dot(off, w) / R;
-              const double m = std::sqrt(fa * fa + fb * fb);
-              if (m > 1) fa /= m, fb /= m;
-              const openvdb::Coord ijk(i, j, k);
+              v.u = u_len > 1e-12 ? u / u_len : ch.u0;  // normalize(u), its length taken once
+              const Vec3 w = cross(dhat, v.u);
+              v.fa = dot(v.off, v.u) / R, v.fb = dot(v.off, w) / R;
+              const double m2 = v.fa * v.fa + v.fb * v.fb;
+              if (m2 > 1) {  // (within the disc sqrt(m2) <= 1 too: no root needed there)
+                const double mag = std::sqrt(m2);
+                if (mag > 1) v.fa /= mag, v.fb /= mag;
+              }
+            }
+            for (int m = 0; m < n; ++m) {
+              const Voxel& v = row[m];
+              const Chord& ch = *v.ch;
+              const double coverage = std::clamp(R - v.r + 0.5, 0.0, 1.0) * v.cap;
+              const double ar = p.edge > 0 ? radial_alpha(v.r * L.voxel, p.radius, p.edge) : 1.0;
+              const float alpha = v.shell ? 0.0f : float(coverage * ar * along_alpha(v.s, ch.total, p.end_fade));
+              const openvdb::Coord ijk(v.i, j, k);
               auto put = [&](FloatLeaf*& leaf, double value) {
                 if (!leaf) leaf = new FloatLeaf(origin, 0.0f, false);
                 leaf->setValueOn(ijk, float(value));
               };
-              put(leaves.id, trace_id_of(ch.stripe, fa, p));
-              if (which.trace_id2) put(leaves.id2, trace_id2_of(fb));
-              put(leaves.param, trace_param_of(s, p.segment_length));
+              put(leaves.id, trace_id_of(ch.stripe, v.fa, p));
+              if (which.trace_id2) put(leaves.id2, trace_id2_of(v.fb));
+              put(leaves.param, trace_param_of(v.s, p.segment_length));
               if (alpha > 0) put(leaves.alpha, alpha);
-              if (which.speed) put(leaves.speed, ch.speed0 * (1 - t) + ch.speed1 * t);
+              if (which.speed) put(leaves.speed, ch.speed0 * (1 - v.t) + ch.speed1 * v.t);
               if (which.normal) {
-                const Vec3 n = p.normal == NormalMode::light_tangent || !(r > 1e-6)
-                                   ? light_tangent_normal(light, dhat, u)
-                                   : off / r;
+                const Vec3 nv = p.normal == NormalMode::light_tangent || !(v.r > 1e-6)
+                                    ? light_tangent_normal(light, ch.dhat, v.u)
+                                    : v.off / v.r;
                 if (!leaves.normal) leaves.normal = new Vec3Leaf(origin, openvdb::Vec3s(0.0f), false);
-                leaves.normal->setValueOn(ijk, openvdb::Vec3s(float(n.x), float(n.y), float(n.z)));
+                leaves.normal->setValueOn(ijk, openvdb::Vec3s(float(nv.x), float(nv.y), float(nv.z)));
               }
             }
+          }
       }
   });
 
