@@ -18,6 +18,15 @@ template <typename Int = int>
   return i - (double(i) > x ? 1 : 0);
 }
 
+// ceil(x) as an integer, as floor_int.
+template <typename Int = int>
+[[gnu::always_inline]] inline Int ceil_int(double x) {
+  constexpr double lo = double(std::numeric_limits<Int>::min()), hi = -lo;
+  if (!(x > lo - 1 && x < hi)) return Int(std::ceil(x));
+  const Int i = Int(x);
+  return i + (double(i) < x ? 1 : 0);
+}
+
 // floor(n / d) for d > 0 (C++'s / truncates toward zero).
 inline int floor_div(int n, int d) {
   const int q = n / d;

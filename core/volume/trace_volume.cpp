@@ -2,13 +2,13 @@
 
 #include "shape/simplify.h"
 #include "util/errors.h"
+#include "util/floor_int.h"
 #include "util/large_page_allocator.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cmath>
 #include <limits>
@@ -109,13 +109,6 @@ Chords make_chords(const Segments& seg, const CurveSet& c, const IndexSpace& to_
   return chords;
 }
 
-void atomic_min(std::uint64_t& slot, std::uint64_t key) {
-  std::atomic_ref<std::uint64_t> a(slot);
-  std::uint64_t cur = a.load(std::memory_order_relaxed);
-  while (key < cur && !a.compare_exchange_weak(cur, key, std::memory_order_relaxed)) {
-  }
-}
-
 using FloatLeaf = openvdb::FloatTree::LeafNodeType;
 using Vec3Leaf = openvdb::Vec3STree::LeafNodeType;
 
@@ -154,8 +147,23 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, winner.size(), std::size_t(1) << 18), [&](const auto& r) {
     std::fill(winner.begin() + std::ptrdiff_t(r.begin()), winner.begin() + std::ptrdiff_t(r.end()), no_line);
   });
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chords.size(), 256), [&](const auto& range) {
-    for (std::size_t g = range.begin(); g != range.end(); ++g) {
+  // The lattice in slabs across z, each filled by one task from the chords that
+  // reach it (in their order): no two tasks write one voxel, so the minimum needs
+  // no atomic compare-and-swap, whose waits took about a third of this pass.
+  constexpr int slab = 8;
+  const int slabs = (dims[2] + slab - 1) / slab;
+  std::vector<std::vector<std::uint32_t>> slab_chords(static_cast<std::size_t>(slabs));
+  for (std::size_t g = 0; g < chords.size(); ++g) {
+    // (A voxel farther than reach across z is never within reach; a voxel more
+    // keeps rounding from deciding that.)
+    const double z0 = std::min(chords[g].a.z, chords[g].a.z + chords[g].d.z) - reach - 1;
+    const double z1 = std::max(chords[g].a.z, chords[g].a.z + chords[g].d.z) + reach + 1;
+    const int s0 = std::max(0, ceil_int(z0)) / slab, s1 = std::min(dims[2] - 1, floor_int(z1)) / slab;
+    for (int sl = s0; sl <= s1; ++sl) slab_chords[std::size_t(sl)].push_back(std::uint32_t(g));
+  }
+  tbb::parallel_for(0, slabs, [&](int sl) {
+    int first[3] = {0, 0, sl * slab}, last[3] = {dims[0] - 1, dims[1] - 1, std::min(dims[2], sl * slab + slab) - 1};
+    for (const std::uint32_t g : slab_chords[std::size_t(sl)]) {
       const Vec3 a = chords[g].a, d = chords[g].d, b = a + d;
       const double len2 = chords[g].len2;
       int axis = 0;
@@ -166,13 +174,13 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
       // extent along each other axis is reach * sqrt(1 + (d_other / d_axis)^2).
       const double r1 = d[axis] != 0 ? d[o1] / d[axis] : 0.0, r2 = d[axis] != 0 ? d[o2] / d[axis] : 0.0;
       const double w1 = reach * std::sqrt(1 + r1 * r1), w2 = reach * std::sqrt(1 + r2 * r2);
-      const int lo = std::max(0, int(std::ceil(std::min(a[axis], b[axis]) - reach)));
-      const int hi = std::min(dims[axis] - 1, int(std::floor(std::max(a[axis], b[axis]) + reach)));
+      const int lo = std::max(first[axis], ceil_int(std::min(a[axis], b[axis]) - reach));
+      const int hi = std::min(last[axis], floor_int(std::max(a[axis], b[axis]) + reach));
       for (int ia = lo; ia <= hi; ++ia) {
         const double t = len2 > 0 && d[axis] != 0 ? std::clamp((ia - a[axis]) / d[axis], 0.0, 1.0) : 0.0;
         const Vec3 c = a + d * t;
-        const int j0 = std::max(0, int(std::ceil(c[o1] - w1))), j1 = std::min(dims[o1] - 1, int(std::floor(c[o1] + w1)));
-        const int k0 = std::max(0, int(std::ceil(c[o2] - w2))), k1 = std::min(dims[o2] - 1, int(std::floor(c[o2] + w2)));
+        const int j0 = std::max(first[o1], ceil_int(c[o1] - w1)), j1 = std::min(last[o1], floor_int(c[o1] + w1));
+        const int k0 = std::max(first[o2], ceil_int(c[o2] - w2)), k1 = std::min(last[o2], floor_int(c[o2] + w2));
         for (int k = k0; k <= k1; ++k)
           for (int j = j0; j <= j1; ++j) {
             int ijk[3];
@@ -184,7 +192,8 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
             if (!(dist2 < reach * reach)) continue;
             const std::uint64_t key =
                 (std::uint64_t(std::bit_cast<std::uint32_t>(float(std::sqrt(dist2)))) << 32) | std::uint64_t(g);
-            atomic_min(winner[L.index(ijk[0], ijk[1], ijk[2])], key);
+            std::uint64_t& slot = winner[L.index(ijk[0], ijk[1], ijk[2])];
+            slot = std::min(slot, key);
           }
       }
     }
