@@ -1,4 +1,4 @@
-// floor_int and floor_div against the library's floor, on the values where a
+// floor_int, ceil_int and floor_div against the library's floor, on the values where a
 // truncating conversion and a floor differ: negatives, integers, just below them.
 #include "util/floor_int.h"
 
@@ -25,6 +25,9 @@ TEST(FloorInt, EqualsTheLibraryFloor) {
       ASSERT_EQ(floor_int(x), int(std::floor(x))) << x;
     }
     ASSERT_EQ(floor_int<long>(x), long(std::floor(x))) << x;
+    if (std::ceil(x) >= -2147483648.0 && std::ceil(x) < 2147483648.0) {
+      ASSERT_EQ(ceil_int(x), int(std::ceil(x))) << x;
+    }
   }
   // Out of int's range and NaN: the same path as int(std::floor(x)).
   for (double x : {3e9, -3e9, -2147483648.5, std::numeric_limits<double>::quiet_NaN()})
