@@ -101,7 +101,9 @@ inline double trace_id2_of(double b) { return 0.5 + 0.5 * b; }
 // floor_int: the voxelizer calls it for every voxel.)
 inline double trace_param_of(double s, double segment_length) {
   const double w = s / segment_length;
-  const double whole = std::fabs(w) < 4503599627370496.0 ? double(floor_int<long long>(w)) : std::floor(w);  // 2^52
+  // (copysign: floor(-0.0) is -0.0, and w - floor(w) then +0.0, as before)
+  const double whole =
+      std::fabs(w) < 4503599627370496.0 ? std::copysign(double(floor_int<long long>(w)), w) : std::floor(w);  // 2^52
   const double f = w - whole;
   return f < 1.0 ? f : 0.0;
 }

@@ -22,7 +22,7 @@ template <typename Int = int>
 template <typename Int = int>
 [[gnu::always_inline]] inline Int ceil_int(double x) {
   constexpr double lo = double(std::numeric_limits<Int>::min()), hi = -lo;
-  if (!(x > lo - 1 && x < hi)) return Int(std::ceil(x));
+  if (!(x > lo - 1 && x < hi - 1)) return Int(std::ceil(x));  // (below hi - 1: i + 1 cannot overflow)
   const Int i = Int(x);
   return i + (double(i) < x ? 1 : 0);
 }

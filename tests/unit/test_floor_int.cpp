@@ -1,10 +1,14 @@
 // floor_int, ceil_int and floor_div against the library's floor, on the values where a
-// truncating conversion and a floor differ: negatives, integers, just below them.
+// truncating conversion and a floor differ: negatives, integers, just below them
+// (inputs whose floor is out of the integer's range are undefined for both).
+#include "shape/thick_line.h"
 #include "util/floor_int.h"
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <vector>
@@ -29,9 +33,24 @@ TEST(FloorInt, EqualsTheLibraryFloor) {
       ASSERT_EQ(ceil_int(x), int(std::ceil(x))) << x;
     }
   }
-  // Out of int's range and NaN: the same path as int(std::floor(x)).
-  for (double x : {3e9, -3e9, -2147483648.5, std::numeric_limits<double>::quiet_NaN()})
-    EXPECT_EQ(floor_int(x), int(std::floor(x))) << x;
+}
+
+// trace_param_of's fraction, now taken with floor_int, against w - std::floor(w)
+// to the bit, signed zeros included.
+TEST(FloorInt, TraceParamMatchesTheLibraryFloor) {
+  auto reference = [](double s, double L) {
+    const double w = s / L, f = w - std::floor(w);
+    return f < 1.0 ? f : 0.0;
+  };
+  std::vector<double> ss = {0.0, -0.0, 0.1, -0.1, 0.25, -0.25, 1e-300, -1e-300, 3.0, -3.0, 1e17, -1e17};
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> arc(-50, 50);
+  for (int n = 0; n < 20000; ++n) ss.push_back(arc(rng));
+  for (double L : {0.1, 0.25, 1.0 / 3})
+    for (double s : ss) {
+      const double a = trace_param_of(s, L), b = reference(s, L);
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(a), std::bit_cast<std::uint64_t>(b)) << s << " / " << L;
+    }
 }
 
 TEST(FloorInt, FloorDivRoundsDown) {
