@@ -124,6 +124,37 @@ struct BlockLayout {
   }
 };
 
+// BlockLayout::where for the voxels first + (i, j, k) of a box, as per-axis
+// tables: block = x + y + z terms, offset = x | y | z bits. Six reads of small
+// tables instead of 64-bit index arithmetic, for a ray marcher that looks a voxel
+// up at every other sample.
+class BlockPlaces {
+ public:
+  BlockPlaces() = default;
+  BlockPlaces(const BlockLayout& layout, const openvdb::Coord& first, const openvdb::Coord& dim) {
+    const std::size_t stride[3] = {1, std::size_t(layout.n.x()), std::size_t(layout.n.x()) * std::size_t(layout.n.y())};
+    const unsigned shift[3] = {6, 3, 0};  // a leaf's offset runs z fastest
+    for (int a = 0; a < 3; ++a) {
+      axis_[a].resize(std::size_t(dim[a]));
+      for (int i = 0; i < dim[a]; ++i) {
+        const int v = first[a] + i;
+        axis_[a][std::size_t(i)] = {std::size_t((v >> 3) - layout.lo[a]) * stride[a], unsigned(v & 7) << shift[a]};
+      }
+    }
+  }
+  LeafIndex operator()(int i, int j, int k) const {
+    const Axis &x = axis_[0][std::size_t(i)], &y = axis_[1][std::size_t(j)], &z = axis_[2][std::size_t(k)];
+    return {x.block + y.block + z.block, x.offset | y.offset | z.offset};
+  }
+
+ private:
+  struct Axis {
+    std::size_t block;
+    unsigned offset;
+  };
+  std::vector<Axis> axis_[3];
+};
+
 template <typename GridT>
 class LeafTable {
  public:

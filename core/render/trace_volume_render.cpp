@@ -166,18 +166,7 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
   // one look, packed once; each look depends on its voxel alone, so any thread
   // count gives the same bytes.
   layout_ = id.layout();
-  {
-    const int n[3] = {alpha_.nx, alpha_.ny, alpha_.nz}, first[3] = {layout_.lo.x(), layout_.lo.y(), layout_.lo.z()};
-    const std::size_t stride[3] = {1, std::size_t(layout_.n.x()), std::size_t(layout_.n.x()) * std::size_t(layout_.n.y())};
-    const unsigned shift[3] = {6, 3, 0};  // a leaf's offset runs z fastest
-    for (int a = 0; a < 3; ++a) {
-      place_[a].resize(std::size_t(n[a]));
-      for (int i = 0; i < n[a]; ++i) {
-        const int v = box_min_[a] + i;
-        place_[a][std::size_t(i)] = {std::size_t((v >> 3) - first[a]) * stride[a], unsigned(v & 7) << shift[a]};
-      }
-    }
-  }
+  places_ = BlockPlaces(layout_, box_min_, openvdb::Coord(alpha_.nx, alpha_.ny, alpha_.nz));
   const std::size_t blocks = layout_.count();
   auto leaf_buffers = [&](openvdb::FloatGrid& grid) {
     std::vector<std::byte*> out(blocks, nullptr);
@@ -291,7 +280,7 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         // read (the strokes' tails: 16.4 M of that look's 37.6 M samples).
         int* last = ray.last_;
         if (!(i == last[0] && j == last[1] && k == last[2])) {
-          const LeafIndex n = where_dense(i, j, k);
+          const LeafIndex n = places_(i, j, k);
           ray.look_ = plain ? plain_look(n, !shadow) : look_at(n, ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }

@@ -120,17 +120,7 @@ class TraceVolumeMarcher {
   DenseVolume alpha_;                          // trilinear coverage and the empty-block flags
   openvdb::Coord box_min_;                     // index of alpha_'s dense voxel (0, 0, 0)
   BlockLayout layout_;                         // the blocks of the looks and the normals
-  // where() of dense voxel (i, j, k) per axis: block = x + y + z terms, offset = x | y | z
-  // bits (a sample's look is found by six reads of these small tables).
-  struct AxisPlace {
-    std::size_t block;
-    unsigned offset;
-  };
-  std::vector<AxisPlace> place_[3];
-  LeafIndex where_dense(int i, int j, int k) const {
-    const AxisPlace &x = place_[0][std::size_t(i)], &y = place_[1][std::size_t(j)], &z = place_[2][std::size_t(k)];
-    return {x.block + y.block + z.block, x.offset | y.offset | z.offset};
-  }
+  BlockPlaces places_;                         // layout_.where of alpha_'s dense voxels
   // Per block, its looks in two halves of 256 (leaf offsets below and from 256, z
   // fastest). A block that the trace_id and trace_param grids both hold in leaves
   // keeps its halves in those leaves' buffers, 2 KiB each, which hold no tuple

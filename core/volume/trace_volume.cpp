@@ -246,7 +246,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
           const Chord* ch;
           int i;
           bool shell;
-          double tr, t, r, s, cap;
+          double t, r, s, cap;
           Vec3 off, u;
           double fa, fb;
         };
@@ -280,15 +280,16 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               const Chord& ch = *v.ch;
               const Vec3 x{double(v.i), double(j), double(k)};
               const double len = ch.len;
-              v.tr = ch.len2 > 0 ? dot(x - ch.a, ch.d) / ch.len2 : 0.0, v.t = std::clamp(v.tr, 0.0, 1.0);
+              const double tr = ch.len2 > 0 ? dot(x - ch.a, ch.d) / ch.len2 : 0.0;
+              v.t = std::clamp(tr, 0.0, 1.0);
               v.off = x - (ch.a + ch.d * v.t);
               // A line's ends are flat: beyond its first or last point the distance
               // across is measured from the axis, and the coverage ramps from 1 half
               // a voxel inside the end plane to 0 half a voxel outside it.
               v.cap = 1;
-              if (ch.first) v.cap = std::min(v.cap, std::clamp(0.5 + v.tr * len, 0.0, 1.0));
-              if (ch.last) v.cap = std::min(v.cap, std::clamp(0.5 + (1 - v.tr) * len, 0.0, 1.0));
-              if ((ch.first && v.tr < 0) || (ch.last && v.tr > 1)) v.off = v.off - ch.dhat * dot(v.off, ch.dhat);
+              if (ch.first) v.cap = std::min(v.cap, std::clamp(0.5 + tr * len, 0.0, 1.0));
+              if (ch.last) v.cap = std::min(v.cap, std::clamp(0.5 + (1 - tr) * len, 0.0, 1.0));
+              if ((ch.first && tr < 0) || (ch.last && tr > 1)) v.off = v.off - ch.dhat * dot(v.off, ch.dhat);
               v.r = length(v.off);
               v.s = ch.s0 + v.t * (ch.s1 - ch.s0);
             }

@@ -144,6 +144,22 @@ TEST(DenseVolume, CopyAndLeafTableReadAsTheAccessor) {
       }
 }
 
+// The per-axis tables give BlockLayout::where for every voxel of a box that
+// starts and ends off the 8^3 blocks' edges, negative coordinates included.
+TEST(DenseVolume, BlockPlacesAgreeWithTheLayout) {
+  const openvdb::CoordBBox box(openvdb::Coord(-17, -9, 3), openvdb::Coord(27, 13, 30));
+  const BlockLayout layout(box);
+  const BlockPlaces places(layout, box.min(), box.dim());
+  const openvdb::Coord dim = box.dim();
+  for (int k = 0; k < dim.z(); ++k)
+    for (int j = 0; j < dim.y(); ++j)
+      for (int i = 0; i < dim.x(); ++i) {
+        const LeafIndex want = layout.where(box.min().x() + i, box.min().y() + j, box.min().z() + k), got = places(i, j, k);
+        ASSERT_EQ(got.block, want.block) << i << " " << j << " " << k;
+        ASSERT_EQ(got.offset, want.offset) << i << " " << j << " " << k;
+      }
+}
+
 TEST(Compare, KnownMetrics) {
   Image a(10, 10), b(10, 10);
   for (std::size_t i = 3; i < a.rgba.size(); i += 4) a.rgba[i] = b.rgba[i] = 1.0f;  // opaque
