@@ -81,15 +81,27 @@ class LoopDetector {
   void advance(const std::vector<Point3>& p) {
     if (p.size() < min_age + 2) return;
     const std::uint32_t j = std::uint32_t(p.size() - 2 - min_age);
-    if (2 * (occupied_.size() + 1) > slots_.size()) grow();
     const Point3 m = p[j] + (p[j + 1] - p[j]) * 0.5;
-    const long c[3] = {cell_index(m.x), cell_index(m.y), cell_index(m.z)};
+    const double u[3] = {m.x * inv_cell_, m.y * inv_cell_, m.z * inv_cell_};
+    // A curve crosses a lattice cell in two steps or more: the segment after the
+    // newest run's last one, in the same cell, lengthens that run (the head of
+    // the cell's chain) instead of hashing. (The cell holds u where floor(u) is
+    // its corner: corner <= u < corner + 1, exact for integer corners.)
+    if (!nodes_.empty() && nodes_.back().last + 1 == j && u[0] >= last_corner_[0] && u[0] < last_corner_[0] + 1 &&
+        u[1] >= last_corner_[1] && u[1] < last_corner_[1] + 1 && u[2] >= last_corner_[2] && u[2] < last_corner_[2] + 1) {
+      ++nodes_.back().last;
+      return;
+    }
+    const long c[3] = {floor_int<long>(u[0]), floor_int<long>(u[1]), floor_int<long>(u[2])};
+    const std::uint64_t key = pack(c[0], c[1], c[2]);
+    if (2 * (occupied_.size() + 1) > slots_.size()) grow();
     for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi_[a] = std::max(hi_[a], c[a]);
-    const std::size_t i = find(pack(c[0], c[1], c[2]));
+    const std::size_t i = find(key);
     Slot& slot = slots_[i];
     if (slot.head == 0) occupied_.push_back(std::uint32_t(i));
-    nodes_.push_back({j, slot.head});
+    nodes_.push_back({j, j, slot.head});
     slot.head = std::uint32_t(nodes_.size());
+    for (int a = 0; a < 3; ++a) last_corner_[a] = double(c[a]);
   }
 
   // Is the newest point p.back() within tol of a stored (old enough) segment,
@@ -116,21 +128,23 @@ class LoopDetector {
         for (long dx = 0; dx <= 1; ++dx) {
           const Slot* slot = lookup(pack(base[0] + dx, base[1] + dy, base[2] + dz));
           if (!slot) continue;
-          for (std::uint32_t node = slot->head; node != 0; node = nodes_[node - 1].next) {
-            const std::uint32_t j = nodes_[node - 1].segment;
-            if (arc[n] - arc[j + 1] < 20 * tol) continue;
-            Vec3 seg = p[j + 1] - p[j];
-            double len2 = dot(seg, seg);
-            if (!(len2 > 0)) continue;
-            double t = std::clamp(dot(q - p[j], seg) / len2, 0.0, 1.0);
-            Point3 c = p[j] + seg * t;
-            if (distance(c, q) < tol && dot(seg, heading) > 0.9 * std::sqrt(len2)) {
-              closure = c;
-              segment = j;
-              return true;
+          // Runs newest first, and a run's segments newest first: the order in
+          // which they joined the cell.
+          for (std::uint32_t node = slot->head; node != 0; node = nodes_[node - 1].next)
+            for (std::uint32_t j = nodes_[node - 1].last + 1; j-- > nodes_[node - 1].first;) {
+              if (arc[n] - arc[j + 1] < 20 * tol) continue;
+              Vec3 seg = p[j + 1] - p[j];
+              double len2 = dot(seg, seg);
+              if (!(len2 > 0)) continue;
+              double t = std::clamp(dot(q - p[j], seg) / len2, 0.0, 1.0);
+              Point3 c = p[j] + seg * t;
+              if (distance(c, q) < tol && dot(seg, heading) > 0.9 * std::sqrt(len2)) {
+                closure = c;
+                segment = j;
+                return true;
+              }
             }
           }
-        }
     return false;
   }
 
@@ -141,12 +155,12 @@ class LoopDetector {
     std::uint64_t key = 0;
     std::uint32_t head = 0;  // 1-based index into nodes_, 0 = empty slot
   };
+  // A run of consecutive segments first..last whose midpoints share the cell.
   struct Node {
-    std::uint32_t segment;
+    std::uint32_t first, last;
     std::uint32_t next;  // 1-based, 0 = end of chain
   };
 
-  long cell_index(double x) const { return floor_int<long>(x * inv_cell_); }
   static std::uint64_t pack(long x, long y, long z) {
     return (std::uint64_t(x & 0x1fffff) << 42) | (std::uint64_t(y & 0x1fffff) << 21) | std::uint64_t(z & 0x1fffff);
   }
@@ -189,6 +203,7 @@ class LoopDetector {
   std::vector<Slot> slots_;
   std::vector<Node> nodes_;
   std::vector<std::uint32_t> occupied_;  // indices of the slots in use: their count, and what reset() clears
+  double last_corner_[3] = {0, 0, 0};    // the cell of the newest run (nodes_.back()), in cells
   // The box of cells holding stored midpoints (empty while lo_ > hi_).
   long lo_[3] = {LONG_MAX, LONG_MAX, LONG_MAX}, hi_[3] = {LONG_MIN, LONG_MIN, LONG_MIN};
 };
@@ -273,7 +288,8 @@ class DirectionTracer {
     double h = 0;
     Derivative k2, k3, k4, kn;
     Vec3 dir;
-    bool stuck = false;  // the 15th disagreeing step in a row: ends before kn is sampled
+    double dir_length = 0;  // |dir|, read by the stuck test and the step
+    bool stuck = false;     // the 15th disagreeing step in a row: ends before kn is sampled
   };
 
   void begin_rk4(const Path& path, Rk4Step& s) const {
@@ -302,7 +318,8 @@ class DirectionTracer {
         // disagree: the step is too long for how fast the field turns here. 15 such
         // steps in a row end the curve (it would otherwise crawl at a fraction of h a
         // step): at a critical point, or stiff.
-        s.stuck = params_.parametrization == Parametrization::arc_length && length(s.dir) < 0.5 &&
+        s.dir_length = length(s.dir);
+        s.stuck = params_.parametrization == Parametrization::arc_length && s.dir_length < 0.5 &&
                   disagreeing_steps_ + 1 >= 15;
         if (!s.stuck) s.kn = rhs(s.p + s.dir * s.h);
         return;
@@ -585,9 +602,9 @@ class DirectionTracer {
     if (worst == SampleStatus::invalid) return Termination::invalid_value;
     if (worst == SampleStatus::outside) return leave(path, k1_, s.h * length(k1_.d));
     if (s.stuck) return classify_stuck(s.p);
-    if (params_.parametrization == Parametrization::arc_length && length(s.dir) < 0.5) ++disagreeing_steps_;
+    if (params_.parametrization == Parametrization::arc_length && s.dir_length < 0.5) ++disagreeing_steps_;
     else disagreeing_steps_ = 0;
-    return take_step(path, s.p + s.dir * s.h, s.kn, s.h, length(s.dir));
+    return take_step(path, s.p + s.dir * s.h, s.kn, s.h, s.dir_length);
   }
 
   // Unit-speed Euler, fixed step h (seed 001: x += h v/|v|).
