@@ -10,6 +10,10 @@
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>  // the x86-64 baseline
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -265,20 +269,41 @@ struct DenseVolume {
     return trilinear(x, y, z, [&](int a, int b, int c) { return double(at(a, b, c)); });
   }
   // sample() for positions whose eight corners are known to lie in the array.
+  // The ray marchers' inner loop: the corners go as pairs of doubles (SSE2), a
+  // row's two voxels converted in one instruction and the lerps two at a time.
+  // Each lerp is a + f (b - a) on the same values as sample()'s, so the bits are too.
   double sample_inside(double x, double y, double z) const {
+    using Pair = double __attribute__((vector_size(16)));
+    using Lanes = long long __attribute__((vector_size(16)));
     const int i = int(x), j = int(y), k = int(z);  // x, y, z >= 0: truncation is floor
     const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
     const float* p = &values[std::size_t(i) + sy * std::size_t(j) + sz * std::size_t(k)];
     const double fx = x - i, fy = y - j, fz = z - k;
-    auto lerp = [](double a, double b, double f) { return a + f * (b - a); };
-    const double c00 = lerp(p[0], p[1], fx), c10 = lerp(p[sy], p[sy + 1], fx);
-    const double c01 = lerp(p[sz], p[sz + 1], fx), c11 = lerp(p[sy + sz], p[sy + sz + 1], fx);
-    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+    auto row = [](const float* q) {  // voxels q[0], q[1]
+#if defined(__SSE2__)
+      // One 8-byte load and one conversion (GCC's own conversion took four instructions).
+      return Pair(_mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q)))));
+#else
+      return Pair{double(q[0]), double(q[1])};
+#endif
+    };
+    const Pair r00 = row(p), r10 = row(p + sy), r01 = row(p + sz), r11 = row(p + sy + sz);
+    // (c00, c01) and (c10, c11): the rows' first voxels against their second ones.
+    const Pair a0 = __builtin_shuffle(r00, r01, Lanes{0, 2}), a1 = __builtin_shuffle(r00, r01, Lanes{1, 3});
+    const Pair b0 = __builtin_shuffle(r10, r11, Lanes{0, 2}), b1 = __builtin_shuffle(r10, r11, Lanes{1, 3});
+    const Pair c0 = a0 + fx * (a1 - a0), c1 = b0 + fx * (b1 - b0);
+    const Pair e = c0 + fy * (c1 - c0);  // (z = k, z = k + 1)
+    return e[0] + fz * (e[1] - e[0]);
   }
   // Is the block holding (x, y, z) surrounded by blocks on every side? Samples
   // that belong to it, even rounded a voxel astray, then read inside the array.
   bool block_interior(double x, double y, double z) const {
-    const int i = floor_int(x) / block, j = floor_int(y) / block, k = floor_int(z) / block;
+    return block_interior(x, y, z, floor_int(x), floor_int(y), floor_int(z));
+  }
+  // The same, given (fi, fj, fk) = floor(x, y, z): a marcher entering a block
+  // floors its position once for this, block_shows and block_exit.
+  bool block_interior(double x, double y, double z, int fi, int fj, int fk) const {
+    const int i = fi / block, j = fj / block, k = fk / block;
     // Rounded past its far face, a sample's corners reach voxel (i + 1) block + 1.
     return x >= block && y >= block && z >= block && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny &&
            (k + 1) * block + 2 <= nz;
@@ -311,7 +336,10 @@ struct DenseVolume {
     });
   }
   bool block_shows(double x, double y, double z) const {
-    const int i = floor_int(x) / block, j = floor_int(y) / block, k = floor_int(z) / block;
+    return block_shows(x, y, z, floor_int(x), floor_int(y), floor_int(z));
+  }
+  bool block_shows(double x, double y, double z, int fi, int fj, int fk) const {  // (fi, fj, fk) = floor(x, y, z)
+    const int i = fi / block, j = fj / block, k = fk / block;
     if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
     return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
   }
@@ -369,15 +397,16 @@ struct DenseVolume {
       double dt, x, y, z;
       if (s >= end) {  // a new block: its run of steps, skipped when it shows nothing
         at(s, dt, x, y, z);
-        const double exit = block_exit(io, id, x, y, z);
+        const int fi = floor_int(x), fj = floor_int(y), fk = floor_int(z);
+        const double exit = block_exit(io, id, fi, fj, fk);
         // The first step whose midpoint lies past this block.
-        const long long past = exit < 1e300 ? (long long)std::ceil((exit - t0) / step - 0.5) : c.count;
+        const long long past = exit < 1e300 ? ceil_int<long long>((exit - t0) / step - 0.5) : c.count;
         end = std::clamp(past, s + 1, c.count);
-        if (!block_shows(x, y, z)) {
+        if (!block_shows(x, y, z, fi, fj, fk)) {
           s = end;
           continue;
         }
-        inside = block_interior(x, y, z);
+        inside = block_interior(x, y, z, fi, fj, fk);
       }
       for (const long long last = std::min(end, stop); s < last && keep_going(); ++s) {
         const double tm = at(s, dt, x, y, z);
@@ -389,8 +418,13 @@ struct DenseVolume {
   // Where the ray io + t id (dense index space) leaves the block holding (x, y, z):
   // its t, or 1e300 for a ray that never does.
   double block_exit(const Vec3& io, const Vec3& id, double x, double y, double z) const {
-    const double b[3] = {double(floor_div(floor_int(x), block) * block), double(floor_div(floor_int(y), block) * block),
-                         double(floor_div(floor_int(z), block) * block)};
+    return block_exit(io, id, floor_int(x), floor_int(y), floor_int(z));
+  }
+  // The same from the floors of (x, y, z); a block's first voxel is the floor
+  // rounded down to a multiple of 8, which clearing the low bits does (negative too).
+  double block_exit(const Vec3& io, const Vec3& id, int fi, int fj, int fk) const {
+    static_assert(block == 8, "a block's first voxel is its voxels' index with the low three bits clear");
+    const double b[3] = {double(fi & ~7), double(fj & ~7), double(fk & ~7)};
     const double q[3] = {io.x, io.y, io.z}, v[3] = {id.x, id.y, id.z};
     double exit = 1e300;
     for (int a = 0; a < 3; ++a)

@@ -260,10 +260,14 @@ void TraceVolumeMarcher::Ray::advance(double t_limit, double& transmittance, Rgb
 }
 
 template <bool shadow>
-void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, Rgb& radiance) const {
+void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance_out, Rgb& radiance_out) const {
   const DenseVolume& dv = alpha_;
   // Without a depth cue a look is decoded here, not in a call.
   const bool plain = shadow || desc_.cue == DepthCue::none || normal_.empty();
+  // The sums in locals, written back once: through the references every sample
+  // stored them, as the ray's look (or anything) might have been one of them.
+  double transmittance = transmittance_out;
+  Rgb radiance = radiance_out;
   dv.march_until(
       ray.cursor_, t_limit, [&] { return transmittance > 1e-4; },
       [&](double tm, double dt, double x, double y, double z, bool inside) {
@@ -301,6 +305,7 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance, R
         if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
         else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);
       });
+  transmittance_out = transmittance, radiance_out = radiance;
 }
 
 void TraceVolumeMarcher::attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const {
