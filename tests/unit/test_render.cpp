@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 namespace flowscene {
@@ -158,6 +159,53 @@ TEST(DenseVolume, BlockPlacesAgreeWithTheLayout) {
         ASSERT_EQ(got.block, want.block) << i << " " << j << " " << k;
         ASSERT_EQ(got.offset, want.offset) << i << " " << j << " " << k;
       }
+}
+
+// The interior trilinear (pairs of doubles) gives sample()'s bits, and both are
+// the textbook nested lerp of the eight corners within rounding.
+TEST(DenseVolume, SampleInsideGivesSampleBits) {
+  DenseVolume dv;
+  dv.nx = 13, dv.ny = 11, dv.nz = 9;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> value(-2.0f, 5.0f);
+  dv.values.resize(std::size_t(dv.nx) * dv.ny * dv.nz);
+  for (float& v : dv.values) v = value(rng);
+  std::uniform_real_distribution<double> x(0.0, dv.nx - 1.0), y(0.0, dv.ny - 1.0), z(0.0, dv.nz - 1.0);
+  for (int n = 0; n < 20000; ++n) {
+    // Some positions on voxel planes, where a weight is exactly 0.
+    const double px = n % 7 == 0 ? std::floor(x(rng)) : x(rng), py = y(rng), pz = n % 5 == 0 ? std::floor(z(rng)) : z(rng);
+    if (!(px < dv.nx - 1 && py < dv.ny - 1 && pz < dv.nz - 1)) continue;  // all eight corners inside
+    const double inside = dv.sample_inside(px, py, pz), general = dv.sample(px, py, pz);
+    ASSERT_EQ(std::memcmp(&inside, &general, sizeof inside), 0) << px << " " << py << " " << pz;
+    const int i = int(px), j = int(py), k = int(pz);
+    const double fx = px - i, fy = py - j, fz = pz - k;
+    double want = 0;
+    for (int c = 0; c < 8; ++c) {
+      const int di = c & 1, dj = c >> 1 & 1, dk = c >> 2;
+      want += (di ? fx : 1 - fx) * (dj ? fy : 1 - fy) * (dk ? fz : 1 - fz) * dv.at(i + di, j + dj, k + dk);
+    }
+    ASSERT_NEAR(inside, want, 1e-12);
+  }
+}
+
+// A block's exit from the floors of the position (low bits cleared) is the exit
+// from the block std::floor(x / 8) * 8 gives, on both sides of zero.
+TEST(DenseVolume, BlockExitFromFloors) {
+  DenseVolume dv;
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> pos(-40.0, 40.0), dir(-1.0, 1.0);
+  for (int n = 0; n < 20000; ++n) {
+    const Vec3 io{pos(rng), pos(rng), pos(rng)}, id{dir(rng), n % 3 == 0 ? 0.0 : dir(rng), dir(rng)};
+    const double t = std::abs(pos(rng));
+    const double x = io.x + id.x * t, y = io.y + id.y * t, z = io.z + id.z * t;
+    double want = 1e300;
+    const double p[3] = {x, y, z}, q[3] = {io.x, io.y, io.z}, v[3] = {id.x, id.y, id.z};
+    for (int a = 0; a < 3; ++a) {
+      const double lo = std::floor(std::floor(p[a]) / 8) * 8;
+      if (v[a] != 0) want = std::min(want, ((v[a] > 0 ? lo + 8 : lo) - q[a]) / v[a]);
+    }
+    ASSERT_EQ(dv.block_exit(io, id, x, y, z), want) << x << " " << y << " " << z;
+  }
 }
 
 TEST(Compare, KnownMetrics) {
