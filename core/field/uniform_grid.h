@@ -9,6 +9,10 @@
 #include "field/field.h"
 #include "util/large_page_allocator.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>  // the x86-64 baseline
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -123,6 +127,23 @@ template <bool exact_ends>
 
 // Defined here so that tracers that know the concrete type inline it.
 [[gnu::always_inline]] inline const float* UniformGrid::locate(Point3 p, double f[3]) const {
+#if defined(__SSE2__)
+  // x and y as one pair of doubles (the same operations, so the same bits as the
+  // scalar path): a sample strictly inside the nodes' box, nearly every one, takes
+  // its cell as the truncated coordinates with no clamp. The far faces and
+  // one-node axes take the scalar path.
+  const __m128d u01 = _mm_mul_pd(_mm_sub_pd(_mm_set_pd(p.y, p.x), _mm_loadu_pd(&origin_.x)), _mm_loadu_pd(&inv_spacing_.x));
+  const double u2 = (p.z - origin_.z) * inv_spacing_.z;
+  const __m128d in01 = _mm_and_pd(_mm_cmpge_pd(u01, _mm_setzero_pd()), _mm_cmplt_pd(u01, _mm_loadu_pd(max_coord_)));
+  if (_mm_movemask_pd(in01) == 3 && u2 >= 0.0 && u2 < max_coord_[2]) [[likely]] {
+    const __m128i c01 = _mm_cvttpd_epi32(u01);
+    const int c2 = int(u2);
+    const __m128d f01 = _mm_sub_pd(u01, _mm_cvtepi32_pd(c01));
+    f[0] = _mm_cvtsd_f64(f01), f[1] = _mm_cvtsd_f64(_mm_unpackhi_pd(f01, f01)), f[2] = u2 - c2;
+    const int c0 = _mm_cvtsi128_si32(c01), c1 = _mm_cvtsi128_si32(_mm_shuffle_epi32(c01, 1));
+    return &data_[3 * std::size_t(c0) + stride_[1] * std::size_t(c1) + stride_[2] * std::size_t(c2)];
+  }
+#endif
   const double u[3] = {(p.x - origin_.x) * inv_spacing_.x, (p.y - origin_.y) * inv_spacing_.y,
                        (p.z - origin_.z) * inv_spacing_.z};
   // One test for all three axes; NaN fails it too.
