@@ -99,7 +99,15 @@ struct Node3 {
   double z;
 };
 
-[[gnu::always_inline]] inline Node3 load(const float* c) { return {Pair{c[0], c[1]}, double(c[2])}; }
+[[gnu::always_inline]] inline Node3 load(const float* c) {
+#if defined(__SSE2__)
+  // x and y in one 8-byte load and one conversion (GCC made four instructions of
+  // Pair{c[0], c[1]}).
+  return {Pair(_mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(c))))), double(c[2])};
+#else
+  return {Pair{c[0], c[1]}, double(c[2])};
+#endif
+}
 
 template <bool exact_ends>
 [[gnu::always_inline]] inline Node3 lerp(const Node3& u, const Node3& v, double t) {
