@@ -8,6 +8,10 @@
 
 #include <tbb/parallel_for.h>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>  // the x86-64 baseline
+#endif
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -111,39 +115,68 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
       t.u[o] = id[n], t.v[o] = param[n], t.w[o] = id2.empty() ? 0.5f : id2[n], t.speed[o] = speed.empty() ? 0.0f : speed[n];
     }
   };
-  // Does a tuple show? One with a NaN or infinite entry (a grid from elsewhere) shows
-  // nothing: the texture would be indexed with undefined integers. It is then set
-  // to 0, which indexes it safely.
-  auto shows = [&](Tuples& t, unsigned o) {
-    if (!(std::isfinite(t.u[o]) && std::isfinite(t.v[o] + d.param_shift) && std::isfinite(t.w[o]))) {
-      t.u[o] = t.v[o] = t.w[o] = 0;
-      return false;
+  // Which tuples of a run show. One with a NaN or infinite entry (a grid from
+  // elsewhere) shows nothing: the texture would be indexed with undefined
+  // integers. It is then set to 0, which indexes it safely. (v + param_shift is
+  // finite exactly when both are: a float added to a finite double cannot reach
+  // the double's overflow.) The finite tests go on the floats' exponent bits,
+  // which the compiler vectorizes; the speed test is rare.
+  const bool shift_finite = std::isfinite(d.param_shift);
+  auto finite_bits = [](float x) {
+    std::uint32_t b;
+    std::memcpy(&b, &x, sizeof b);
+    return (b & 0x7f800000u) != 0x7f800000u;
+  };
+  auto shows = [&](Tuples& t, unsigned first, int n, bool* show) {
+    for (int o = 0; o < n; ++o)
+      show[o] = finite_bits(t.u[first + o]) & finite_bits(t.v[first + o]) & finite_bits(t.w[first + o]) & shift_finite;
+    for (int o = 0; o < n; ++o) {
+      const unsigned i = first + unsigned(o);
+      if (!show[o]) {
+        t.u[i] = t.v[i] = t.w[i] = 0;
+        continue;
+      }
+      if (!speed.empty()) {  // the opacity transfer on speed (fig 3.25 b)
+        const double s = t.speed[i] / d.speed_max;
+        if (s < d.speed_low || s > d.speed_high) show[o] = false;
+      }
     }
-    if (!speed.empty()) {  // the opacity transfer on speed (fig 3.25 b)
-      const double s = t.speed[o] / d.speed_max;
-      if (s < d.speed_low || s > d.speed_high) return false;
-    }
-    return true;
   };
   auto pack = [&](const std::array<float, 4>& rgba) {
-    PackedLook p{{0, 0, 0, 0}};  // shows nothing
-    // In levels of each channel's range, plus a half: rounded below (std::clamp's
-    // selects, the four channels at once).
+    PackedLook out{{0, 0, 0, 0}};  // shows nothing
+    // In levels of each channel's range, clamped to [0, 65535], plus a half:
+    // rounded below. The four channels at once.
     Rgba4 level = (load4(rgba.data()) - lo_f) * scale_f;
+#if defined(__SSE2__)
+    // maxps and minps are the clamp's selects for every finite level (the texels
+    // are finite); -0 becomes +0, the same level after the half is added.
+    level = Rgba4(_mm_min_ps(_mm_max_ps(__m128(level), _mm_setzero_ps()), _mm_set1_ps(65535.0f)));
+#else
     level = level < 0.0f ? 0.0f : level;
     level = level > 65535.0f ? 65535.0f : level;
+#endif
     level += 0.5f;
-    if (!(level[3] >= 1.0f)) return p;  // opacity 0 (or below half a level)
-    for (int c = 0; c < 4; ++c) p.q[c] = std::uint16_t(level[c]);
-    return p;
+    if (!(level[3] >= 1.0f)) return out;  // opacity 0 (or below half a level)
+#if defined(__SSE2__)
+    // Truncated to 0..65535, then to 16 bits: SSE2's pack saturates signed words,
+    // so the levels are packed 32768 lower and shifted back.
+    const __m128i bias = _mm_set1_epi32(32768);
+    const __m128i words = _mm_packs_epi32(_mm_sub_epi32(_mm_cvttps_epi32(__m128(level)), bias), bias);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(out.q), _mm_xor_si128(words, _mm_set1_epi16(std::int16_t(0x8000))));
+#else
+    for (int c = 0; c < 4; ++c) out.q[c] = std::uint16_t(level[c]);
+#endif
+    return out;
   };
   // v repeats with period 1: only the shift's fraction matters (and it fits a float).
   const float v_shift = float(d.param_shift - std::floor(d.param_shift));
   // The looks of a block's first `count` voxels (its tuples are read first: the
   // looks may be written over them). Runs of 64 find their texels together and
   // fetch them ahead: a voxel's texels are anywhere in the texture, its line's
-  // identifier picks the stripe.
-  auto bake_block = [&](std::size_t b, unsigned count, const auto& write) {
+  // identifier picks the stripe. A run's looks go to the bytes at out(first), in
+  // order (a run never crosses a block's halves); copied, as they may lie in a
+  // grid's float buffer.
+  auto bake_block = [&](std::size_t b, unsigned count, const auto& out) {
     constexpr int run = 64;
     Tuples t;
     AppearanceSampler::Footprints<run> f;
@@ -151,12 +184,16 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
     read_tuples(b, count, t);
     for (unsigned first = 0; first < count; first += run) {
       const int n = int(std::min<unsigned>(run, count - first));
-      for (int o = 0; o < n; ++o) show[o] = shows(t, first + o);
+      shows(t, first, n, show);
       for (int o = n; o < run; ++o) t.u[first + o] = t.v[first + o] = t.w[first + o] = 0;  // (only when count < 512)
       appearance.footprints(t.u + first, t.v + first, t.w + first, v_shift, f);
       for (int o = 0; o < n; ++o)
         if (show[o]) appearance.prefetch(f, o);
-      for (int o = 0; o < n; ++o) write(first + o, show[o] ? pack(appearance.blend(f, o)) : PackedLook{{0, 0, 0, 0}});
+      std::byte* looks = out(first);
+      for (int o = 0; o < n; ++o) {
+        const PackedLook p = show[o] ? pack(appearance.blend(f, o)) : PackedLook{{0, 0, 0, 0}};
+        std::memcpy(looks + sizeof(PackedLook) * unsigned(o), &p, sizeof p);
+      }
     }
   };
 
@@ -193,7 +230,7 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
       baked.push_back(b);
     } else {  // one look: a tile's or the background's, shared by the blocks that have it
       PackedLook p;
-      bake_block(b, 1, [&](unsigned, const PackedLook& look) { p = look; });
+      bake_block(b, 1, [&](unsigned) { return reinterpret_cast<std::byte*>(&p); });
       const auto [at, fresh] = uniform_block.try_emplace(std::bit_cast<std::uint64_t>(p), own);
       if (fresh) own_looks_.emplace_back(std::size_t(512), p);
       own = at->second;
@@ -204,8 +241,9 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, baked.size(), 16), [&](const auto& r) {
     for (std::size_t l = r.begin(); l < r.end(); ++l) {
       const std::size_t b = baked[l];
-      bake_block(b, 512, [&](unsigned o, const PackedLook& p) {
-        std::memcpy(halves[2 * b + (o >> 8)] + sizeof(PackedLook) * (o & 255), &p, sizeof p);
+      static_assert(256 % 64 == 0, "a run of 64 looks lies in one half");
+      bake_block(b, 512, [&](unsigned first) {
+        return halves[2 * b + (first >> 8)] + sizeof(PackedLook) * (first & 255);
       });
     }
   });

@@ -103,7 +103,7 @@ class AppearanceSampler {
   template <int N>
   struct Footprints {
     int t00[N], t10[N], t01[N], t11[N];  // the four texels, as pixel indices y * width + x
-    float fx[N], fy[N];
+    float w00[N], w10[N], w01[N], w11[N];  // their bilinear weights
   };
   // (std::clamp returns a reference, which keeps GCC from making the loop's
   // selects branch-free.)
@@ -128,7 +128,9 @@ class AppearanceSampler {
       const int base = slice * slice_width_;
       out.t00[o] = y0 * width + base + x0, out.t10[o] = y0 * width + base + x1;
       out.t01[o] = y1 * width + base + x0, out.t11[o] = y1 * width + base + x1;
-      out.fx[o] = x - float(x0), out.fy[o] = y - float(yf);
+      // The weights here, where the loop goes four voxels at a time.
+      const float fx = x - float(x0), fy = y - float(yf);
+      out.w00[o] = (1 - fx) * (1 - fy), out.w10[o] = fx * (1 - fy), out.w01[o] = (1 - fx) * fy, out.w11[o] = fx * fy;
     }
   }
   // Footprint o of a batch, blended: RGBA.
@@ -136,10 +138,8 @@ class AppearanceSampler {
   std::array<float, 4> blend(const Footprints<N>& f, int o) const {
     const float *p00 = texels_ + 4 * std::size_t(f.t00[o]), *p10 = texels_ + 4 * std::size_t(f.t10[o]);
     const float *p01 = texels_ + 4 * std::size_t(f.t01[o]), *p11 = texels_ + 4 * std::size_t(f.t11[o]);
-    const float fx = f.fx[o], fy = f.fy[o];
-    const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
     // The four channels in one vector (each channel's sum in the scalar order).
-    const Rgba4 sum = w00 * load4(p00) + w10 * load4(p10) + w01 * load4(p01) + w11 * load4(p11);
+    const Rgba4 sum = f.w00[o] * load4(p00) + f.w10[o] * load4(p10) + f.w01[o] * load4(p01) + f.w11[o] * load4(p11);
     std::array<float, 4> rgba;
     std::memcpy(rgba.data(), &sum, sizeof rgba);
     return rgba;
