@@ -274,7 +274,6 @@ struct DenseVolume {
   // Each lerp is a + f (b - a) on the same values as sample()'s, so the bits are too.
   double sample_inside(double x, double y, double z) const {
     using Pair = double __attribute__((vector_size(16)));
-    using Lanes = long long __attribute__((vector_size(16)));
     const int i = int(x), j = int(y), k = int(z);  // x, y, z >= 0: truncation is floor
     const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
     const float* p = &values[std::size_t(i) + sy * std::size_t(j) + sz * std::size_t(k)];
@@ -289,8 +288,10 @@ struct DenseVolume {
     };
     const Pair r00 = row(p), r10 = row(p + sy), r01 = row(p + sz), r11 = row(p + sy + sz);
     // (c00, c01) and (c10, c11): the rows' first voxels against their second ones.
-    const Pair a0 = __builtin_shuffle(r00, r01, Lanes{0, 2}), a1 = __builtin_shuffle(r00, r01, Lanes{1, 3});
-    const Pair b0 = __builtin_shuffle(r10, r11, Lanes{0, 2}), b1 = __builtin_shuffle(r10, r11, Lanes{1, 3});
+    // (Built lane by lane, which GCC makes the same two unpacks a shuffle builtin
+    // would, and which Clang compiles too.)
+    const Pair a0 = Pair{r00[0], r01[0]}, a1 = Pair{r00[1], r01[1]};
+    const Pair b0 = Pair{r10[0], r11[0]}, b1 = Pair{r10[1], r11[1]};
     const Pair c0 = a0 + fx * (a1 - a0), c1 = b0 + fx * (b1 - b0);
     const Pair e = c0 + fy * (c1 - c0);  // (z = k, z = k + 1)
     return e[0] + fz * (e[1] - e[0]);
