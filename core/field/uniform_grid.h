@@ -7,10 +7,11 @@
 #pragma once
 
 #include "field/field.h"
+#include "util/double_pair.h"
 #include "util/large_page_allocator.h"
 
 #if defined(__SSE2__)
-#include <emmintrin.h>  // the x86-64 baseline
+#include <emmintrin.h>  // locate(): the x86-64 baseline
 #endif
 
 #include <algorithm>
@@ -92,22 +93,14 @@ class UniformGrid final : public Field {
 namespace uniform_grid_detail {
 // A node's x and y components as one SSE2 pair: the lerps below work on x and y at
 // once and on z beside them, 2 operations per lerp instead of 3 per component.
-using Pair = double __attribute__((vector_size(16)));
+using Pair = DoublePair;
 
 struct Node3 {
   Pair xy;
   double z;
 };
 
-[[gnu::always_inline]] inline Node3 load(const float* c) {
-#if defined(__SSE2__)
-  // x and y in one 8-byte load and one conversion (GCC made four instructions of
-  // Pair{c[0], c[1]}).
-  return {Pair(_mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(c))))), double(c[2])};
-#else
-  return {Pair{c[0], c[1]}, double(c[2])};
-#endif
-}
+[[gnu::always_inline]] inline Node3 load(const float* c) { return {load_double_pair(c), double(c[2])}; }
 
 template <bool exact_ends>
 [[gnu::always_inline]] inline Node3 lerp(const Node3& u, const Node3& v, double t) {

@@ -3,16 +3,13 @@
 // axis-aligned voxels).
 #pragma once
 
+#include "util/double_pair.h"
 #include "util/floor_int.h"
 #include "util/large_page_allocator.h"
 #include "util/vec3.h"
 
 #include <openvdb/openvdb.h>
 #include <tbb/parallel_for.h>
-
-#if defined(__SSE2__)
-#include <emmintrin.h>  // the x86-64 baseline
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -269,24 +266,17 @@ struct DenseVolume {
     return trilinear(x, y, z, [&](int a, int b, int c) { return double(at(a, b, c)); });
   }
   // sample() for positions whose eight corners are known to lie in the array.
-  // The ray marchers' inner loop: the corners go as pairs of doubles (SSE2), a
-  // row's two voxels converted in one instruction and the lerps two at a time.
+  // The ray marchers' inner loop: the corners go as pairs of doubles, a row's
+  // two voxels loaded at once and the lerps two at a time.
   // Each lerp is a + f (b - a) on the same values as sample()'s, so the bits are too.
   double sample_inside(double x, double y, double z) const {
-    using Pair = double __attribute__((vector_size(16)));
+    using Pair = DoublePair;
     const int i = int(x), j = int(y), k = int(z);  // x, y, z >= 0: truncation is floor
     const std::size_t sy = std::size_t(nx), sz = std::size_t(nx) * std::size_t(ny);
     const float* p = &values[std::size_t(i) + sy * std::size_t(j) + sz * std::size_t(k)];
     const double fx = x - i, fy = y - j, fz = z - k;
-    auto row = [](const float* q) {  // voxels q[0], q[1]
-#if defined(__SSE2__)
-      // One 8-byte load and one conversion (GCC's own conversion took four instructions).
-      return Pair(_mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(q)))));
-#else
-      return Pair{double(q[0]), double(q[1])};
-#endif
-    };
-    const Pair r00 = row(p), r10 = row(p + sy), r01 = row(p + sz), r11 = row(p + sy + sz);
+    const Pair r00 = load_double_pair(p), r10 = load_double_pair(p + sy), r01 = load_double_pair(p + sz),
+               r11 = load_double_pair(p + sy + sz);
     // (c00, c01) and (c10, c11): the rows' first voxels against their second ones.
     // (Built lane by lane, which GCC makes the same two unpacks a shuffle builtin
     // would, and which Clang compiles too.)
@@ -298,11 +288,8 @@ struct DenseVolume {
   }
   // Is the block holding (x, y, z) surrounded by blocks on every side? Samples
   // that belong to it, even rounded a voxel astray, then read inside the array.
-  bool block_interior(double x, double y, double z) const {
-    return block_interior(x, y, z, floor_int(x), floor_int(y), floor_int(z));
-  }
-  // The same, given (fi, fj, fk) = floor(x, y, z): a marcher entering a block
-  // floors its position once for this, block_shows and block_exit.
+  // (fi, fj, fk) = floor(x, y, z): a marcher entering a block floors its position
+  // once for this, block_shows and block_exit.
   bool block_interior(double x, double y, double z, int fi, int fj, int fk) const {
     const int i = fi / block, j = fj / block, k = fk / block;
     // Rounded past its far face, a sample's corners reach voxel (i + 1) block + 1.
