@@ -2,6 +2,7 @@
 find_package(ZLIB REQUIRED)  # VTK XML's vtkZLibDataCompressor blocks (io/vtk_xml_reader.cpp)
 add_library(flowscene_core STATIC  # static: FindOpenVDB turns BUILD_SHARED_LIBS on for everyone
   util/write_file.cpp
+  util/helper_thread.cpp
   field/uniform_grid.cpp
   field/rectilinear_grid.cpp
   field/curvilinear_grid.cpp

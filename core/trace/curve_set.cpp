@@ -33,6 +33,10 @@ void CurveSet::append_curve(const CurveSet& other, std::size_t c) {
   termination_start.push_back(other.termination_start[c]);
 }
 
+void CurveSet::reserve_points(std::size_t n) {
+  positions.reserve(n), arc_length.reserve(n), speed.reserve(n), time.reserve(n);
+}
+
 void CurveSet::clear() {
   offsets.assign(1, 0);
   positions.clear(), arc_length.clear(), speed.clear(), time.clear();

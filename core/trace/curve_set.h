@@ -59,6 +59,8 @@ struct CurveSet {
 
   // Appends curve c of `other` (points and per-curve attributes).
   void append_curve(const CurveSet& other, std::size_t c);
+  // Room for n points in all without reallocating the point arrays.
+  void reserve_points(std::size_t n);
   // Removes every curve; the arrays keep their capacity.
   void clear();
   // Appends all curves of `other`.

@@ -35,6 +35,10 @@ class PointGrid {
     head_[c] = std::int32_t(points_.size() - 1);
   }
 
+  // Room for n points: growing by doubling copied and faulted in about twice the
+  // final arrays, a tenth of the placement's time (the 15,000 tornado lines).
+  void reserve(std::size_t n) { next_.reserve(n), points_.reserve(n); }
+
   // Is any stored point closer than r to p?
   bool any_within(Point3 p, double r) const { return find_within(p, r) >= 0; }
 
@@ -146,12 +150,25 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   const double min_length = placement.min_length_ratio * d_sep;
   // d_sep cells: a growing line's d_test = d_sep / 2 ball overlaps 2 x 2 x 2 of them.
   PointGrid accepted(box, d_sep);
+  // Evenly spaced lines d_sep apart have about volume / d_sep^2 of length in all
+  // (8,200 for the tornado's 15,000 lines against 7,800 from this). Room for half
+  // as much again is reserved: address space only, until points are written. The
+  // stored points are d_test / 2 apart at most, the curves' a step.
+  const double expected_length = 1.5 * volume_cells * d_sep;
+  const double segment = params.parametrization == Parametrization::arc_length && params.step > 0
+                             ? std::max(params.step, 0.5 * d_test)
+                             : 0.5 * d_test;
+  const auto capped = [](double n) { return std::size_t(std::min(n, 1.6e7)); };
+  const std::size_t expected_points = capped(expected_length / segment);
+  accepted.reserve(capped(expected_length / (0.5 * d_test)) + expected_points);
   StopPredicate too_close = [&](Point3 p) { return accepted.any_within(p, d_test); };
 
   CurveSet out;
+  out.reserve_points(expected_points);
   TraceStats stats;
   std::deque<std::size_t> queue;  // accepted curves whose neighbours are still to be seeded
-  StreamlineTracer tracer(field, params);
+  // One candidate line at a time: its two directions are the work to share.
+  StreamlineTracer tracer(field, params, StreamlineTracer::Directions::in_parallel);
   CurveSet one;  // the candidate line, its arrays reused from try to try
   std::int32_t first_hint = -1;  // for the first line's tries
   auto try_seed = [&](Point3 seed, std::int32_t& hint) {

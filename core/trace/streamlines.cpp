@@ -5,6 +5,7 @@
 #include "trace/dopri5.h"
 #include "util/errors.h"
 #include "util/floor_int.h"
+#include "util/helper_thread.h"
 
 #include <tbb/parallel_for.h>
 
@@ -15,6 +16,7 @@
 #include <cmath>
 #include <mutex>
 #include <optional>
+#include <system_error>
 #include <utility>
 
 namespace flowscene {
@@ -874,8 +876,7 @@ class LockstepTracer {
     // Sized once: growing curve by curve would copy the chunk's points again.
     std::size_t points = 0;
     for (std::size_t i = 0; i < n; ++i) points += forward_[i].points.size() + backward_[i].points.size();
-    out.positions.reserve(out.positions.size() + points), out.arc_length.reserve(out.arc_length.size() + points);
-    out.speed.reserve(out.speed.size() + points), out.time.reserve(out.time.size() + points);
+    out.reserve_points(out.points() + points);
     out.offsets.reserve(out.offsets.size() + n), out.seeds.reserve(out.seeds.size() + n);
     out.termination.reserve(out.termination.size() + n), out.termination_start.reserve(out.termination_start.size() + n);
     for (std::size_t i = 0; i < n; ++i) append_curve(seeds[i], forward_[i], backward_[i], go_forward, go_backward, out);
@@ -903,8 +904,14 @@ class LockstepTracer {
 
 // What a StreamlineTracer reuses from curve to curve.
 struct StreamlineTracer::Buffers {
-  Path forward, backward;
-  LoopDetector loops;
+  // One direction's path and loop table, on cache lines of their own: directions
+  // traced on two threads write them at every step.
+  struct alignas(128) Direction {
+    Path path;
+    LoopDetector loops;
+  };
+  Direction forward, backward;
+  std::unique_ptr<HelperThread> helper;  // directions traced in parallel
 };
 
 static void check_trace_params(const TraceParams& params) {
@@ -914,33 +921,52 @@ static void check_trace_params(const TraceParams& params) {
     throw UsageError("dopri5 needs rtol > 0 and atol >= 0");
 }
 
-StreamlineTracer::StreamlineTracer(const Field& field, const TraceParams& params)
+StreamlineTracer::StreamlineTracer(const Field& field, const TraceParams& params, Directions directions)
     : field_(field), params_(params), buffers_(std::make_unique<Buffers>()) {
   check_trace_params(params);
+  if (directions == Directions::in_parallel && params.direction == TraceDirection::both && HelperThread::worthwhile()) {
+    try {
+      buffers_->helper = std::make_unique<HelperThread>();
+    } catch (const std::system_error&) {
+      // No thread to be had: one direction after the other, the same curves.
+    }
+  }
 }
 
 StreamlineTracer::~StreamlineTracer() = default;
 
 TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredicate& too_close) {
   TraceStats stats;
-  Path& forward = buffers_->forward;
-  Path& backward = buffers_->backward;
+  Path& forward = buffers_->forward.path;
+  Path& backward = buffers_->backward.path;
   forward.clear(), backward.clear();
   const bool go_forward = params_.direction != TraceDirection::backward;
   const bool go_backward = params_.direction != TraceDirection::forward;
-  auto run = [&](double sign, Path& path) {
-    LoopDetector& loops = buffers_->loops;
+  auto run = [&](double sign, Path& path, LoopDetector& loops, TraceStats& counts) {
     if (const auto* grid = dynamic_cast<const UniformGrid*>(&field_))
-      return DirectionTracer<UniformGrid>(*grid, params_, sign, stats, too_close, loops).run(seed, path);
+      return DirectionTracer<UniformGrid>(*grid, params_, sign, counts, too_close, loops).run(seed, path);
     if (const auto* grid = dynamic_cast<const CurvilinearGrid*>(&field_)) {
       const CurvilinearCursor cursor(*grid);  // this curve's own cell walk
-      return DirectionTracer<CurvilinearCursor>(cursor, params_, sign, stats, too_close, loops).run(seed, path);
+      return DirectionTracer<CurvilinearCursor>(cursor, params_, sign, counts, too_close, loops).run(seed, path);
     }
-    DirectionTracer<Field>(field_, params_, sign, stats, too_close, loops).run(seed, path);
+    DirectionTracer<Field>(field_, params_, sign, counts, too_close, loops).run(seed, path);
   };
-  if (go_forward) run(+1.0, forward);
-  // A closed orbit traced forward is complete: tracing it backward would repeat it.
-  if (go_backward && !(go_forward && forward.end == Termination::closed_loop)) run(-1.0, backward);
+  if (buffers_->helper) {
+    // Each direction has its own path, loop table and counts, and reads only the
+    // field and too_close, so the two threads give what one after the other gives.
+    TraceStats backward_stats;
+    buffers_->helper->run_pair([&] { run(+1.0, forward, buffers_->forward.loops, stats); },
+                               [&] { run(-1.0, backward, buffers_->backward.loops, backward_stats); });
+    // A closed orbit traced forward is complete: its backward part is dropped,
+    // uncounted, as if never traced (below).
+    if (forward.end == Termination::closed_loop) backward.clear();
+    else stats += backward_stats;
+  } else {
+    if (go_forward) run(+1.0, forward, buffers_->forward.loops, stats);
+    // A closed orbit traced forward is complete: tracing it backward would repeat it.
+    if (go_backward && !(go_forward && forward.end == Termination::closed_loop))
+      run(-1.0, backward, buffers_->forward.loops, stats);
+  }
 
   append_curve(seed, forward, backward, go_forward, go_backward, out);
   return stats;

@@ -29,8 +29,15 @@ using StopPredicate = std::function<bool(Point3)>;
 // tracer allocates (and faults in) nothing per curve once they have grown.
 class StreamlineTracer {
  public:
+  // How a curve's two directions are traced: one after the other, or on two
+  // threads (util/helper_thread.h) when tracing one curve at a time is all there is
+  // to do (evenly spaced placement), where TBB and the hardware allow two. The
+  // curve is the same either way.
+  enum class Directions { one_after_another, in_parallel };
+
   // Throws UsageError for parameters no curve can be traced with.
-  StreamlineTracer(const Field& field, const TraceParams& params);
+  StreamlineTracer(const Field& field, const TraceParams& params,
+                   Directions directions = Directions::one_after_another);
   ~StreamlineTracer();
   StreamlineTracer(const StreamlineTracer&) = delete;
   StreamlineTracer& operator=(const StreamlineTracer&) = delete;

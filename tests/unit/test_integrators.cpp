@@ -1,14 +1,18 @@
 // Euler, Dormand-Prince 5(4) and cell-face stepping against exact answers; both
 // directions; closed loops; evenly spaced placement.
 #include "analytic_fields.h"
+#include "same_curves.h"
 #include "field/builtin_fields.h"
 #include "trace/dopri5.h"
 #include "trace/evenly_spaced.h"
 #include "trace/streamlines.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 #include <numbers>
 
 namespace flowscene {
@@ -215,6 +219,38 @@ TEST(EvenlySpaced, LinesKeepTheirDistance) {
   for (std::size_t k = 0; k < c.curves(); ++k)
     too_close += (c.termination[k] == Termination::too_close) + (c.termination_start[k] == Termination::too_close);
   EXPECT_GT(too_close, 0);
+}
+
+// With two threads a candidate line's directions run at once (a helper thread);
+// with one, one after the other. Same curves, same counts, closed orbits included
+// (the rotation's: its backward part is traced and dropped).
+TEST(EvenlySpaced, SameCurvesOnOneAndTwoThreads) {
+  struct Case {
+    const char* field;
+    double d_sep, step;
+  };
+  for (const Case& k : {Case{"rotation", 0.06, 0.01}, Case{"tornado", 0.05, 0.004}}) {
+    const auto g = make_builtin_field(k.field, {{"res", "32"}});
+    TraceParams p;
+    p.step = k.step;
+    p.max_steps = 600;
+    EvenlySpacedParams e;
+    e.d_sep = k.d_sep;
+    auto place = [&](int threads, TraceStats& stats) {
+      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      return trace_evenly_spaced(g, p, e, &stats);
+    };
+    TraceStats one_stats, two_stats;
+    const CurveSet one = place(1, one_stats), two = place(2, two_stats);
+    ASSERT_GT(one.curves(), 20u) << k.field;
+    testing::expect_same_curves(one, two);
+    EXPECT_EQ(one_stats.steps, two_stats.steps) << k.field;
+    EXPECT_EQ(one_stats.evaluations, two_stats.evaluations) << k.field;
+    if (std::string(k.field) == "rotation") {
+      const auto closed = std::count(one.termination.begin(), one.termination.end(), Termination::closed_loop);
+      EXPECT_GT(closed, 5) << "the rotation's lines should include closed orbits";
+    }
+  }
 }
 
 }  // namespace

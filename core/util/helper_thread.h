@@ -1,0 +1,60 @@
+// One extra thread for fork-join pairs too short for a task scheduler.
+//
+// Evenly spaced placement traces one candidate line at a time, and each line's
+// two directions take some 25 microseconds each on the tornado. Handed to TBB as
+// two tasks (parallel_invoke), the second was never taken by another thread: the
+// sleeping worker woke after the caller had done both (counted: 0 of 15,000). This
+// thread waits spinning for a while after each job, so the next job, a few
+// microseconds later, starts at once; after a longer pause it sleeps.
+#pragma once
+
+#include <atomic>
+#include <exception>
+#include <thread>
+#include <utility>
+
+namespace flowscene {
+
+class HelperThread {
+ public:
+  HelperThread();
+  ~HelperThread();
+  HelperThread(const HelperThread&) = delete;
+  HelperThread& operator=(const HelperThread&) = delete;
+
+  // Runs here() on this thread and there() on the helper, and returns when both
+  // have finished; an exception from either is rethrown here (here()'s first).
+  template <typename Here, typename There>
+  void run_pair(Here&& here, There&& there) {
+    job_ = [](void* f) { (*static_cast<std::remove_reference_t<There>*>(f))(); };
+    job_arg_ = &there;
+    post();
+    std::exception_ptr here_error;
+    try {
+      here();
+    } catch (...) {
+      here_error = std::current_exception();
+    }
+    wait_done();
+    if (here_error) std::rethrow_exception(here_error);
+    if (auto e = std::exchange(there_error_, nullptr)) std::rethrow_exception(e);
+  }
+
+  // Whether a helper thread can run beside this one: TBB's thread limit (the
+  // CLI's --threads) and the hardware both allow two.
+  static bool worthwhile();
+
+ private:
+  enum State : int { idle, posted, done, quit };
+  void post();
+  void wait_done();
+  void loop();
+
+  std::atomic<int> state_{idle};
+  void (*job_)(void*) = nullptr;
+  void* job_arg_ = nullptr;
+  std::exception_ptr there_error_;
+  std::thread thread_;
+};
+
+}  // namespace flowscene
