@@ -22,7 +22,7 @@ namespace {
 // are stored one after another, in order along it.
 class PointGrid {
  public:
-  PointGrid(const Bounds3& box, double cell) : cell_(cell), origin_(box.min) {
+  PointGrid(const Bounds3& box, double cell) : cell_(cell), origin_{box.min.x, box.min.y, box.min.z} {
     const Vec3 e = box.extent();
     n_ = {int(std::floor(e.x / cell)) + 1, int(std::floor(e.y / cell)) + 1, int(std::floor(e.z / cell)) + 1};
     head_.assign(std::size_t(n_[0]) * std::size_t(n_[1]) * std::size_t(n_[2]), -1);
@@ -74,15 +74,21 @@ class PointGrid {
     } axes[3];
     const double x[3] = {p.x, p.y, p.z};
     for (int a = 0; a < 3; ++a) {
-      const int lo = cell_of(x[a] - r, a), hi = cell_of(x[a] + r, a), mid = cell_of(x[a], a);
+      // The cells nearer than r on this axis: from x's own outwards, while the gap
+      // (growing away from x) stays below r. No division finds their range.
       Axis& ax = axes[a];
       auto add = [&](int c) {
         const double g2 = square(gap(x[a], c, a));
-        if (ax.n < 8 && g2 < r2) ax.cells[ax.n] = c, ax.gap2[ax.n++] = g2;
+        if (!(ax.n < 8 && g2 < r2)) return false;
+        ax.cells[ax.n] = c, ax.gap2[ax.n++] = g2;
+        return true;
       };
+      const int mid = cell_of(x[a], a);
       add(mid);
-      for (int c = mid - 1; c >= lo; --c) add(c);
-      for (int c = mid + 1; c <= hi; ++c) add(c);
+      for (int c = mid - 1; c >= 0 && add(c); --c) {
+      }
+      for (int c = mid + 1; c < n_[std::size_t(a)] && add(c); ++c) {
+      }
     }
     for (int kk = 0; kk < axes[2].n; ++kk)
       for (int jj = 0; jj < axes[1].n; ++jj) {
@@ -115,7 +121,7 @@ class PointGrid {
     return std::size_t(i) + std::size_t(n_[0]) * (std::size_t(j) + std::size_t(n_[1]) * std::size_t(k));
   }
   double cell_;
-  Point3 origin_;
+  double origin_[3];  // the box's low corner
   std::array<int, 3> n_{};
   // Huge pages: the points of 15,000 lines fill about 100 MB, read all over.
   std::vector<std::int32_t, LargePageAllocator<std::int32_t>> head_, next_;
