@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <vector>
 
 namespace flowscene {
@@ -176,11 +177,11 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   // One candidate line at a time: its two directions are the work to share.
   StreamlineTracer tracer(field, params, StreamlineTracer::Directions::in_parallel);
   CurveSet one;  // the candidate line, its arrays reused from try to try
-  std::int32_t first_hint = -1;  // for the first line's tries
-  auto try_seed = [&](Point3 seed, std::int32_t& hint) {
-    if (!box.contains(seed) || accepted.any_within_near(seed, d_sep * 0.999, hint)) return false;
+  // Traces a seed found clear and keeps its line if it is long enough; meanwhile()
+  // as in StreamlineTracer::trace.
+  auto trace_candidate = [&](Point3 seed, const std::function<bool()>& meanwhile) {
     one.clear();
-    stats += tracer.trace(seed, one, too_close);
+    stats += tracer.trace(seed, one, too_close, meanwhile);
     if (one.points() < 2) return false;
     const double len = one.arc_length.back() - one.arc_length.front();
     if (len < min_length) return false;
@@ -198,18 +199,44 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
     queue.push_back(out.curves() - 1);
     return true;
   };
+  // Is the seed inside the domain and d_sep clear of every accepted line?
+  auto seed_clear = [&](Point3 seed, std::int32_t& hint) {
+    return box.contains(seed) && !accepted.any_within_near(seed, d_sep * 0.999, hint);
+  };
 
   // The first line: from the centre, or the first lattice point that yields a line.
-  if (!try_seed(box.center(), first_hint))
+  std::int32_t first_hint = -1;
+  auto try_first = [&](Point3 seed) { return seed_clear(seed, first_hint) && trace_candidate(seed, {}); };
+  if (!try_first(box.center()))
     for (const Point3& p : seed_grid(box, 5, 5, 5))
-      if (try_seed(p, first_hint)) break;
+      if (try_first(p)) break;
 
-  while (!queue.empty() && int(out.curves()) < placement.max_lines) {
-    const std::size_t c = queue.front();
-    queue.pop_front();
+  // Each accepted line in turn (first in, first out) gives a station every d_sep
+  // of arc length, and each station four seeds d_sep across the line (Jobard and
+  // Lefer), tried in order: a stream of candidates that depends only on the lines
+  // accepted before. Checks of seeds against the accepted lines are the serial
+  // part; some run on this thread while the helper finishes a candidate's backward
+  // part, for later seeds in the stream. A seed rejected then stays rejected (lines
+  // are only added), and one found clear is checked again if a line was accepted
+  // since, so every seed meets the same test against the same lines as one at a time.
+  enum class Check : std::uint8_t { not_yet, clear, rejected };
+  struct Candidate {
+    Point3 seed;
+    int side;                    // 0-3 across the line; 0 starts a station
+    Check check;
+    std::size_t lines_at_check;  // out.curves() when it was found clear
+  };
+  std::vector<Candidate> stream;
+  std::size_t head = 0;              // stream[head] is the next to try
+  std::size_t next_to_precheck = 0;  // no earlier candidate is left unchecked ahead of head
+  std::size_t lines_listed = 0;      // accepted lines whose candidates are in the stream
+  std::int32_t hints[4] = {-1, -1, -1, -1};  // per side: the point that rejected its last seed
+  // Appends the next accepted line's candidates; false when every line is listed.
+  auto list_next_line = [&] {
+    if (lines_listed == out.curves()) return false;
+    const std::size_t c = lines_listed++;
     double next_arc = out.arc_length[out.begin(c)];
-    std::int32_t hints[4] = {-1, -1, -1, -1};
-    for (std::size_t i = out.begin(c); i + 1 < out.end(c) && int(out.curves()) < placement.max_lines; ++i) {
+    for (std::size_t i = out.begin(c); i + 1 < out.end(c); ++i) {
       if (out.arc_length[i] < next_arc) continue;
       next_arc = out.arc_length[i] + d_sep;
       Vec3 t = normalize(out.positions[i + 1] - out.positions[i]);
@@ -218,9 +245,45 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
       perpendiculars(t, a, b);
       const Point3 p = out.positions[i];
       const Vec3 offsets[4] = {a, -a, b, -b};
-      for (int o = 0; o < 4; ++o) try_seed(p + offsets[o] * d_sep, hints[o]);
+      for (int o = 0; o < 4; ++o) stream.push_back({p + offsets[o] * d_sep, o, Check::not_yet, 0});
     }
+    return true;
+  };
+  auto check = [&](Candidate& k) {
+    k.check = seed_clear(k.seed, hints[k.side]) ? Check::clear : Check::rejected;
+    k.lines_at_check = out.curves();
+  };
+  // Checks the next unchecked candidate ahead, up to 4096 ahead; false when none is left.
+  const std::function<bool()> precheck_next = [&] {
+    for (;;) {
+      while (next_to_precheck < stream.size() && stream[next_to_precheck].check != Check::not_yet) ++next_to_precheck;
+      if (next_to_precheck - head >= 4096) return false;
+      if (next_to_precheck < stream.size()) break;
+      if (!list_next_line()) return false;
+    }
+    check(stream[next_to_precheck++]);
+    return true;
+  };
+
+  for (;;) {
+    if (head == stream.size() && !list_next_line()) break;
+    if (head == stream.size()) continue;  // a line without stations
+    Candidate& cand = stream[head++];
+    next_to_precheck = std::max(next_to_precheck, head);
+    // Stations start only below max_lines; a started station tries all four.
+    if (cand.side == 0 && int(out.curves()) >= placement.max_lines) break;
+    if (cand.check == Check::rejected) continue;
+    if (cand.check == Check::not_yet || cand.lines_at_check != out.curves()) {
+      check(cand);
+      if (cand.check == Check::rejected) continue;
+    }
+    trace_candidate(cand.seed, precheck_next);
     if (progress) progress("placement", std::min(1.0, double(out.curves()) / placement.max_lines));
+    // Tried candidates are dropped now and then, so the stream stays short.
+    if (head >= 4096 && 2 * head >= stream.size()) {
+      stream.erase(stream.begin(), stream.begin() + std::ptrdiff_t(head));
+      next_to_precheck -= head, head = 0;
+    }
   }
   if (stats_out) *stats_out = stats;
   return out;

@@ -935,7 +935,8 @@ StreamlineTracer::StreamlineTracer(const Field& field, const TraceParams& params
 
 StreamlineTracer::~StreamlineTracer() = default;
 
-TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredicate& too_close) {
+TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredicate& too_close,
+                                   const std::function<bool()>& meanwhile) {
   TraceStats stats;
   Path& forward = buffers_->forward.path;
   Path& backward = buffers_->backward.path;
@@ -956,7 +957,8 @@ TraceStats StreamlineTracer::trace(Point3 seed, CurveSet& out, const StopPredica
     // field and too_close, so the two threads give what one after the other gives.
     TraceStats backward_stats;
     buffers_->helper->run_pair([&] { run(+1.0, forward, buffers_->forward.loops, stats); },
-                               [&] { run(-1.0, backward, buffers_->backward.loops, backward_stats); });
+                               [&] { run(-1.0, backward, buffers_->backward.loops, backward_stats); },
+                               [&] { return meanwhile && meanwhile(); });
     // A closed orbit traced forward is complete: its backward part is dropped,
     // uncounted, as if never traced (below).
     if (forward.end == Termination::closed_loop) backward.clear();

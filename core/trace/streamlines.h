@@ -42,8 +42,12 @@ class StreamlineTracer {
   StreamlineTracer(const StreamlineTracer&) = delete;
   StreamlineTracer& operator=(const StreamlineTracer&) = delete;
 
-  // Traces one streamline from seed and appends it to `out` as a new curve.
-  TraceStats trace(Point3 seed, CurveSet& out, const StopPredicate& too_close = {});
+  // Traces one streamline from seed and appends it to `out` as a new curve. With
+  // directions in parallel, meanwhile() is called on this thread while the other
+  // direction is still being traced, until it returns false (work that must not
+  // change what too_close reads).
+  TraceStats trace(Point3 seed, CurveSet& out, const StopPredicate& too_close = {},
+                   const std::function<bool()>& meanwhile = {});
 
  private:
   struct Buffers;

@@ -24,20 +24,29 @@ class HelperThread {
 
   // Runs here() on this thread and there() on the helper, and returns when both
   // have finished; an exception from either is rethrown here (here()'s first).
-  template <typename Here, typename There>
-  void run_pair(Here&& here, There&& there) {
+  // If here() finishes first, this thread calls meanwhile() until the helper is
+  // done or it returns false: work that may run beside there() (each call short).
+  template <typename Here, typename There, typename Meanwhile>
+  void run_pair(Here&& here, There&& there, Meanwhile&& meanwhile) {
     job_ = [](void* f) { (*static_cast<std::remove_reference_t<There>*>(f))(); };
     job_arg_ = &there;
     post();
     std::exception_ptr here_error;
     try {
       here();
+      while (state_.load(std::memory_order_acquire) != done && meanwhile()) {
+      }
     } catch (...) {
       here_error = std::current_exception();
     }
     wait_done();
     if (here_error) std::rethrow_exception(here_error);
     if (auto e = std::exchange(there_error_, nullptr)) std::rethrow_exception(e);
+  }
+
+  template <typename Here, typename There>
+  void run_pair(Here&& here, There&& there) {
+    run_pair(here, there, [] { return false; });
   }
 
   // Whether a helper thread can run beside this one: TBB's thread limit (the

@@ -221,21 +221,26 @@ TEST(EvenlySpaced, LinesKeepTheirDistance) {
   EXPECT_GT(too_close, 0);
 }
 
-// With two threads a candidate line's directions run at once (a helper thread);
-// with one, one after the other. Same curves, same counts, closed orbits included
-// (the rotation's: its backward part is traced and dropped).
+// With two threads a candidate line's directions run at once (a helper thread)
+// and later seeds are checked while the backward part finishes; with one, one
+// after the other. Same curves, same counts, closed orbits included (the
+// rotation's: its backward part is traced and dropped), and a line limit reached
+// inside a station (whose remaining seeds are still tried).
 TEST(EvenlySpaced, SameCurvesOnOneAndTwoThreads) {
   struct Case {
     const char* field;
     double d_sep, step;
+    int max_lines;
   };
-  for (const Case& k : {Case{"rotation", 0.06, 0.01}, Case{"tornado", 0.05, 0.004}}) {
+  for (const Case& k : {Case{"rotation", 0.06, 0.01, 100000}, Case{"tornado", 0.05, 0.004, 100000},
+                        Case{"tornado", 0.04, 0.01, 333}}) {
     const auto g = make_builtin_field(k.field, {{"res", "32"}});
     TraceParams p;
     p.step = k.step;
     p.max_steps = 600;
     EvenlySpacedParams e;
     e.d_sep = k.d_sep;
+    e.max_lines = k.max_lines;
     auto place = [&](int threads, TraceStats& stats) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
       return trace_evenly_spaced(g, p, e, &stats);
@@ -243,6 +248,9 @@ TEST(EvenlySpaced, SameCurvesOnOneAndTwoThreads) {
     TraceStats one_stats, two_stats;
     const CurveSet one = place(1, one_stats), two = place(2, two_stats);
     ASSERT_GT(one.curves(), 20u) << k.field;
+    if (k.max_lines < 100000) {
+      EXPECT_GE(int(one.curves()), k.max_lines) << "the limit should be reached";
+    }
     testing::expect_same_curves(one, two);
     EXPECT_EQ(one_stats.steps, two_stats.steps) << k.field;
     EXPECT_EQ(one_stats.evaluations, two_stats.evaluations) << k.field;
