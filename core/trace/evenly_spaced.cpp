@@ -9,7 +9,6 @@
 #include <cmath>
 #include <array>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <vector>
 
@@ -68,6 +67,12 @@ class PointGrid {
   // and cells wholly farther than r are skipped.
   std::int32_t find_within(Point3 p, double r) const {
     const double r2 = r * r;
+    // Cells are visited when nearer than r plus a billionth of a cell: the gap
+    // from the cells' edges may round differently from the division that put a
+    // point in its cell, and a cell holding a point within r must never be
+    // skipped. The answer is then exact whichever cell finds the point first (the
+    // hints of seed checks, which vary with the thread count, only choose that).
+    const double r_visit = r + 1e-9 * cell_, r2_visit = r_visit * r_visit;
     struct Axis {
       int cells[8];
       double gap2[8];
@@ -80,7 +85,7 @@ class PointGrid {
       Axis& ax = axes[a];
       auto add = [&](int c) {
         const double g2 = square(gap(x[a], c, a));
-        if (!(ax.n < 8 && g2 < r2)) return false;
+        if (!(ax.n < 8 && g2 < r2_visit)) return false;
         ax.cells[ax.n] = c, ax.gap2[ax.n++] = g2;
         return true;
       };
@@ -94,9 +99,9 @@ class PointGrid {
     for (int kk = 0; kk < axes[2].n; ++kk)
       for (int jj = 0; jj < axes[1].n; ++jj) {
         const double gyz = axes[2].gap2[kk] + axes[1].gap2[jj];
-        if (gyz >= r2) continue;
+        if (gyz >= r2_visit) continue;
         for (int ii = 0; ii < axes[0].n; ++ii) {
-          if (gyz + axes[0].gap2[ii] >= r2) continue;
+          if (gyz + axes[0].gap2[ii] >= r2_visit) continue;
           for (std::int32_t q = head_[index(axes[0].cells[ii], axes[1].cells[jj], axes[2].cells[kk])]; q >= 0;
                q = next_[std::size_t(q)]) {
             const Vec3 d = points_[std::size_t(q)] - p;
@@ -159,21 +164,21 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   PointGrid accepted(box, d_sep);
   // Evenly spaced lines d_sep apart have about volume / d_sep^2 of length in all
   // (8,200 for the tornado's 15,000 lines against 7,800 from this). Room for half
-  // as much again is reserved: address space only, until points are written. The
-  // stored points are d_test / 2 apart at most, the curves' a step.
-  const double expected_length = 1.5 * volume_cells * d_sep;
-  const double segment = params.parametrization == Parametrization::arc_length && params.step > 0
-                             ? std::max(params.step, 0.5 * d_test)
-                             : 0.5 * d_test;
-  const auto capped = [](double n) { return std::size_t(std::min(n, 1.6e7)); };
-  const std::size_t expected_points = capped(expected_length / segment);
-  accepted.reserve(capped(expected_length / (0.5 * d_test)) + expected_points);
+  // as much again is reserved: address space only, until points are written. A
+  // fixed-step curve has a point every step, and at most 2 max_steps + 1 a line;
+  // the lattice holds those and more every d_test / 2.
+  const bool fixed_step = params.parametrization == Parametrization::arc_length && params.step > 0 &&
+                          (params.integrator == Integrator::rk4 || params.integrator == Integrator::euler);
+  double curve_points = 1.5 * volume_cells * d_sep / (fixed_step ? params.step : 0.5 * d_test);
+  if (fixed_step) curve_points = std::min(curve_points, double(placement.max_lines) * (2.0 * params.max_steps + 1));
+  const double lattice_points = curve_points * (1 + (fixed_step ? params.step / (0.5 * d_test) : 1.0));
+  const auto capped = [](double n) { return std::size_t(std::min(n, 8e6)); };  // beyond: grown as needed
+  accepted.reserve(capped(lattice_points));
   StopPredicate too_close = [&](Point3 p) { return accepted.any_within(p, d_test); };
 
   CurveSet out;
-  out.reserve_points(expected_points);
+  out.reserve_points(capped(curve_points));
   TraceStats stats;
-  std::deque<std::size_t> queue;  // accepted curves whose neighbours are still to be seeded
   // One candidate line at a time: its two directions are the work to share.
   StreamlineTracer tracer(field, params, StreamlineTracer::Directions::in_parallel);
   CurveSet one;  // the candidate line, its arrays reused from try to try
@@ -196,7 +201,6 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
       }
     }
     out.append_curve(one, 0);
-    queue.push_back(out.curves() - 1);
     return true;
   };
   // Is the seed inside the domain and d_sep clear of every accepted line?
@@ -266,6 +270,11 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
   };
 
   for (;;) {
+    // Tried candidates are dropped now and then, so the stream stays short.
+    if (head >= 4096 && 2 * head >= stream.size()) {
+      stream.erase(stream.begin(), stream.begin() + std::ptrdiff_t(head));
+      next_to_precheck -= head, head = 0;
+    }
     if (head == stream.size() && !list_next_line()) break;
     if (head == stream.size()) continue;  // a line without stations
     Candidate& cand = stream[head++];
@@ -279,11 +288,6 @@ CurveSet trace_evenly_spaced(const Field& field, const TraceParams& params_in, c
     }
     trace_candidate(cand.seed, precheck_next);
     if (progress) progress("placement", std::min(1.0, double(out.curves()) / placement.max_lines));
-    // Tried candidates are dropped now and then, so the stream stays short.
-    if (head >= 4096 && 2 * head >= stream.size()) {
-      stream.erase(stream.begin(), stream.begin() + std::ptrdiff_t(head));
-      next_to_precheck -= head, head = 0;
-    }
   }
   if (stats_out) *stats_out = stats;
   return out;

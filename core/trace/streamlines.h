@@ -31,8 +31,9 @@ class StreamlineTracer {
  public:
   // How a curve's two directions are traced: one after the other, or on two
   // threads (util/helper_thread.h) when tracing one curve at a time is all there is
-  // to do (evenly spaced placement), where TBB and the hardware allow two. The
-  // curve is the same either way.
+  // to do (evenly spaced placement), where TBB and the hardware allow two: the
+  // field and too_close are then called from both threads at once. The curve is
+  // the same either way.
   enum class Directions { one_after_another, in_parallel };
 
   // Throws UsageError for parameters no curve can be traced with.

@@ -5,7 +5,9 @@
 // two tasks (parallel_invoke), the second was never taken by another thread: the
 // sleeping worker woke after the caller had done both (counted: 0 of 15,000). This
 // thread waits spinning for a while after each job, so the next job, a few
-// microseconds later, starts at once; after a longer pause it sleeps.
+// microseconds later, starts at once; after a longer pause it sleeps. A job the
+// helper has not started when the caller is free, the caller takes back and runs
+// itself: without a second free core, pairs run one half after the other.
 #pragma once
 
 #include <atomic>
@@ -22,26 +24,40 @@ class HelperThread {
   HelperThread(const HelperThread&) = delete;
   HelperThread& operator=(const HelperThread&) = delete;
 
-  // Runs here() on this thread and there() on the helper, and returns when both
-  // have finished; an exception from either is rethrown here (here()'s first).
-  // If here() finishes first, this thread calls meanwhile() until the helper is
-  // done or it returns false: work that may run beside there() (each call short).
+  // Runs here() on this thread and there() on the helper (or here, if the helper
+  // has not started it by the time here() is done), and returns when both have
+  // finished; an exception from either is rethrown here (here()'s first). While
+  // the helper still runs there(), this thread calls meanwhile() until it returns
+  // false: work that may run beside there() (each call short).
   template <typename Here, typename There, typename Meanwhile>
   void run_pair(Here&& here, There&& there, Meanwhile&& meanwhile) {
     job_ = [](void* f) { (*static_cast<std::remove_reference_t<There>*>(f))(); };
     job_arg_ = &there;
     post();
-    std::exception_ptr here_error;
+    std::exception_ptr here_error, there_error;
     try {
       here();
-      while (state_.load(std::memory_order_acquire) != done && meanwhile()) {
-      }
     } catch (...) {
       here_error = std::current_exception();
     }
-    wait_done();
+    if (take_back()) {
+      try {
+        there();
+      } catch (...) {
+        there_error = std::current_exception();
+      }
+    } else {
+      try {
+        while (state_.load(std::memory_order_acquire) != done && meanwhile()) {
+        }
+      } catch (...) {
+        if (!here_error) here_error = std::current_exception();
+      }
+      wait_done();
+      there_error = std::exchange(there_error_, nullptr);
+    }
     if (here_error) std::rethrow_exception(here_error);
-    if (auto e = std::exchange(there_error_, nullptr)) std::rethrow_exception(e);
+    if (there_error) std::rethrow_exception(there_error);
   }
 
   template <typename Here, typename There>
@@ -54,8 +70,9 @@ class HelperThread {
   static bool worthwhile();
 
  private:
-  enum State : int { idle, posted, done, quit };
+  enum State : int { idle, posted, running, done, quit };
   void post();
+  bool take_back();  // posted -> idle, if the helper has not started the job
   void wait_done();
   void loop();
 

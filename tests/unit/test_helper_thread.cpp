@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <stdexcept>
 #include <thread>
@@ -12,19 +13,34 @@
 namespace flowscene {
 namespace {
 
-TEST(HelperThread, RunsBothHalvesOnTwoThreads) {
+TEST(HelperThread, RunsEachHalfOnce) {
   HelperThread helper;
   long here_sum = 0, there_sum = 0;
-  std::thread::id here_id, there_id;
   for (int i = 1; i <= 20000; ++i) {
-    helper.run_pair([&] { here_sum += i, here_id = std::this_thread::get_id(); },
-                    [&] { there_sum += 2 * i, there_id = std::this_thread::get_id(); });
+    // there() runs on the helper, or here when the helper had not started it.
+    helper.run_pair([&] { here_sum += i; }, [&] { there_sum += 2 * i; });
     // Each pair's writes are visible when run_pair returns.
     ASSERT_EQ(there_sum, 2 * here_sum) << i;
   }
   EXPECT_EQ(here_sum, 20000L * 20001 / 2);
-  EXPECT_EQ(here_id, std::this_thread::get_id());
-  EXPECT_NE(there_id, here_id);
+}
+
+TEST(HelperThread, RunsTheOtherHalfOnTheHelper) {
+  HelperThread helper;
+  for (int i = 0; i < 100; ++i) {
+    // here() waits until there() has started, so there() cannot be taken back.
+    std::atomic<bool> started{false};
+    std::thread::id there_id;
+    bool waited_too_long = false;
+    helper.run_pair(
+        [&] {
+          const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+          while (!started.load() && !waited_too_long) waited_too_long = std::chrono::steady_clock::now() > give_up;
+        },
+        [&] { there_id = std::this_thread::get_id(), started = true; });
+    ASSERT_FALSE(waited_too_long) << "the helper never started its half";
+    ASSERT_NE(there_id, std::this_thread::get_id());
+  }
 }
 
 TEST(HelperThread, WakesAfterSleeping) {
@@ -55,6 +71,11 @@ TEST(HelperThread, PassesExceptionsOn) {
   int after = 0;
   helper.run_pair([&] { ++after; }, [&] { ++after; });
   EXPECT_EQ(after, 2);
+  // Both throw: here()'s exception wins, and the helper's is not left over for
+  // the next pair.
+  EXPECT_THROW(helper.run_pair([] { throw std::logic_error("here"); }, [] { throw std::runtime_error("there"); }),
+               std::logic_error);
+  EXPECT_NO_THROW(helper.run_pair([] {}, [] {}));
 }
 
 }  // namespace

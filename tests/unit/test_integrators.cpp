@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <thread>
 #include <numbers>
 
 namespace flowscene {
@@ -227,6 +228,7 @@ TEST(EvenlySpaced, LinesKeepTheirDistance) {
 // rotation's: its backward part is traced and dropped), and a line limit reached
 // inside a station (whose remaining seeds are still tried).
 TEST(EvenlySpaced, SameCurvesOnOneAndTwoThreads) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "one hardware thread: no helper thread to compare";
   struct Case {
     const char* field;
     double d_sep, step;
@@ -252,7 +254,14 @@ TEST(EvenlySpaced, SameCurvesOnOneAndTwoThreads) {
       EXPECT_GE(int(one.curves()), k.max_lines) << "the limit should be reached";
     }
     testing::expect_same_curves(one, two);
+    EXPECT_EQ(one.seeds.size(), two.seeds.size()) << k.field;
+    for (std::size_t c = 0; c < std::min(one.seeds.size(), two.seeds.size()); ++c) {
+      ASSERT_EQ(one.seeds[c].x, two.seeds[c].x) << c;
+      ASSERT_EQ(one.seeds[c].y, two.seeds[c].y) << c;
+      ASSERT_EQ(one.seeds[c].z, two.seeds[c].z) << c;
+    }
     EXPECT_EQ(one_stats.steps, two_stats.steps) << k.field;
+    EXPECT_EQ(one_stats.rejected_steps, two_stats.rejected_steps) << k.field;
     EXPECT_EQ(one_stats.evaluations, two_stats.evaluations) << k.field;
     if (std::string(k.field) == "rotation") {
       const auto closed = std::count(one.termination.begin(), one.termination.end(), Termination::closed_loop);
