@@ -61,10 +61,14 @@ BENCHMARK(BM_SampleUniformGrid);
 // Sampling as a tracer does it: each position depends on the previous sample,
 // for 1 or 8 independent walkers from random seeds interleaved, a tenth of a cell a
 // sample; a walker that leaves the domain stops (only samples inside count).
-// Args: walkers, grid (0: the 256^3 tornado, 200 MB; 1: a 32^3 one that fits in L2).
+// Args: walkers, grid (0: the 256^3 tornado, 200 MB; 1: a 32^3 one that fits in L2),
+// prefetch (1: every fifth sample asks for the cells three cells ahead, as the
+// RK4 tracer asks once a step).
 // Measured on the 2-core machine: about 20 M samples/s with one walker on either
 // grid, so a single chain is bound by the latency of its arithmetic, not by
-// memory; 27 M (256^3) and 36-39 M (32^3) with eight. An AVX-512 version that
+// memory; 27 M (256^3) and 36-39 M (32^3) with eight, and 37 M on 256^3 with the
+// prefetch (1.2-1.3x in the same minutes): four such samples a step would allow
+// about 18 M RK4 steps/s on 2 cores if a step cost nothing else. An AVX-512 version that
 // gathers eight walkers' corners at once (tried, bit-identical results) ran no
 // faster than one walker.
 void BM_SampleChain(benchmark::State& state) {
@@ -72,6 +76,7 @@ void BM_SampleChain(benchmark::State& state) {
   const UniformGrid& g = state.range(1) ? g32 : tornado256();
   const auto seeds = seed_random_box(g.bounds(), 2000, 1);
   const int lanes = int(state.range(0));
+  const bool prefetch = state.range(2) != 0;
   const double h = 0.1 * g.spacing().x;
   long long n = 0;
   for (auto _ : state) {
@@ -88,6 +93,7 @@ void BM_SampleChain(benchmark::State& state) {
             continue;
           }
           ++n;
+          if (prefetch && i % 5 == 0) g.prefetch(p[l] + s.v * (30 * h / length(s.v)));
           p[l] = p[l] + s.v * (h / length(s.v));
         }
       benchmark::DoNotOptimize(p);
@@ -95,7 +101,13 @@ void BM_SampleChain(benchmark::State& state) {
   }
   state.counters["samples_per_second"] = benchmark::Counter(double(n), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_SampleChain)->Args({1,0})->Args({1,1})->Args({8,0})->Args({8,1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SampleChain)
+    ->Args({1, 0, 0})
+    ->Args({1, 1, 0})
+    ->Args({8, 0, 0})
+    ->Args({8, 1, 0})
+    ->Args({8, 0, 1})
+    ->Unit(benchmark::kMillisecond);
 
 // The arithmetic floor of one RK4 streamline traced alone on the 256^3 tornado:
 // four dependent samples and normalizations, nothing recorded. Stepping two or
