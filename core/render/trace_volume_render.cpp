@@ -163,7 +163,8 @@ void TraceVolumeMarcher::bake_looks(const std::string& texture_path, const Image
     const __m128i words = _mm_packs_epi32(_mm_sub_epi32(_mm_cvttps_epi32(__m128(level)), bias), bias);
     // Opacity 0 (or below half a level) shows nothing: all four words cleared by
     // a mask, not a branch. The strokes' texels are transparent at random, which
-    // a branch mispredicted (their bake took 45 % longer than the lic look's).
+    // a branch on the opacity cannot predict (with it, that look's bake took 45 %
+    // longer than the lic look's).
     const __m128 opacity = _mm_shuffle_ps(__m128(level), __m128(level), _MM_SHUFFLE(3, 3, 3, 3));
     const __m128i visible = _mm_castps_si128(_mm_cmpge_ps(opacity, _mm_set1_ps(1.0f)));
     const __m128i q = _mm_xor_si128(words, _mm_set1_epi16(std::int16_t(0x8000)));
