@@ -14,8 +14,13 @@ double pixel_footprint(const CameraDesc& camera, int width, Point3 p) {
   return 2.0 * depth * std::tan(camera.fov_deg * std::numbers::pi / 360.0) / width;
 }
 
-std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::size_t first, std::size_t last,
-                                           const std::function<double(Point3)>& tolerance) {
+namespace {
+
+// The splitting of Douglas & Peucker, on a stack of spans: worst(a, b) gives the
+// point of (a, b) farthest off the chord a-b and its deviation as a fraction of
+// what is allowed there; above 1, that point is kept and splits the span.
+template <typename Worst>
+std::vector<std::uint32_t> split_spans(std::size_t first, std::size_t last, Worst&& worst) {
   std::vector<std::uint32_t> kept;
   if (last <= first) return kept;
   if (last - first <= 2) {
@@ -28,15 +33,8 @@ std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::siz
   while (!spans.empty()) {
     auto [a, b] = spans.back();
     spans.pop_back();
-    double worst = 0;
-    std::size_t at = a;
-    for (std::size_t i = a + 1; i < b; ++i) {
-      // Deviation relative to the point's own tolerance: the point that most
-      // exceeds what its pixel allows splits the span.
-      const double d = distance_to_segment(pts[i], pts[a], pts[b]) / std::max(tolerance(pts[i]), 1e-300);
-      if (d > worst) worst = d, at = i;
-    }
-    if (worst > 1.0) {
+    const auto [deviation, at] = worst(a, b);
+    if (deviation > 1.0) {
       keep[at - first] = 1;
       spans.push_back({a, at});
       spans.push_back({at, b});
@@ -45,6 +43,45 @@ std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::siz
   for (std::size_t i = first; i < last; ++i)
     if (keep[i - first]) kept.push_back(std::uint32_t(i));
   return kept;
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::size_t first, std::size_t last,
+                                           const std::function<double(Point3)>& tolerance) {
+  return split_spans(first, last, [&](std::size_t a, std::size_t b) {
+    double worst = 0;
+    std::size_t at = a;
+    for (std::size_t i = a + 1; i < b; ++i) {
+      // Deviation relative to the point's own tolerance: the point that most
+      // exceeds what its pixel allows splits the span.
+      const double d = distance_to_segment(pts[i], pts[a], pts[b]) / std::max(tolerance(pts[i]), 1e-300);
+      if (d > worst) worst = d, at = i;
+    }
+    return std::pair{worst, at};
+  });
+}
+
+std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> pts, std::size_t first, std::size_t last,
+                                           double tolerance) {
+  const double inv_tolerance2 = 1 / std::max(tolerance * tolerance, 1e-300);
+  return split_spans(first, last, [&](std::size_t a, std::size_t b) {
+    // One tolerance for all: the farthest point in squared distance, the chord's
+    // terms taken once per span (no root, no division per point).
+    const Point3 pa = pts[a];
+    const Vec3 ab = pts[b] - pa;
+    const double len2 = dot(ab, ab), inv_len2 = len2 > 0 ? 1 / len2 : 0.0;
+    double worst = 0;
+    std::size_t at = a;
+    for (std::size_t i = a + 1; i < b; ++i) {
+      const Vec3 ax = pts[i] - pa;
+      const double t = std::clamp(dot(ax, ab) * inv_len2, 0.0, 1.0);
+      const Vec3 off = ax - ab * t;
+      const double d2 = dot(off, off);
+      if (d2 > worst) worst = d2, at = i;
+    }
+    return std::pair{worst * inv_tolerance2, at};
+  });
 }
 
 std::vector<std::uint32_t> simplify_for_image(const CurveSet& curves, const CameraDesc& camera, int width,

@@ -23,6 +23,9 @@ double pixel_footprint(const CameraDesc& camera, int width, Point3 p);
 // tolerance(point). Iterative, so long curves cannot overflow the stack.
 std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> points, std::size_t first, std::size_t last,
                                            const std::function<double(Point3)>& tolerance);
+// The same with one tolerance for every point (faster: no call per point).
+std::vector<std::uint32_t> douglas_peucker(std::span<const Point3> points, std::size_t first, std::size_t last,
+                                           double tolerance);
 
 struct SimplifyReport {
   std::size_t points_before = 0, points_after = 0;

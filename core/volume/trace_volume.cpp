@@ -56,7 +56,7 @@ Segments make_segments(const CurveSet& c, const ThickLineParams& p, double toler
     g.total[k] = g.s[e - 1];
     const CurveFrames f = rotation_minimizing_frames(c, k);
     for (std::size_t i = b; i < e; ++i) g.u[i] = f.u[i - b];
-    kept[k] = douglas_peucker(c.positions, b, e, [tolerance](Point3) { return tolerance; });
+    kept[k] = douglas_peucker(c.positions, b, e, tolerance);
   });
   for (std::size_t k = 0; k < c.curves(); ++k)
     for (std::size_t i = 0; i + 1 < kept[k].size(); ++i) {

@@ -45,6 +45,27 @@ TEST(Simplify, CircleErrorStaysUnderTheTolerance) {
   EXPECT_GT(double(k.size()), 0.9 * needed) << k.size();
 }
 
+TEST(Simplify, OneToleranceKeepsWhatTheToleranceFunctionKeeps) {
+  // The constant-tolerance overload compares squared distances without a call
+  // per point; on a helix with a wobble it keeps the same points.
+  CurveSet c;
+  c.offsets = {0};
+  for (int i = 0; i <= 3000; ++i) {
+    const double a = 8 * std::numbers::pi * i / 3000;
+    const double r = 0.2 + 0.01 * std::sin(13 * a);
+    c.positions.push_back({0.5 + r * std::cos(a), 0.5 + r * std::sin(a), 0.1 + 0.8 * i / 3000.0});
+  }
+  c.offsets.push_back(std::uint32_t(c.positions.size()));
+  for (const double tol : {1e-5, 1e-4, 1e-3, 1e-2}) {
+    const auto by_function = douglas_peucker(c.positions, 0, c.points(), [&](Point3) { return tol; });
+    const auto by_value = douglas_peucker(c.positions, 0, c.points(), tol);
+    EXPECT_EQ(by_value, by_function) << tol;
+    EXPECT_GT(by_value.size(), 2u) << tol;
+  }
+  EXPECT_EQ(douglas_peucker(c.positions, 5, 6, 1e-3), std::vector<std::uint32_t>{5});
+  EXPECT_TRUE(douglas_peucker(c.positions, 6, 6, 1e-3).empty());
+}
+
 TEST(Simplify, ForTheImageMeasuresItsErrorInPixels) {
   CameraDesc cam;  // from (2, -2, 1.5) towards (0.5, 0.5, 0.5), 40 degrees
   CurveSet c;
