@@ -288,13 +288,13 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               const bool shell = key == no_line;
               if (shell) {
                 if (!near) continue;
-                for (int dz = -1; dz <= 1; ++dz)
-                  for (int dy = -1; dy <= 1; ++dy)
-                    for (int dx = -1; dx <= 1; ++dx) {
-                      const int ni = i + dx, nj = j + dy, nk = k + dz;
-                      if (ni < 0 || nj < 0 || nk < 0 || ni >= L.nx || nj >= L.ny || nk >= L.nz) continue;
-                      key = std::min(key, winner[L.index(ni, nj, nk)]);
-                    }
+                // (The neighbourhood clipped to the lattice once, not per neighbour.)
+                const int i0 = std::max(i - 1, 0), i1 = std::min(i + 1, L.nx - 1);
+                for (int nk = std::max(k - 1, 0); nk <= std::min(k + 1, L.nz - 1); ++nk)
+                  for (int nj = std::max(j - 1, 0); nj <= std::min(j + 1, L.ny - 1); ++nj) {
+                    const std::uint64_t* row_keys = &winner[L.index(0, nj, nk)];
+                    for (int ni = i0; ni <= i1; ++ni) key = std::min(key, row_keys[ni]);
+                  }
                 if (key == no_line) continue;
               }
               Voxel& v = row[n++];
