@@ -33,36 +33,52 @@ constexpr std::uint64_t no_line = std::numeric_limits<std::uint64_t>::max();
 // line keeps only the vertices it needs to stay within `tolerance` (Douglas-
 // Peucker): long chords over smooth stretches visit each voxel from fewer
 // segments, and the arc length at the kept vertices stays the line's own.
+struct KeptVertex {
+  std::uint32_t index;  // into the curve set's points
+  double s;             // arc length from its line's start, world units
+  Vec3 u;               // the rotation-minimizing frame's U
+};
+
 struct Segments {
-  std::vector<std::uint32_t> start, end;  // vertices of each segment (kept vertices)
-  std::vector<std::uint32_t> curve;       // its curve
-  std::vector<double> s;                  // per vertex: arc length from its line's start, world units
-  std::vector<double> total;              // per curve: its length
-  std::vector<Vec3> u;                    // per vertex: the rotation-minimizing frame's U
-  std::vector<int> stripe;                // per curve
+  std::vector<KeptVertex> vertex;    // kept vertices, line after line
+  std::vector<std::uint32_t> start;  // per segment: its first vertex in `vertex` (the next one ends it)
+  std::vector<std::uint32_t> curve;  // per segment: its curve
+  std::vector<double> total;         // per curve: its length
+  std::vector<int> stripe;           // per curve
+  std::size_t size() const { return start.size(); }
 };
 
 Segments make_segments(const CurveSet& c, const ThickLineParams& p, double tolerance) {
   Segments g;
-  g.s.assign(c.points(), 0.0);
-  g.u.assign(c.points(), Vec3{1, 0, 0});
   g.total.assign(c.curves(), 0.0);
   g.stripe = curve_stripes(c, p);
-  std::vector<std::vector<std::uint32_t>> kept(c.curves());
+  std::vector<std::vector<KeptVertex>> kept(c.curves());
   tbb::parallel_for(std::size_t(0), c.curves(), [&](std::size_t k) {
     const std::size_t b = c.begin(k), e = c.end(k);
     if (e - b < 2) return;
-    for (std::size_t i = b + 1; i < e; ++i) g.s[i] = g.s[i - 1] + distance(c.positions[i], c.positions[i - 1]);
-    g.total[k] = g.s[e - 1];
+    // Arc length and frame are kept at the kept vertices only: for every point
+    // they would be 32 bytes (144 MB for 15,000 lines), written once and read
+    // at one point in eight.
+    const std::vector<std::uint32_t> keep = douglas_peucker(c.positions, b, e, tolerance);
     const CurveFrames f = rotation_minimizing_frames(c, k);
-    for (std::size_t i = b; i < e; ++i) g.u[i] = f.u[i - b];
-    kept[k] = douglas_peucker(c.positions, b, e, tolerance);
+    std::vector<KeptVertex>& out = kept[k];
+    out.reserve(keep.size());
+    double s = 0;
+    std::size_t i = b;
+    for (const std::uint32_t v : keep) {
+      for (; i < v; ++i) s += distance(c.positions[i + 1], c.positions[i]);
+      out.push_back({v, s, f.u[v - b]});
+    }
+    g.total[k] = s;  // (the last point is always kept)
   });
-  for (std::size_t k = 0; k < c.curves(); ++k)
+  for (std::size_t k = 0; k < c.curves(); ++k) {
+    const std::size_t base = g.vertex.size();
+    g.vertex.insert(g.vertex.end(), kept[k].begin(), kept[k].end());
     for (std::size_t i = 0; i + 1 < kept[k].size(); ++i) {
-      g.start.push_back(kept[k][i]), g.end.push_back(kept[k][i + 1]);
+      g.start.push_back(std::uint32_t(base + i));
       g.curve.push_back(std::uint32_t(k));
     }
+  }
   return g;
 }
 
@@ -93,18 +109,19 @@ struct Chord {
 using Chords = std::vector<Chord, LargePageAllocator<Chord>>;
 
 Chords make_chords(const Segments& seg, const CurveSet& c, const IndexSpace& to_index) {
-  Chords chords(seg.start.size());
+  Chords chords(seg.size());
   tbb::parallel_for(std::size_t(0), chords.size(), [&](std::size_t g) {
-    const std::uint32_t v = seg.start[g], v1 = seg.end[g], k = seg.curve[g];
+    const KeptVertex &kv = seg.vertex[seg.start[g]], &kv1 = seg.vertex[seg.start[g] + 1];
+    const std::uint32_t v = kv.index, v1 = kv1.index, k = seg.curve[g];
     Chord& ch = chords[g];
     ch.a = to_index(c.positions[v]);
     ch.d = to_index(c.positions[v1]) - ch.a;
     ch.len2 = dot(ch.d, ch.d), ch.len = std::sqrt(ch.len2);
     ch.inv_len2 = ch.len2 > 0 ? 1 / ch.len2 : 0.0;
-    ch.dhat = ch.len > 0 ? ch.d / ch.len : seg.u[v];
-    ch.s0 = seg.s[v], ch.s1 = seg.s[v1], ch.total = seg.total[k];
+    ch.dhat = ch.len > 0 ? ch.d / ch.len : kv.u;
+    ch.s0 = kv.s, ch.s1 = kv1.s, ch.total = seg.total[k];
     ch.speed0 = c.speed[v], ch.speed1 = c.speed[v1];
-    ch.u0 = seg.u[v], ch.u1 = seg.u[v1];
+    ch.u0 = kv.u, ch.u1 = kv1.u;
     ch.stripe = seg.stripe[k];
     ch.first = v == c.begin(k), ch.last = v1 + 1 == c.end(k);
   });
@@ -131,7 +148,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   // Chords within a twentieth of a voxel of the line: far below what the
   // nearest-voxel tuple can show.
   const Segments seg = make_segments(medial, p, 0.05 * L.voxel);
-  if (seg.start.size() >= no_line >> 32) throw UsageError("trace volume: too many segments");
+  if (seg.size() >= no_line >> 32) throw UsageError("trace volume: too many segments");
   const IndexSpace to_index{L};
   const Chords chords = make_chords(seg, medial, to_index);
   const double R = p.radius / L.voxel;  // voxel units from here on
@@ -366,7 +383,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
 
   TraceVolume out;
   out.voxel = L.voxel;
-  out.segments = (long long)seg.start.size();
+  out.segments = (long long)seg.size();
   for (double sp : medial.speed) out.max_speed = std::max(out.max_speed, sp);
   auto make = [&](const char* name) {
     auto grid = openvdb::FloatGrid::create(0.0f);
