@@ -188,6 +188,68 @@ TEST(TraceVolume, AlphaWeightedVolumeOfAStraightThickLineIsPiR2L) {
   }
 }
 
+TEST(TraceVolume, AtBendsEveryVoxelTakesItsNearestPoint) {
+  // A zigzag with bends of about 30, 90 and 150 degrees: an inner segment leaves
+  // the voxels past its ends to its neighbour, and the wedges on the outer side
+  // of the bends must still be covered. Against a brute-force nearest point:
+  // every voxel centre within R + 1/2 of the line (away from its two flat ends)
+  // is covered, none beyond it is, and the arc length a voxel holds names a point
+  // of the line at the nearest distance (ties at a vertex may go either way).
+  const std::vector<Point3> corners = {
+      {0.15, 0.5, 0.5}, {0.4, 0.5, 0.5}, {0.6, 0.62, 0.5}, {0.62, 0.35, 0.55}, {0.45, 0.3, 0.45}, {0.85, 0.32, 0.5}};
+  std::vector<Point3> points;
+  for (std::size_t c = 0; c + 1 < corners.size(); ++c) {
+    const std::vector<Point3> piece = straight(corners[c], corners[c + 1], 9);
+    points.insert(points.end(), piece.begin() + (c ? 1 : 0), piece.end());
+  }
+  const int n = 64;
+  const VoxelLattice lattice = unit_lattice(n);
+  ThickLineParams p;
+  p.radius = 2.5 / n, p.segment_length = 100;  // no wrap: trace_param is s / 100
+  const TraceVolume tv = voxelize_trace_volume(polyline(points), p, lattice, {});
+  auto nearest = [&](Point3 x, double& s_at) {
+    double best = std::numeric_limits<double>::infinity(), s = 0;
+    for (std::size_t c = 0; c + 1 < corners.size(); ++c) {
+      const Vec3 ab = corners[c + 1] - corners[c];
+      const double t = std::clamp(dot(x - corners[c], ab) / dot(ab, ab), 0.0, 1.0);
+      const double d = distance(x, corners[c] + ab * t);
+      if (d < best) best = d, s_at = s + t * length(ab);
+      s += length(ab);
+    }
+    return best;
+  };
+  auto point_at = [&](double s) {
+    for (std::size_t c = 0; c + 1 < corners.size(); ++c) {
+      const double len = distance(corners[c], corners[c + 1]);
+      if (s <= len || c + 2 == corners.size()) return corners[c] + (corners[c + 1] - corners[c]) * std::min(s / len, 1.0);
+      s -= len;
+    }
+    return corners.back();
+  };
+  const double reach = p.radius + 0.5 / n, margin = 1e-3 / n, total = polyline(points).arc_length.back();
+  auto alpha = tv.alpha->getConstAccessor(), param = tv.trace_param->getConstAccessor();
+  int covered = 0, checked = 0;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Point3 x = lattice.centre(i, j, k);
+        double s_near = 0;
+        const double d = nearest(x, s_near);
+        const openvdb::Coord c(i, j, k);
+        if (d > reach + margin) {
+          EXPECT_EQ(alpha.getValue(c), 0.0f) << i << " " << j << " " << k;
+          continue;
+        }
+        if (d > reach - margin || s_near < 2 * reach || s_near > total - 2 * reach) continue;  // edge or flat end
+        ++checked;
+        covered += alpha.getValue(c) > 0;
+        const double s_held = 100.0 * param.getValue(c);
+        EXPECT_NEAR(distance(x, point_at(s_held)), d, 1e-4) << i << " " << j << " " << k;
+      }
+  EXPECT_GT(checked, 1500);
+  EXPECT_EQ(covered, checked);
+}
+
 TEST(TraceVolume, EachVoxelTakesOneLinesIdentifiersNeverABlend) {
   // Two lines crossing at the centre, in different stripes.
   CurveSet lines;
