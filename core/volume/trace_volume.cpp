@@ -29,16 +29,16 @@ namespace {
 
 constexpr std::uint64_t no_line = std::numeric_limits<std::uint64_t>::max();
 
-// The medial lines as segments, with what each voxel's tuple is made from. Each
-// line keeps only the vertices it needs to stay within `tolerance` (Douglas-
-// Peucker): long chords over smooth stretches visit each voxel from fewer
-// segments, and the arc length at the kept vertices stays the line's own.
 struct KeptVertex {
   std::uint32_t index;  // into the curve set's points
   double s;             // arc length from its line's start, world units
   Vec3 u;               // the rotation-minimizing frame's U
 };
 
+// The medial lines as segments, with what each voxel's tuple is made from. Each
+// line keeps only the vertices it needs to stay within `tolerance` (Douglas-
+// Peucker): long chords over smooth stretches visit each voxel from fewer
+// segments, and the arc length at the kept vertices stays the line's own.
 struct Segments {
   std::vector<KeptVertex> vertex;    // kept vertices, line after line
   std::vector<std::uint32_t> start;  // per segment: its first vertex in `vertex` (the next one ends it)
