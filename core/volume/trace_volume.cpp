@@ -6,12 +6,15 @@
 #include "util/large_page_allocator.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <optional>
 
 namespace flowscene {
@@ -157,18 +160,10 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
 
   // Pass 1: every voxel centre within reach of a segment keeps the least
   // (distance, segment) key. Each segment visits only the slices across its
-  // dominant axis and, in each, the window that its cylinder can reach.
-  // Pass 1 writes and pass 2 reads this 8-byte-a-voxel array (134 MB at 256^3) all
-  // over: huge pages cut its TLB misses, and filling it in parallel faults its
-  // pages in on every core (together about 5 % of voxelization, measured).
-  std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> winner;
-  winner.resize(L.count());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, winner.size(), std::size_t(1) << 18), [&](const auto& r) {
-    std::fill(winner.begin() + std::ptrdiff_t(r.begin()), winner.begin() + std::ptrdiff_t(r.end()), no_line);
-  });
-  // The lattice in slabs across z, each filled by one task from the chords that
-  // reach it (in their order): no two tasks write one voxel, so the minimum needs
-  // no atomic compare-and-swap, whose waits took about a third of this pass.
+  // dominant axis and, in each, the window that its cylinder can reach. The
+  // lattice is taken in slabs across z, each filled from the chords that reach it
+  // (in their order): one task writes a slab's voxels, so the minimum needs no
+  // atomic compare-and-swap, whose waits took about a third of this pass.
   constexpr int slab = 8;
   const int slabs = (dims[2] + slab - 1) / slab;
   std::vector<std::vector<std::uint32_t>> slab_chords(static_cast<std::size_t>(slabs));
@@ -180,9 +175,30 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
     const int s0 = std::max(0, ceil_int(z0)) / slab, s1 = std::min(dims[2] - 1, floor_int(z1)) / slab;
     for (int sl = s0; sl <= s1; ++sl) slab_chords[std::size_t(sl)].push_back(std::uint32_t(g));
   }
-  tbb::parallel_for(0, slabs, [&](int sl) {
-    int first[3] = {0, 0, sl * slab}, last[3] = {dims[0] - 1, dims[1] - 1, std::min(dims[2], sl * slab + slab) - 1};
-    for (const std::uint32_t g : slab_chords[std::size_t(sl)]) {
+  // Pass 2 makes a slab's leaves once the slab and a layer on either side of it
+  // hold their winners, so the winners live in a ring of three slabs per thread
+  // (12 MB at 256^2) instead of a lattice-sized array (134 MB at 256^3, new memory
+  // that the 2-core benchmark machine faults in at about 0.5 GB/s). Huge pages: a
+  // slab's keys are read and written all over it.
+  struct WinnerRing {
+    std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> keys;
+    std::size_t nx = 0, layer = 0;
+    // Layer k lies in slot (k / slab) mod 3, which it shares with no layer that
+    // the slabs k / slab - 1 ... k / slab + 1 hold.
+    std::uint64_t* row(int j, int k) {
+      return keys.data() + (std::size_t((k / slab) % 3 * slab + k % slab)) * layer + std::size_t(j) * nx;
+    }
+  };
+  tbb::enumerable_thread_specific<WinnerRing> rings;
+  // Below 3 slabs the ring is the lattice's own depth. No more rings than the
+  // lattice's depth holds: they never take more memory than one key a voxel.
+  const int ring_layers = std::min(3 * slab, dims[2]);
+  const int workers = std::max(1, std::min(tbb::this_task_arena::max_concurrency(), dims[2] / ring_layers));
+  // Fills layers z_first..z_last, all in one slab, with their winners.
+  auto fill = [&](WinnerRing& ring, int z_first, int z_last) {
+    for (int k = z_first; k <= z_last; ++k) std::fill_n(ring.row(0, k), ring.layer, no_line);
+    int first[3] = {0, 0, z_first}, last[3] = {dims[0] - 1, dims[1] - 1, z_last};
+    for (const std::uint32_t g : slab_chords[std::size_t(z_first / slab)]) {
       const Chord& ch = chords[g];
       const Vec3 a = ch.a, d = ch.d, b = a + d;
       const double len2 = ch.len2;
@@ -235,52 +251,45 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
             if (!(dist2 < reach * reach)) continue;
             const std::uint64_t key =
                 (std::uint64_t(std::bit_cast<std::uint32_t>(float(std::sqrt(dist2)))) << 32) | std::uint64_t(g);
-            std::uint64_t& slot = winner[L.index(ijk[0], ijk[1], ijk[2])];
+            std::uint64_t& slot = ring.row(ijk[1], ijk[2])[ijk[0]];
             slot = std::min(slot, key);
           }
       }
     }
-  });
-  if (progress) progress("trace volume", 0.5);
+  };
 
   // Pass 2: each 8^3 block of voxels becomes leaves of the grids, from its
   // winners' closest points.
-  constexpr int B = 8;
-  const int bx = (L.nx + B - 1) / B, by = (L.ny + B - 1) / B, bz = (L.nz + B - 1) / B;
+  constexpr int B = slab;
+  const int bx = (L.nx + B - 1) / B, by = (L.ny + B - 1) / B, bz = slabs;
   std::vector<BlockLeaves> blocks(std::size_t(bx) * by * bz);
-  // Blocks with a winner in them or in a neighbouring block: only their empty
-  // voxels can be in the shell.
-  std::vector<unsigned char> has_winner(blocks.size(), 0), near_winner(blocks.size(), 0);
-  tbb::parallel_for(0, bz, [&](int kb) {
-    for (int jb = 0; jb < by; ++jb)
-      for (int ib = 0; ib < bx; ++ib) {
-        bool any = false;
-        for (int k = kb * B; k < std::min(L.nz, kb * B + B) && !any; ++k)
-          for (int j = jb * B; j < std::min(L.ny, jb * B + B) && !any; ++j)
-            for (int i = ib * B; i < std::min(L.nx, ib * B + B) && !any; ++i) any = winner[L.index(i, j, k)] != no_line;
-        has_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] = any;
-      }
-  });
-  for (int kb = 0; kb < bz; ++kb)
-    for (int jb = 0; jb < by; ++jb)
-      for (int ib = 0; ib < bx; ++ib) {
-        bool any = false;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int a = ib + dx, b = jb + dy, c = kb + dz;
-              if (a >= 0 && b >= 0 && c >= 0 && a < bx && b < by && c < bz)
-                any |= has_winner[std::size_t(a) + std::size_t(bx) * (b + std::size_t(by) * c)] != 0;
-            }
-        near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] = any;
-      }
   const Vec3 light = normalize(p.light);
-  tbb::parallel_for(0, bz, [&](int kb) {
+  auto make_leaves = [&](WinnerRing& ring, int kb) {
+    // Block columns of this slab with a winner in them or in the layer above or
+    // below: only the empty voxels of their blocks and their neighbours' can be
+    // in the shell.
+    std::vector<unsigned char> has_winner(std::size_t(bx) * by, 0), near_winner(std::size_t(bx) * by, 0);
+    for (int k = std::max(kb * B - 1, 0); k <= std::min(kb * B + B, L.nz - 1); ++k)
+      for (int j = 0; j < L.ny; ++j) {
+        const std::uint64_t* keys = ring.row(j, k);
+        for (int ib = 0; ib < bx; ++ib) {
+          unsigned char& has = has_winner[std::size_t(ib) + std::size_t(bx) * std::size_t(j / B)];
+          for (int i = ib * B; i < std::min(L.nx, ib * B + B) && !has; ++i) has = keys[i] != no_line;
+        }
+      }
     for (int jb = 0; jb < by; ++jb)
+      for (int ib = 0; ib < bx; ++ib) {
+        bool any = false;
+        for (int b = std::max(jb - 1, 0); b <= std::min(jb + 1, by - 1); ++b)
+          for (int a = std::max(ib - 1, 0); a <= std::min(ib + 1, bx - 1); ++a)
+            any |= has_winner[std::size_t(a) + std::size_t(bx) * std::size_t(b)] != 0;
+        near_winner[std::size_t(ib) + std::size_t(bx) * std::size_t(jb)] = any;
+      }
+    auto row_of_blocks = [&](int jb) {
       for (int ib = 0; ib < bx; ++ib) {
         BlockLeaves& leaves = blocks[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)];
         const openvdb::Coord origin(ib * B, jb * B, kb * B);
-        const bool near = near_winner[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)] != 0;
+        const bool near = near_winner[std::size_t(ib) + std::size_t(bx) * std::size_t(jb)] != 0;
         // A row of the block at a time, in phases: each phase's loop holds one
         // step of every voxel's tuple, whose long chains of divisions and square
         // roots then overlap from voxel to voxel (the arithmetic per voxel is
@@ -298,7 +307,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
           for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j) {
             int n = 0;
             for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
-              std::uint64_t key = winner[L.index(i, j, k)];
+              std::uint64_t key = ring.row(j, k)[i];
               // A voxel next to a covered one holds the tuple of its neighbours'
               // nearest line (alpha stays 0): a sample whose nearest voxel lies just
               // outside a line still finds that line's tuple, in every renderer.
@@ -309,7 +318,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
                 const int i0 = std::max(i - 1, 0), i1 = std::min(i + 1, L.nx - 1);
                 for (int nk = std::max(k - 1, 0); nk <= std::min(k + 1, L.nz - 1); ++nk)
                   for (int nj = std::max(j - 1, 0); nj <= std::min(j + 1, L.ny - 1); ++nj) {
-                    const std::uint64_t* row_keys = &winner[L.index(0, nj, nk)];
+                    const std::uint64_t* row_keys = ring.row(nj, nk);
                     for (int ni = i0; ni <= i1; ++ni) key = std::min(key, row_keys[ni]);
                   }
                 if (key == no_line) continue;
@@ -379,6 +388,70 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
             }
           }
       }
+    };
+    if (workers > 1) {
+      for (int jb = 0; jb < by; ++jb) row_of_blocks(jb);
+    } else {
+      // One task holds the ring: the other threads make this slab's block rows.
+      // (Isolated: a thread waiting here must not start a task that would take
+      // this thread's ring.)
+      tbb::this_task_arena::isolate([&] { tbb::parallel_for(0, by, row_of_blocks); });
+    }
+  };
+
+  // Tasks take runs of slabs in order: each fills the layer below its run's first
+  // slab, then each slab and the next one's first layer (or the whole next slab,
+  // when it takes that slab too) before making that slab's leaves. A run ends at
+  // a slab another task has taken; the task then starts a run in the middle of
+  // the longest stretch of slabs nobody has taken (at its start, when that is the
+  // lattice's first slab). So the load stays balanced with few extra layers to
+  // fill. The winners, and so every leaf, do not depend on how the slabs fall.
+  std::mutex claim_mutex;
+  std::vector<unsigned char> taken(static_cast<std::size_t>(slabs), 0);
+  int slabs_done = 0;
+  auto take_next = [&](int s) {  // the next slab of a run, if nobody has taken it
+    std::lock_guard lock(claim_mutex);
+    if (s >= slabs || taken[std::size_t(s)]) return false;
+    return taken[std::size_t(s)] = 1, true;
+  };
+  auto start_run = [&] {  // a new run's first slab, or -1 when every slab is taken
+    std::lock_guard lock(claim_mutex);
+    int best = -1, best_length = 0;
+    for (int s = 0; s < slabs;) {
+      if (taken[std::size_t(s)]) {
+        ++s;
+        continue;
+      }
+      int e = s;
+      while (e < slabs && !taken[std::size_t(e)]) ++e;
+      if (e - s > best_length) best = s, best_length = e - s;
+      s = e;
+    }
+    if (best < 0) return -1;
+    const int s = best == 0 ? 0 : best + best_length / 2;
+    taken[std::size_t(s)] = 1;
+    return s;
+  };
+  auto slab_last = [&](int s) { return std::min(dims[2], s * slab + slab) - 1; };
+  tbb::parallel_for(0, workers, [&](int) {
+    for (int s = start_run(); s >= 0; s = start_run()) {
+      WinnerRing& ring = rings.local();
+      if (ring.keys.empty()) {
+        ring.nx = std::size_t(dims[0]), ring.layer = std::size_t(dims[0]) * std::size_t(dims[1]);
+        ring.keys.resize(std::size_t(ring_layers) * ring.layer);
+      }
+      if (s > 0) fill(ring, s * slab - 1, s * slab - 1);
+      fill(ring, s * slab, slab_last(s));
+      for (bool more = true; more; ++s) {
+        more = take_next(s + 1);
+        if (s + 1 < slabs) fill(ring, (s + 1) * slab, more ? slab_last(s + 1) : (s + 1) * slab);
+        make_leaves(ring, s);
+        if (progress) {  // under the lock, so fractions arrive in order
+          std::lock_guard lock(claim_mutex);
+          progress("trace volume", double(++slabs_done) / slabs);
+        }
+      }
+    }
   });
 
   TraceVolume out;
@@ -410,7 +483,6 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
     if (b.speed) out.speed->tree().addLeaf(b.speed);
     if (b.normal) out.normal->tree().addLeaf(b.normal);
   }
-  if (progress) progress("trace volume", 1.0);
   return out;
 }
 
