@@ -343,22 +343,28 @@ TEST(TraceVolume, SameGridsForAnyThreadCount) {
   p.radius = 0.02;
   TraceVolumeGrids which;
   which.trace_id2 = which.normal = which.speed = true;
-  auto run = [&](int threads) {
-    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-    return voxelize_trace_volume(lines, p, unit_lattice(96), which);
-  };
-  const TraceVolume one = run(1), two = run(2);
-  const auto g1 = one.grids(), g2 = two.grids();
-  ASSERT_EQ(g1.size(), 6u);
-  ASSERT_EQ(g1.size(), g2.size());
-  EXPECT_EQ(one.active_voxels, two.active_voxels);
-  EXPECT_GT(one.active_voxels, 1000);
-  for (const char* name : {"trace_id", "trace_id2", "trace_param", "alpha", "speed"}) {
-    auto a = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g1.begin(), g1.end(), [&](auto& g) { return g->getName() == name; }));
-    auto b = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g2.begin(), g2.end(), [&](auto& g) { return g->getName() == name; }));
-    auto bacc = b->getConstAccessor();
-    for (auto it = a->cbeginValueOn(); it; ++it) ASSERT_EQ(*it, bacc.getValue(it.getCoord())) << name;
-    EXPECT_EQ(a->activeVoxelCount(), b->activeVoxelCount()) << name;
+  // The unit cube at 96^3 (two threads take runs of slabs, each filling its
+  // neighbours' edge layers too) and a band 20 voxels deep (one run, its block
+  // rows made on both threads).
+  for (const VoxelLattice& lattice :
+       {unit_lattice(96), VoxelLattice::covering({{0, 0, 0.4}, {1, 1, 0.4 + 19.5 / 96}}, 1.0 / 96, "band")}) {
+    auto run = [&](int threads) {
+      tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      return voxelize_trace_volume(lines, p, lattice, which);
+    };
+    const TraceVolume one = run(1), two = run(2);
+    const auto g1 = one.grids(), g2 = two.grids();
+    ASSERT_EQ(g1.size(), 6u);
+    ASSERT_EQ(g1.size(), g2.size());
+    EXPECT_EQ(one.active_voxels, two.active_voxels);
+    EXPECT_GT(one.active_voxels, 1000) << lattice.nz;
+    for (const char* name : {"trace_id", "trace_id2", "trace_param", "alpha", "speed"}) {
+      auto a = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g1.begin(), g1.end(), [&](auto& g) { return g->getName() == name; }));
+      auto b = openvdb::gridPtrCast<openvdb::FloatGrid>(*std::find_if(g2.begin(), g2.end(), [&](auto& g) { return g->getName() == name; }));
+      auto bacc = b->getConstAccessor();
+      for (auto it = a->cbeginValueOn(); it; ++it) ASSERT_EQ(*it, bacc.getValue(it.getCoord())) << name << " " << lattice.nz;
+      EXPECT_EQ(a->activeVoxelCount(), b->activeVoxelCount()) << name << " " << lattice.nz;
+    }
   }
 }
 
