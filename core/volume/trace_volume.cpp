@@ -176,23 +176,24 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
     for (int sl = s0; sl <= s1; ++sl) slab_chords[std::size_t(sl)].push_back(std::uint32_t(g));
   }
   // Pass 2 makes a slab's leaves once the slab and a layer on either side of it
-  // hold their winners, so the winners live in a ring of three slabs per thread
-  // (12 MB at 256^2) instead of a lattice-sized array (134 MB at 256^3, new memory
+  // hold their winners, so the winners live in a ring of four slabs per thread
+  // (16 MB at 256^2) instead of a lattice-sized array (134 MB at 256^3, new memory
   // that the 2-core benchmark machine faults in at about 0.5 GB/s). Huge pages: a
   // slab's keys are read and written all over it.
+  constexpr int ring_depth = 4 * slab;  // a power of two: a layer's slot is k & (ring_depth - 1)
   struct WinnerRing {
     std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> keys;
     std::size_t nx = 0, layer = 0;
-    // Layer k lies in slot (k / slab) mod 3, which it shares with no layer that
-    // the slabs k / slab - 1 ... k / slab + 1 hold.
+    // Layer k lies in slot k mod 32, which no other layer of the three slabs
+    // k / slab - 1 ... k / slab + 1 shares.
     std::uint64_t* row(int j, int k) {
-      return keys.data() + (std::size_t((k / slab) % 3 * slab + k % slab)) * layer + std::size_t(j) * nx;
+      return keys.data() + std::size_t(k & (ring_depth - 1)) * layer + std::size_t(j) * nx;
     }
   };
   tbb::enumerable_thread_specific<WinnerRing> rings;
-  // Below 3 slabs the ring is the lattice's own depth. No more rings than the
-  // lattice's depth holds: they never take more memory than one key a voxel.
-  const int ring_layers = std::min(3 * slab, dims[2]);
+  // A lattice less deep than the ring needs only its own depth. No more rings
+  // than the lattice's depth holds: they never take more memory than one key a voxel.
+  const int ring_layers = std::min(ring_depth, dims[2]);
   const int workers = std::max(1, std::min(tbb::this_task_arena::max_concurrency(), dims[2] / ring_layers));
   // Fills layers z_first..z_last, all in one slab, with their winners.
   auto fill = [&](WinnerRing& ring, int z_first, int z_last) {
