@@ -5,7 +5,6 @@
 #include "util/floor_int.h"
 #include "util/large_page_allocator.h"
 
-#include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -181,23 +180,21 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   // that the 2-core benchmark machine faults in at about 0.5 GB/s). Huge pages: a
   // slab's keys are read and written all over it.
   constexpr int ring_depth = 4 * slab;  // a power of two: a layer's slot is k & (ring_depth - 1)
-  struct WinnerRing {
-    std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>> keys;
-    std::size_t nx = 0, layer = 0;
-    // Layer k lies in slot k mod 32, which no other layer of the three slabs
-    // k / slab - 1 ... k / slab + 1 shares.
-    std::uint64_t* row(int j, int k) {
-      return keys.data() + std::size_t(k & (ring_depth - 1)) * layer + std::size_t(j) * nx;
-    }
-  };
+  using WinnerRing = std::vector<std::uint64_t, LargePageAllocator<std::uint64_t>>;
   tbb::enumerable_thread_specific<WinnerRing> rings;
+  const std::size_t layer = std::size_t(dims[0]) * std::size_t(dims[1]);
+  // Row j of layer k: the layer lies in slot k mod 32, which no other layer of the
+  // three slabs k / slab - 1 ... k / slab + 1 shares.
+  auto keys_at = [&](WinnerRing& ring, int j, int k) {
+    return ring.data() + std::size_t(k & (ring_depth - 1)) * layer + std::size_t(j) * std::size_t(dims[0]);
+  };
   // A lattice less deep than the ring needs only its own depth. No more rings
   // than the lattice's depth holds: they never take more memory than one key a voxel.
   const int ring_layers = std::min(ring_depth, dims[2]);
   const int workers = std::max(1, std::min(tbb::this_task_arena::max_concurrency(), dims[2] / ring_layers));
   // Fills layers z_first..z_last, all in one slab, with their winners.
   auto fill = [&](WinnerRing& ring, int z_first, int z_last) {
-    for (int k = z_first; k <= z_last; ++k) std::fill_n(ring.row(0, k), ring.layer, no_line);
+    for (int k = z_first; k <= z_last; ++k) std::fill_n(keys_at(ring, 0, k), layer, no_line);
     int first[3] = {0, 0, z_first}, last[3] = {dims[0] - 1, dims[1] - 1, z_last};
     for (const std::uint32_t g : slab_chords[std::size_t(z_first / slab)]) {
       const Chord& ch = chords[g];
@@ -252,7 +249,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
             if (!(dist2 < reach * reach)) continue;
             const std::uint64_t key =
                 (std::uint64_t(std::bit_cast<std::uint32_t>(float(std::sqrt(dist2)))) << 32) | std::uint64_t(g);
-            std::uint64_t& slot = ring.row(ijk[1], ijk[2])[ijk[0]];
+            std::uint64_t& slot = keys_at(ring, ijk[1], ijk[2])[ijk[0]];
             slot = std::min(slot, key);
           }
       }
@@ -272,7 +269,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
     std::vector<unsigned char> has_winner(std::size_t(bx) * by, 0), near_winner(std::size_t(bx) * by, 0);
     for (int k = std::max(kb * B - 1, 0); k <= std::min(kb * B + B, L.nz - 1); ++k)
       for (int j = 0; j < L.ny; ++j) {
-        const std::uint64_t* keys = ring.row(j, k);
+        const std::uint64_t* keys = keys_at(ring, j, k);
         for (int ib = 0; ib < bx; ++ib) {
           unsigned char& has = has_winner[std::size_t(ib) + std::size_t(bx) * std::size_t(j / B)];
           for (int i = ib * B; i < std::min(L.nx, ib * B + B) && !has; ++i) has = keys[i] != no_line;
@@ -307,8 +304,9 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
         for (int k = kb * B; k < std::min(L.nz, kb * B + B); ++k)
           for (int j = jb * B; j < std::min(L.ny, jb * B + B); ++j) {
             int n = 0;
+            const std::uint64_t* keys = keys_at(ring, j, k);
             for (int i = ib * B; i < std::min(L.nx, ib * B + B); ++i) {
-              std::uint64_t key = ring.row(j, k)[i];
+              std::uint64_t key = keys[i];
               // A voxel next to a covered one holds the tuple of its neighbours'
               // nearest line (alpha stays 0): a sample whose nearest voxel lies just
               // outside a line still finds that line's tuple, in every renderer.
@@ -319,7 +317,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
                 const int i0 = std::max(i - 1, 0), i1 = std::min(i + 1, L.nx - 1);
                 for (int nk = std::max(k - 1, 0); nk <= std::min(k + 1, L.nz - 1); ++nk)
                   for (int nj = std::max(j - 1, 0); nj <= std::min(j + 1, L.ny - 1); ++nj) {
-                    const std::uint64_t* row_keys = ring.row(nj, nk);
+                    const std::uint64_t* row_keys = keys_at(ring, nj, nk);
                     for (int ni = i0; ni <= i1; ++ni) key = std::min(key, row_keys[ni]);
                   }
                 if (key == no_line) continue;
@@ -390,14 +388,10 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
           }
       }
     };
-    if (workers > 1) {
-      for (int jb = 0; jb < by; ++jb) row_of_blocks(jb);
-    } else {
-      // One task holds the ring: the other threads make this slab's block rows.
-      // (Isolated: a thread waiting here must not start a task that would take
-      // this thread's ring.)
-      tbb::this_task_arena::isolate([&] { tbb::parallel_for(0, by, row_of_blocks); });
-    }
+    // Block rows as tasks: a thread with no run of its own (a lattice too shallow
+    // for a ring per thread, or the last runs) makes them. Isolated: a thread
+    // waiting here must not start a task that would take this thread's ring.
+    tbb::this_task_arena::isolate([&] { tbb::parallel_for(0, by, row_of_blocks); });
   };
 
   // Tasks take runs of slabs in order: each fills the layer below its run's first
@@ -437,10 +431,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   tbb::parallel_for(0, workers, [&](int) {
     for (int s = start_run(); s >= 0; s = start_run()) {
       WinnerRing& ring = rings.local();
-      if (ring.keys.empty()) {
-        ring.nx = std::size_t(dims[0]), ring.layer = std::size_t(dims[0]) * std::size_t(dims[1]);
-        ring.keys.resize(std::size_t(ring_layers) * ring.layer);
-      }
+      if (ring.empty()) ring.resize(std::size_t(ring_layers) * layer);
       if (s > 0) fill(ring, s * slab - 1, s * slab - 1);
       fill(ring, s * slab, slab_last(s));
       for (bool more = true; more; ++s) {
