@@ -1,6 +1,7 @@
 #include "volume/voxel_lattice.h"
 
 #include "util/errors.h"
+#include "util/format_number.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,8 +14,11 @@ VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std:
   VoxelLattice l;
   l.voxel = voxel;
   const double n[3] = {std::floor(e.x / voxel), std::floor(e.y / voxel), std::floor(e.z / voxel)};
-  if (std::max(n[0], 1.0) * std::max(n[1], 1.0) * std::max(n[2], 1.0) > 1024.0 * 1024.0 * 1024.0)
-    throw UsageError(what + ": voxel_size " + std::to_string(voxel) + " gives more than 1024^3 voxels");
+  if (std::max(n[0], 1.0) * std::max(n[1], 1.0) * std::max(n[2], 1.0) > 1024.0 * 1024.0 * 1024.0) {
+    std::string message = what + ": voxel_size ";
+    append_general(message, voxel, 6);  // %g: std::to_string wrote 1e-7 as 0.000000
+    throw UsageError(message + " gives more than 1024^3 voxels");
+  }
   l.nx = std::max(1, int(n[0])), l.ny = std::max(1, int(n[1])), l.nz = std::max(1, int(n[2]));
   l.origin = box.min + Vec3{0.5 * voxel, 0.5 * voxel, 0.5 * voxel};
   return l;

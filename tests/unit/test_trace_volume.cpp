@@ -18,6 +18,7 @@
 #include "shape/colormap.h"
 #include "temp_dir_test.h"
 #include "trace/evenly_spaced.h"
+#include "util/errors.h"
 #include "util/write_file.h"
 
 #include <gtest/gtest.h>
@@ -329,6 +330,16 @@ TEST(TraceVolume, AShellAroundTheLinesHoldsTuplesAndTheAtlasMirrorsTheGrids) {
   const Point3 origin{atlas.origin.x, atlas.origin.y, atlas.origin.z};
   const openvdb::Vec3d expected = tv.alpha->indexToWorld(box.min().asVec3d());
   EXPECT_NEAR(origin.x, expected.x(), 1e-12);
+}
+
+TEST(VoxelLattice, TooFineAVoxelIsRefusedWithItsSizeInTheMessage) {
+  try {
+    VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1e-7, "trace volume");
+    FAIL() << "a lattice of 1e21 voxels was accepted";
+  } catch (const UsageError& e) {
+    // (std::to_string wrote this voxel size as 0.000000.)
+    EXPECT_EQ(std::string(e.what()), "trace volume: voxel_size 1e-07 gives more than 1024^3 voxels");
+  }
 }
 
 TEST(TraceVolume, SameGridsForAnyThreadCount) {
