@@ -36,7 +36,7 @@ inline constexpr int termination_count = 11;
 
 // Per-point arrays: a traced CurveSet can hold hundreds of MB, written once, so
 // they take huge pages (joining 10,000 traced curves spent half the trace in 4 KiB
-// page faults). Like every LargePageAllocator array, resize(n) leaves new doubles
+// page faults). Like every LargePageAllocator array, resize(n) leaves new values
 // unset: fill them, or use assign(n, value).
 template <typename T>
 using PointArray = std::vector<T, LargePageAllocator<T>>;

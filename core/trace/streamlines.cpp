@@ -108,9 +108,12 @@ class LoopDetector {
 
   // Is the newest point p.back() within tol of a stored (old enough) segment,
   // heading the same way? On success `closure` is the nearest point on it
-  // and `segment` its index.
-  bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, double tol, Point3& closure,
-              std::size_t& segment) const {
+  // and `segment` its index. tolerance() gives tol; it and the heading are worked
+  // out only once a stored segment is near (their square roots and divisions
+  // shared the divider with the tracer's at every step).
+  template <typename Tolerance>
+  bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, const Tolerance& tolerance,
+              Point3& closure, std::size_t& segment) const {
     const std::size_t n = p.size() - 1;
     const Point3 q = p[n];
     // The cell is at least twice the longest segment and tol is below half a cell,
@@ -124,7 +127,9 @@ class LoopDetector {
       // No stored midpoint in the block's cells on this axis: nothing to look up.
       if (base[a] + 1 < lo_[a] || base[a] > hi_[a]) return false;
     }
-    const Vec3 heading = normalize(p[n] - p[n - 1]);
+    double tol = -1;
+    Vec3 heading;
+    bool have_heading = false;
     for (long dz = 0; dz <= 1; ++dz)
       for (long dy = 0; dy <= 1; ++dy)
         for (long dx = 0; dx <= 1; ++dx) {
@@ -134,13 +139,21 @@ class LoopDetector {
           // which they joined the cell.
           for (std::uint32_t node = slot->head; node != 0; node = nodes_[node - 1].next)
             for (std::uint32_t j = nodes_[node - 1].last + 1; j-- > nodes_[node - 1].first;) {
+              if (tol < 0) tol = tolerance();
               if (arc[n] - arc[j + 1] < 20 * tol) continue;
               Vec3 seg = p[j + 1] - p[j];
               double len2 = dot(seg, seg);
               if (!(len2 > 0)) continue;
-              double t = std::clamp(dot(q - p[j], seg) / len2, 0.0, 1.0);
+              // Far from q: |q - p[j]| >= sqrt2 (|seg| + tol), so the distance to
+              // the segment is at least 1.4 tol, well past any rounding. Most
+              // segments met are the curve's own recent ones, a few cells back.
+              const Vec3 w = q - p[j];
+              if (dot(w, w) > 4 * (len2 + tol * tol)) continue;
+              double t = std::clamp(dot(w, seg) / len2, 0.0, 1.0);
               Point3 c = p[j] + seg * t;
-              if (distance(c, q) < tol && dot(seg, heading) > 0.9 * std::sqrt(len2)) {
+              if (!(distance(c, q) < tol)) continue;
+              if (!have_heading) heading = normalize(p[n] - p[n - 1]), have_heading = true;
+              if (dot(seg, heading) > 0.9 * std::sqrt(len2)) {
                 closure = c;
                 segment = j;
                 return true;
@@ -536,17 +549,17 @@ class DirectionTracer {
     if (too_close_ && too_close_(q)) return Termination::too_close;
     push(path, q, speed, dparam);
     if (params_.detect_loops && path.points.size() >= 2) {
-      const double step = distance(last, q);
-      const double tol = 0.01 * cell_ + 0.1 * step;
+      const auto tolerance = [&] { return 0.01 * cell_ + 0.1 * distance(last, q); };
       Point3 closure;
       std::size_t segment = 0;
       // A "loop" of fewer than 16 steps is a curve stuck at a critical point or on
       // a stiff field, not an orbit: the stall test names those.
-      if (loops_.closes(path.points, path.arc, tol, closure, segment) &&
+      if (loops_.closes(path.points, path.arc, tolerance, closure, segment) &&
           path.arc.back() - path.arc[segment] >= 16 * ds) {
         // Back on the seed's own segment: close exactly at the seed, one full turn.
         if (segment == 0) closure = path.points.front();
         path.points.pop_back(), path.arc.pop_back(), path.speed.pop_back(), path.time.pop_back();
+        const double step = distance(last, q);
         push(path, closure, speed, step > 0 ? dparam * distance(last, closure) / step : 0.0);
         return Termination::closed_loop;
       }
