@@ -109,8 +109,8 @@ class LoopDetector {
   // Is the newest point p.back() within tol of a stored (old enough) segment,
   // heading the same way? On success `closure` is the nearest point on it
   // and `segment` its index. tolerance() gives tol; it and the heading are worked
-  // out only once a stored segment is near (their square roots and divisions
-  // shared the divider with the tracer's at every step).
+  // out only once a stored segment is met (a square root, and a square root and
+  // three divisions, that most steps never need).
   template <typename Tolerance>
   bool closes(const std::vector<Point3>& p, const std::vector<double>& arc, const Tolerance& tolerance,
               Point3& closure, std::size_t& segment) const {
