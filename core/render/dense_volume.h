@@ -343,6 +343,11 @@ struct DenseVolume {
   struct MarchCursor {
     Vec3 io, id;
     double t0 = 0, t1 = 0, step = 1;
+    // Whole step s has its midpoint at t0 + (s + 1/2) step, position first + s
+    // advance: a conversion, three products and three sums a sample, from s alone,
+    // so whatever is skipped or wherever the march is cut, a sample lands where it would.
+    Vec3 first, advance;
+    double first_t = 0;
     long long s = 0, count = 0;  // the next step; the steps that start before t1
     long long end = 0;           // the end of the run of steps in the current block (s < end: inside it)
     bool inside = false;         // the current block is interior (block_interior)
@@ -355,12 +360,17 @@ struct DenseVolume {
     while (t0 + double(count) * step < t1) ++count;
     MarchCursor c;
     c.io = io, c.id = id, c.t0 = t0, c.t1 = t1, c.step = step, c.count = count;
+    c.first_t = t0 + 0.5 * step;
+    c.first = io + id * c.first_t, c.advance = id * step;
     return c;
   }
   // Takes the cursor's steps that start before t_limit, and at least the next
   // step or run of skipped steps, so that a caller alternating volumes moves on.
+  // Always inlined: in its caller's frame the visit's sums and state stay in
+  // registers, where through the closures' references GCC loaded and stored them
+  // at every sample.
   template <typename KeepGoing, typename Visit>
-  void march_until(MarchCursor& c, double t_limit, const KeepGoing& keep_going, const Visit& visit) const {
+  [[gnu::always_inline]] inline void march_until(MarchCursor& c, double t_limit, const KeepGoing& keep_going, const Visit& visit) const {
     // The cursor in locals (the visits cannot reach them), written back at the end.
     const Vec3 io = c.io, id = c.id;
     const double t0 = c.t0, t1 = c.t1, step = c.step;
@@ -374,7 +384,16 @@ struct DenseVolume {
       while (k < stop && t0 + double(k) * step < t_limit) ++k;
       stop = std::min(k, stop);
     }
+    const Vec3 first = c.first, advance = c.advance;
+    const double first_t = c.first_t;
+    const long long last_step = c.count - 1;  // the one step t1 may cut short
     auto at = [&](long long i, double& dt, double& x, double& y, double& z) {
+      if (i < last_step) {
+        const double fi = double(i);
+        dt = step;
+        x = first.x + advance.x * fi, y = first.y + advance.y * fi, z = first.z + advance.z * fi;
+        return first_t + step * fi;
+      }
       const double t = t0 + double(i) * step;
       dt = std::min(step, t1 - t);
       const double tm = t + 0.5 * dt;
@@ -396,9 +415,16 @@ struct DenseVolume {
         }
         inside = block_interior(x, y, z, fi, fj, fk);
       }
-      for (const long long last = std::min(end, stop); s < last && keep_going(); ++s) {
+      const long long last = std::min(end, stop);
+      for (const long long whole = std::min(last, last_step); s < whole && keep_going(); ++s) {
+        const double fs = double(s);
+        visit(first_t + step * fs, step, first.x + advance.x * fs, first.y + advance.y * fs, first.z + advance.z * fs,
+              inside);
+      }
+      if (s < last && keep_going()) {  // the ray's last step
         const double tm = at(s, dt, x, y, z);
         visit(tm, dt, x, y, z, inside);
+        ++s;
       }
     }
     c.s = s, c.end = end, c.inside = inside;

@@ -96,14 +96,16 @@ struct OpacityStepTable {
       weight[std::size_t(i)] = L[0];
     }
   }
-  // The step at opacity a (clamped to [0, 1]) emitting e per unit length.
-  void step(double a, const Rgb& e, double& T, Rgb& radiance) const {
+  // The step at opacity a (clamped to [0, 1]) emitting `emitted` times `colour`
+  // per unit length (the two apart: one product scales the colour's three).
+  void step(double a, double emitted, const Rgb& colour, double& T, Rgb& radiance) const {
     const double x = clamp_unit(a) * n;
     const int i = std::min(int(x), n - 1);
     const double f = x - i;
     const std::size_t lo = std::size_t(i), hi = lo + 1;
     const double w = weight[lo] + f * (weight[hi] - weight[lo]);
-    for (int k = 0; k < 3; ++k) radiance[k] += T * e[k] * w;
+    const double g = T * w * emitted;
+    for (int k = 0; k < 3; ++k) radiance[k] += g * colour[k];
     T *= transmittance[lo] + f * (transmittance[hi] - transmittance[lo]);
   }
 };

@@ -313,6 +313,12 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance_ou
   // stored them, as the ray's look (or anything) might have been one of them.
   double transmittance = transmittance_out;
   Rgb radiance = radiance_out;
+  // The ray's last look, and what the samples read of the manifest, in locals too:
+  // the march then holds them in registers.
+  int last[3] = {ray.last_[0], ray.last_[1], ray.last_[2]};
+  VoxelLook look = ray.look_;
+  const bool clipped = !desc_.clip_planes.empty();
+  const double full_dt = full_step_.dt, emission = desc_.emission;
   dv.march_until(
       ray.cursor_, t_limit, [&] { return transmittance > 1e-4; },
       [&](double tm, double dt, double x, double y, double z, bool inside) {
@@ -327,30 +333,28 @@ void TraceVolumeMarcher::take(Ray& ray, double t_limit, double& transmittance_ou
         // read (baked at load), the trilinear alpha eight: a sample whose look is
         // transparent shows nothing whatever its coverage, and its alpha is not
         // read (the strokes' tails: 16.4 M of that look's 37.6 M samples).
-        int* last = ray.last_;
         if (!(i == last[0] && j == last[1] && k == last[2])) {
           const LeafIndex n = places_(i, j, k);
-          ray.look_ = plain ? plain_look(n, !shadow) : look_at(n, ray.eye_, !shadow);
+          look = plain ? plain_look(n, !shadow) : look_at(n, ray.eye_, !shadow);
           last[0] = i, last[1] = j, last[2] = k;
         }
-        const VoxelLook& look = ray.look_;
         if (!(look.opacity > 0)) return;
         const double alpha = inside ? dv.sample_inside(x, y, z) : dv.sample(x, y, z);
         if (!(alpha > 0)) return;
         double a = alpha * look.opacity;
-        if (!desc_.clip_planes.empty()) {
+        if (clipped) {
           const Point3 p = ray.o_ + ray.d_ * tm;
           for (const auto& c : desc_.clip_planes)  // volume culling (sec. 3.6)
             if (c[0] * p.x + c[1] * p.y + c[2] * p.z + c[3] < 0) a = 0;
         }
         if (!(a > 0)) return;
-        const double f = shadow ? 0.0 : desc_.emission * a;
+        const double f = shadow ? 0.0 : emission * a;
+        if (dt == full_dt && a <= 1) return full_step_.step(a, f, look.colour, transmittance, radiance);
         const Rgb& colour = look.colour;
-        const Rgb e{f * colour[0], f * colour[1], f * colour[2]};
-        if (dt == full_step_.dt && a <= 1) full_step_.step(a, e, transmittance, radiance);
-        else emit_and_absorb(desc_.absorption * a, e, dt, transmittance, radiance);
+        emit_and_absorb(desc_.absorption * a, Rgb{f * colour[0], f * colour[1], f * colour[2]}, dt, transmittance, radiance);
       });
   transmittance_out = transmittance, radiance_out = radiance;
+  std::copy(last, last + 3, ray.last_), ray.look_ = look;
 }
 
 void TraceVolumeMarcher::attenuate(Point3 o, Vec3 d, double t_max, double step_voxels, double& transmittance) const {

@@ -102,7 +102,7 @@ TEST(OpacityStepTable, MatchesTheExactStep) {
     for (int s = 0; s < 300 && T_exact > 1e-4; ++s) {
       const double a = u(rng);
       const Rgb e{3 * a, 2 * a, a};
-      table.step(a, e, T_table, L_table);
+      table.step(a, a, Rgb{3, 2, 1}, T_table, L_table);
       emit_and_absorb(absorption * a, e, dt, T_exact, L_exact);
     }
     EXPECT_NEAR(T_table, T_exact, 1e-6 * T_exact + 1e-12) << absorption;
