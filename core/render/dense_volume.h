@@ -230,6 +230,12 @@ struct DenseVolume {
   std::vector<float, LargePageAllocator<float>> values;  // huge pages: a ray crosses many z-slices
   std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
   std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
+  // Per block: its chessboard distance, in blocks, to the nearest block that does
+  // not show or is not interior (block_interior), blocks off the array included;
+  // 0 for such a block itself, at most max_clear. From find_clear_runs(); empty
+  // until then (the march then takes every block on its own).
+  std::vector<unsigned char> clear;
+  static constexpr int max_clear = 15;
   bool background_shows = false;     // does the value outside the array show?
   float outside = 0.0f;              // what the grid reads outside the array (its background)
 
@@ -322,6 +328,56 @@ struct DenseVolume {
           shows[std::size_t(bi) + std::size_t(bx) * (bj + std::size_t(by) * bk)] = any ? 1 : 0;
         }
     });
+    find_clear_runs();
+  }
+  // Fills `clear` from `shows` (call it whenever `shows` is set). The distance is
+  // separable: a pass per axis takes, along each line, the least over its blocks
+  // of max(offset, the distance so far).
+  void find_clear_runs() {
+    const int n[3] = {bx, by, bz};
+    auto index = [&](int i, int j, int k) { return std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k)); };
+    auto interior = [&](int i, int j, int k) {
+      return i >= 1 && j >= 1 && k >= 1 && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny && (k + 1) * block + 2 <= nz;
+    };
+    clear.assign(shows.size(), 0);
+    if (clear.empty()) return;
+    std::vector<unsigned char> d(shows.size());
+    for (int k = 0; k < bz; ++k)
+      for (int j = 0; j < by; ++j)
+        for (int i = 0; i < bx; ++i) {
+          const std::size_t b = index(i, j, k);
+          d[b] = shows[b] && interior(i, j, k) ? max_clear : 0;
+        }
+    // Axis a's pass: d = min over the line's blocks b' of max(|b - b'|, d(b')),
+    // with the blocks off the array at distance 0.
+    for (int a = 0; a < 3; ++a) {
+      const int len = n[a];
+      std::vector<unsigned char> line(static_cast<std::size_t>(len)), out(static_cast<std::size_t>(len));
+      const int m0 = a == 0 ? by : bx, m1 = a == 2 ? by : bz;
+      for (int u = 0; u < m0; ++u)
+        for (int v = 0; v < m1; ++v) {
+          auto at = [&](int w) {
+            return a == 0 ? index(w, u, v) : a == 1 ? index(u, w, v) : index(u, v, w);
+          };
+          for (int w = 0; w < len; ++w) line[std::size_t(w)] = d[at(w)];
+          for (int w = 0; w < len; ++w) {
+            int best = std::min({int(line[std::size_t(w)]), w + 1, len - w});  // off the array: w + 1 or len - w away
+            for (int o = 1; o < best; ++o) {
+              if (w - o >= 0) best = std::min(best, std::max(o, int(line[std::size_t(w - o)])));
+              if (w + o < len) best = std::min(best, std::max(o, int(line[std::size_t(w + o)])));
+            }
+            out[std::size_t(w)] = (unsigned char)best;
+          }
+          for (int w = 0; w < len; ++w) d[at(w)] = out[std::size_t(w)];
+        }
+    }
+    clear = std::move(d);
+  }
+  // `clear` at the block holding (x, y, z), whose floors are (fi, fj, fk); 0 off the array.
+  int clear_at(double x, double y, double z, int fi, int fj, int fk) const {
+    const int i = fi / block, j = fj / block, k = fk / block;
+    if (clear.empty() || x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return 0;
+    return clear[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))];
   }
   bool block_shows(double x, double y, double z) const {
     return block_shows(x, y, z, floor_int(x), floor_int(y), floor_int(z));
@@ -348,6 +404,7 @@ struct DenseVolume {
     // so whatever is skipped or wherever the march is cut, a sample lands where it would.
     Vec3 first, advance;
     double first_t = 0;
+    double inv_advance = 0;  // 1 / the largest of |advance|'s components: steps per voxel along the ray's fastest axis
     long long s = 0, count = 0;  // the next step; the steps that start before t1
     long long end = 0;           // the end of the run of steps in the current block (s < end: inside it)
     bool inside = false;         // the current block is interior (block_interior)
@@ -362,6 +419,7 @@ struct DenseVolume {
     c.io = io, c.id = id, c.t0 = t0, c.t1 = t1, c.step = step, c.count = count;
     c.first_t = t0 + 0.5 * step;
     c.first = io + id * c.first_t, c.advance = id * step;
+    c.inv_advance = 1 / std::max({std::fabs(c.advance.x), std::fabs(c.advance.y), std::fabs(c.advance.z)});
     return c;
   }
   // Takes the cursor's steps that start before t_limit, and at least the next
@@ -405,15 +463,25 @@ struct DenseVolume {
       if (s >= end) {  // a new block: its run of steps, skipped when it shows nothing
         at(s, dt, x, y, z);
         const int fi = floor_int(x), fj = floor_int(y), fk = floor_int(z);
-        const double exit = block_exit(io, id, fi, fj, fk);
-        // The first step whose midpoint lies past this block.
-        const long long past = exit < 1e300 ? ceil_int<long long>((exit - t0) / step - 0.5) : c.count;
-        end = std::clamp(past, s + 1, c.count);
-        if (!block_shows(x, y, z, fi, fj, fk)) {
-          s = end;
-          continue;
+        if (const int d = clear_at(x, y, z, fi, fj, fk); d >= 2) {
+          // Every sample within 8 (d - 1) voxels (max norm) of this one lies in a
+          // block that shows and is interior: one run takes them all, however many
+          // blocks they cross (a voxel kept back for rounding). In a volume dense
+          // with lines that is most of a ray, whose block tests cost 15 % of its march.
+          const double reach = double(block * (d - 1) - 1);
+          end = std::min(c.count, s + 1 + (long long)(reach * c.inv_advance));
+          inside = true;
+        } else {
+          const double exit = block_exit(io, id, fi, fj, fk);
+          // The first step whose midpoint lies past this block.
+          const long long past = exit < 1e300 ? ceil_int<long long>((exit - t0) / step - 0.5) : c.count;
+          end = std::clamp(past, s + 1, c.count);
+          if (!block_shows(x, y, z, fi, fj, fk)) {
+            s = end;
+            continue;
+          }
+          inside = block_interior(x, y, z, fi, fj, fk);
         }
-        inside = block_interior(x, y, z, fi, fj, fk);
       }
       const long long last = std::min(end, stop);
       for (const long long whole = std::min(last, last_step); s < whole && keep_going(); ++s) {

@@ -252,6 +252,7 @@ void make_dense(VolumeGeometry& vol, const openvdb::CoordBBox& bbox) {
             invisible_over(vol.desc, vol.desc.normalized(lo), vol.desc.normalized(hi)) ? 0 : 1;
       }
   });
+  dv.find_clear_runs();
   vol.dense = std::move(dv);
 }
 

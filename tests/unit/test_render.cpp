@@ -6,9 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
+#include <vector>
 
 namespace flowscene {
 namespace {
@@ -206,6 +209,88 @@ TEST(DenseVolume, BlockExitFromFloors) {
     }
     ASSERT_EQ(dv.block_exit(io, id, x, y, z), want) << x << " " << y << " " << z;
   }
+}
+
+// A dense volume of coverage 1 with some blocks' worth of voxels emptied, so that
+// runs of showing, interior blocks end at holes as well as at the array's sides.
+DenseVolume volume_with_holes(int nx, int ny, int nz, unsigned seed) {
+  DenseVolume dv;
+  dv.nx = nx, dv.ny = ny, dv.nz = nz;
+  dv.values.assign(std::size_t(nx) * ny * nz, 1.0f);
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> x(0, nx - 1), y(0, ny - 1), z(0, nz - 1);
+  for (int h = 0; h < 6; ++h) {
+    const int i0 = x(rng), j0 = y(rng), k0 = z(rng);
+    for (int k = k0; k < std::min(nz, k0 + 20); ++k)
+      for (int j = j0; j < std::min(ny, j0 + 20); ++j)
+        for (int i = i0; i < std::min(nx, i0 + 20); ++i) dv.values[std::size_t(i) + std::size_t(nx) * (j + std::size_t(ny) * k)] = 0;
+  }
+  dv.flag_blocks_where_any([](float v) { return v > 0; });
+  return dv;
+}
+
+// Each block's clear distance is the brute-force chessboard distance to the nearest
+// block that does not show or is not interior, or off the array, capped.
+TEST(DenseVolume, ClearRunsAreChessboardDistances) {
+  const DenseVolume dv = volume_with_holes(150, 139, 131, 4);
+  auto bad = [&](int i, int j, int k) {
+    if (i < 0 || j < 0 || k < 0 || i >= dv.bx || j >= dv.by || k >= dv.bz) return true;
+    const bool interior = i >= 1 && j >= 1 && k >= 1 && (i + 1) * 8 + 2 <= dv.nx && (j + 1) * 8 + 2 <= dv.ny && (k + 1) * 8 + 2 <= dv.nz;
+    return !(interior && dv.shows[std::size_t(i) + std::size_t(dv.bx) * (j + std::size_t(dv.by) * k)]);
+  };
+  int clear_somewhere = 0, holes = 0;
+  for (int k = 0; k < dv.bz; ++k)
+    for (int j = 0; j < dv.by; ++j)
+      for (int i = 0; i < dv.bx; ++i) {
+        int want = DenseVolume::max_clear;
+        for (int r = 0; r < want; ++r)  // the least r with a bad block r away
+          for (int c = -r; c <= r && want > r; ++c)
+            for (int b = -r; b <= r && want > r; ++b)
+              for (int a = -r; a <= r && want > r; ++a)
+                if (std::max({std::abs(a), std::abs(b), std::abs(c)}) == r && bad(i + a, j + b, k + c)) want = r;
+        const int got = dv.clear[std::size_t(i) + std::size_t(dv.bx) * (j + std::size_t(dv.by) * k)];
+        ASSERT_EQ(got, want) << i << " " << j << " " << k;
+        clear_somewhere += got >= 3, holes += got == 0 && i > 0 && j > 0 && k > 0 && i < dv.bx - 2 && j < dv.by - 2 && k < dv.bz - 2;
+      }
+  EXPECT_GT(clear_somewhere, 0);  // the volume has long runs, and holes inside
+  EXPECT_GT(holes, 0);
+}
+
+// The march visits the same samples, with the same positions and flags, whether it
+// crosses clear blocks in long runs or block by block, in one piece or in many.
+TEST(DenseVolume, ClearRunsVisitTheSameSamples) {
+  const DenseVolume with = volume_with_holes(96, 90, 100, 7);
+  DenseVolume without = with;
+  without.clear.clear();
+  struct Visit {
+    double tm, dt, x, y, z;
+    bool inside;
+    bool operator==(const Visit&) const = default;
+  };
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int long_runs = 0;
+  for (int r = 0; r < 400; ++r) {
+    const Vec3 d = normalize(Vec3{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5});
+    const Vec3 io = Vec3{48, 45, 50} - d * 90 + Vec3{20 * u(rng) - 10, 20 * u(rng) - 10, 20 * u(rng) - 10};
+    const double step = 0.3 + 0.5 * u(rng), t1 = 150 + 30 * u(rng);
+    std::vector<Visit> got[2];
+    for (int v = 0; v < 2; ++v) {
+      const DenseVolume& dv = v ? without : with;
+      auto c = dv.begin_march(io, d, 0.0, t1, step);
+      const bool pieces = r % 2 == 1;
+      for (double limit = 0; c.next_t() < std::numeric_limits<double>::infinity();) {
+        limit = pieces ? c.next_t() + 40 * u(rng) : std::numeric_limits<double>::infinity();
+        dv.march_until(c, limit, [] { return true; }, [&](double tm, double dt, double x, double y, double z, bool inside) {
+          got[v].push_back({tm, dt, x, y, z, inside});
+        });
+      }
+    }
+    ASSERT_EQ(got[0].size(), got[1].size()) << r;
+    for (std::size_t s = 0; s < got[0].size(); ++s) ASSERT_TRUE(got[0][s] == got[1][s]) << r << " " << s;
+    long_runs += got[0].size() > 100;
+  }
+  EXPECT_GT(long_runs, 100);
 }
 
 TEST(Compare, KnownMetrics) {
