@@ -469,7 +469,7 @@ struct DenseVolume {
           // blocks they cross (a voxel kept back for rounding). In a volume dense
           // with lines that is most of a ray, whose block tests cost 15 % of its march.
           const double reach = double(block * (d - 1) - 1);
-          end = std::min(c.count, s + 1 + (long long)(reach * c.inv_advance));
+          end = s + 1 + (long long)std::min(reach * c.inv_advance, double(c.count - s - 1));  // (no overflow)
           inside = true;
         } else {
           const double exit = block_exit(io, id, fi, fj, fk);
