@@ -74,7 +74,7 @@ UniformGrid make_builtin_field(const std::string& name, const std::map<std::stri
   };
   double res_d = option("res", 64);
   if (res_d != std::floor(res_d) || res_d < 2 || res_d > 1024)
-    throw UsageError("builtin:" + name + ": res must be an integer in [2, 1024], got " + std::to_string(res_d));
+    throw UsageError("builtin:" + name + ": res must be an integer in [2, 1024], got " + options.at("res"));  // (as written)
   const int res = int(res_d);
   const float time = float(option("time", 0));
 

@@ -62,7 +62,7 @@ TOML
 expect_fail 2 "unknown built-in field 'builtin:nope'" "$flowscene" sample builtin:nope 0 0 0
 expect_fail 2 "option 'res' is not key=value" "$flowscene" sample 'builtin:tornado?res' 0 0 0
 expect_fail 2 "'abc' is not a finite number" "$flowscene" sample 'builtin:tornado?res=abc' 0 0 0
-expect_fail 2 "res must be an integer" "$flowscene" sample 'builtin:tornado?res=100000' 0 0 0
+expect_fail 2 "res must be an integer in \[2, 1024\], got 100000$" "$flowscene" sample 'builtin:tornado?res=100000' 0 0 0
 expect_fail 1 "missing.vti: no such file" "$flowscene" sample missing.vti 0 0 0
 expect_fail 1 "outside the domain" "$flowscene" sample builtin:tornado 2 0 0
 expect_fail 2 "X: 'zero' is not a finite number" "$flowscene" sample builtin:tornado zero 0 0
