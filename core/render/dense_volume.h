@@ -468,6 +468,10 @@ struct DenseVolume {
           // block that shows and is interior: one run takes them all, however many
           // blocks they cross (a voxel kept back for rounding). In a volume dense
           // with lines that is most of a ray, whose block tests cost 15 % of its march.
+          // The samples are the block-by-block march's, but for steps longer than a
+          // voxel: the sample a run ends on is then classed by its floor, not by the
+          // exit of the block before, so one on a face, within rounding, may be left
+          // out where its block shows nothing (it adds nothing) or be marked not inside.
           const double reach = double(block * (d - 1) - 1);
           end = s + 1 + (long long)std::min(reach * c.inv_advance, double(c.count - s - 1));  // (no overflow)
           inside = true;

@@ -257,7 +257,13 @@ TEST(DenseVolume, ClearRunsAreChessboardDistances) {
 }
 
 // The march visits the same samples, with the same positions and flags, whether it
-// crosses clear blocks in long runs or block by block, in one piece or in many.
+// crosses clear blocks in long runs or block by block, in one piece or in many
+// (cut differently in the two), from outside or inside the array, along an axis
+// or not, ending outside or inside, stopped early or not. Each sample lies at
+// io + tm id, and every sample marked inside has its eight corners in the array.
+// With steps longer than a voxel a sample on a block's face, within rounding, may
+// be classed by its floor rather than by the run it ends: it can then only be
+// left out where its block shows nothing, or be marked not inside.
 TEST(DenseVolume, ClearRunsVisitTheSameSamples) {
   const DenseVolume with = volume_with_holes(96, 90, 100, 7);
   DenseVolume without = with;
@@ -269,28 +275,65 @@ TEST(DenseVolume, ClearRunsVisitTheSameSamples) {
   };
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double long_steps[] = {1.0, 1.5, 2.7, 8, 20, 100};
   int long_runs = 0;
-  for (int r = 0; r < 400; ++r) {
-    const Vec3 d = normalize(Vec3{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5});
-    const Vec3 io = Vec3{48, 45, 50} - d * 90 + Vec3{20 * u(rng) - 10, 20 * u(rng) - 10, 20 * u(rng) - 10};
-    const double step = 0.3 + 0.5 * u(rng), t1 = 150 + 30 * u(rng);
+  for (int r = 0; r < 1200; ++r) {
+    Vec3 d = normalize(Vec3{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5});
+    if (r % 5 == 0) {  // along an axis, either way, through voxel centres or faces
+      const double sign = (r / 15) % 2 ? 1.0 : -1.0;
+      const int axis = (r / 5) % 3;
+      d = Vec3{axis == 0 ? sign : 0.0, axis == 1 ? sign : 0.0, axis == 2 ? sign : 0.0};
+    }
+    const bool from_inside = r % 3 == 0;
+    Vec3 io = from_inside ? Vec3{96 * u(rng), 90 * u(rng), 100 * u(rng)}
+                          : Vec3{48, 45, 50} - d * 90 + Vec3{20 * u(rng) - 10, 20 * u(rng) - 10, 20 * u(rng) - 10};
+    if (r % 5 == 0 && r % 2 == 0) io = Vec3{std::floor(io.x) + 0.5, std::floor(io.y), std::floor(io.z) + 0.5};
+    const bool long_step = r % 4 == 3;
+    const double step = long_step ? long_steps[(r / 4) % 6] : 0.3 + 0.5 * u(rng);
+    const double t1 = r % 7 == 0 ? 20 + 60 * u(rng) : 150 + 30 * u(rng);  // ends inside, or past the array
+    const std::size_t stop_after = r % 6 == 1 ? std::size_t(1 + 150 * u(rng)) : std::size_t(-1);
+    const bool pieces = r % 2 == 1;
     std::vector<Visit> got[2];
     for (int v = 0; v < 2; ++v) {
       const DenseVolume& dv = v ? without : with;
       auto c = dv.begin_march(io, d, 0.0, t1, step);
-      const bool pieces = r % 2 == 1;
-      for (double limit = 0; c.next_t() < std::numeric_limits<double>::infinity();) {
-        limit = pieces ? c.next_t() + 40 * u(rng) : std::numeric_limits<double>::infinity();
-        dv.march_until(c, limit, [] { return true; }, [&](double tm, double dt, double x, double y, double z, bool inside) {
+      auto keep_going = [&] { return got[v].size() < stop_after; };
+      while (c.next_t() < std::numeric_limits<double>::infinity() && keep_going()) {
+        const double limit = pieces ? c.next_t() + 40 * u(rng) : std::numeric_limits<double>::infinity();
+        dv.march_until(c, limit, keep_going, [&](double tm, double dt, double x, double y, double z, bool inside) {
           got[v].push_back({tm, dt, x, y, z, inside});
+          const Vec3 want = io + d * tm;  // to rounding in the magnitudes summed
+          const double tol = 1e-12 * (1 + std::abs(io.x) + std::abs(io.y) + std::abs(io.z) + std::abs(tm));
+          ASSERT_NEAR(x, want.x, tol) << r;
+          ASSERT_NEAR(y, want.y, tol) << r;
+          ASSERT_NEAR(z, want.z, tol) << r;
+          if (inside) {
+            ASSERT_TRUE(x >= 0 && y >= 0 && z >= 0 && int(x) + 1 < dv.nx && int(y) + 1 < dv.ny && int(z) + 1 < dv.nz)
+                << r << ": " << x << " " << y << " " << z;
+          }
         });
       }
     }
-    ASSERT_EQ(got[0].size(), got[1].size()) << r;
-    for (std::size_t s = 0; s < got[0].size(); ++s) ASSERT_TRUE(got[0][s] == got[1][s]) << r << " " << s;
     long_runs += got[0].size() > 100;
+    if (!long_step || step <= 1.0) {
+      ASSERT_EQ(got[0].size(), got[1].size()) << r;
+      for (std::size_t s = 0; s < got[0].size(); ++s) ASSERT_TRUE(got[0][s] == got[1][s]) << r << " " << s;
+      continue;
+    }
+    // Long steps: the runs take a subset of the block-by-block samples, at the same
+    // places, and leave out only samples in blocks that show nothing.
+    std::size_t j = 0;
+    for (const Visit& b : got[1]) {
+      if (j < got[0].size() && got[0][j].tm == b.tm) {
+        const Visit& a = got[0][j++];
+        ASSERT_TRUE(a.dt == b.dt && a.x == b.x && a.y == b.y && a.z == b.z && (a.inside == b.inside || !a.inside)) << r;
+      } else {
+        ASSERT_FALSE(with.block_shows(b.x, b.y, b.z)) << r << ": left out a sample at " << b.x << " " << b.y << " " << b.z;
+      }
+    }
+    ASSERT_EQ(j, got[0].size()) << r << ": a sample the block-by-block march does not take";
   }
-  EXPECT_GT(long_runs, 100);
+  EXPECT_GT(long_runs, 300);
 }
 
 TEST(Compare, KnownMetrics) {
