@@ -12,6 +12,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -328,7 +329,6 @@ struct DenseVolume {
           shows[std::size_t(bi) + std::size_t(bx) * (bj + std::size_t(by) * bk)] = any ? 1 : 0;
         }
     });
-    find_clear_runs();
   }
   // Fills `clear` from `shows` (call it whenever `shows` is set). The distance is
   // separable: a pass per axis takes, along each line, the least over its blocks
@@ -375,6 +375,7 @@ struct DenseVolume {
   }
   // `clear` at the block holding (x, y, z), whose floors are (fi, fj, fk); 0 off the array.
   int clear_at(double x, double y, double z, int fi, int fj, int fk) const {
+    assert(clear.empty() || clear.size() == shows.size());  // found for these flags
     const int i = fi / block, j = fj / block, k = fk / block;
     if (clear.empty() || x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return 0;
     return clear[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))];

@@ -62,6 +62,7 @@ TraceVolumeMarcher::TraceVolumeMarcher(const std::filesystem::path& dir, const T
   if (normal) normal_ = LeafTable<openvdb::Vec3SGrid>(normal, bbox);
   // A block shows when any voxel its samples read has coverage.
   dv.flag_blocks_where_any([](float v) { return v > 0; });
+  dv.find_clear_runs();
   const openvdb::Vec3d lo = alpha->indexToWorld(bbox.min().asVec3d()), hi = alpha->indexToWorld(bbox.max().asVec3d());
   box_ = {{lo.x(), lo.y(), lo.z()}, {hi.x(), hi.y(), hi.z()}};
   full_step_ = OpacityStepTable(desc.absorption, dv.voxel * desc.step_voxels);

@@ -226,6 +226,7 @@ DenseVolume volume_with_holes(int nx, int ny, int nz, unsigned seed) {
         for (int i = i0; i < std::min(nx, i0 + 20); ++i) dv.values[std::size_t(i) + std::size_t(nx) * (j + std::size_t(ny) * k)] = 0;
   }
   dv.flag_blocks_where_any([](float v) { return v > 0; });
+  dv.find_clear_runs();
   return dv;
 }
 
