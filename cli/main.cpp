@@ -228,10 +228,6 @@ int run(int argc, char** argv) {
   if (*reference) {
     ReferenceOptions options;
     if (!ref_size.empty()) parse_size(ref_size, options.width, options.height);
-    // 0 keeps the manifest's step; others as the manifest bounds it (a step of
-    // 1e-9 voxels would march 10^11 samples a ray).
-    if (ref_step != 0 && !(ref_step >= 0.01 && ref_step <= 100))
-      throw UsageError("--step must lie within 0.01 .. 100 voxels (0: the manifest's step)");
     options.step_voxels = ref_step;
     ProgressCallback progress = terminal_progress();
     ReferenceStats stats;

@@ -10,6 +10,7 @@
 #include "shape/colormap.h"
 #include "shape/mesh.h"
 #include "util/errors.h"
+#include "util/format_number.h"
 #include "util/hash.h"
 
 #include <embree3/rtcore.h>
@@ -282,6 +283,13 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
 
 Image render_reference(const std::filesystem::path& manifest_file, const ReferenceOptions& options,
                        ReferenceStats* stats, const ProgressCallback& progress) {
+  // An override within the manifest's own bounds (a step of 1e-9 voxels would
+  // march 10^11 samples a ray and never finish).
+  if (options.step_voxels != 0 && !valid_step_voxels(options.step_voxels)) {
+    std::string message = "reference: a ray-march step of ";
+    append_general(message, options.step_voxels, 6);
+    throw UsageError(message + " voxels; it must lie within 0.01 .. 100 (0: each volume's own)");
+  }
   auto t_load = Clock::now();
   const Manifest m = read_manifest(manifest_file);
   const std::filesystem::path dir = manifest_file.parent_path();

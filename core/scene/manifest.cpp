@@ -490,7 +490,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
     v.emission = r.number(vj, "emission", "volumes[].");
     v.absorption = r.number(vj, "absorption", "volumes[].");
     v.step_voxels = r.number(vj, "step_voxels", "volumes[].");
-    if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail("volumes[].step_voxels", "must lie within 0.01 .. 100");
+    if (!valid_step_voxels(v.step_voxels)) r.fail("volumes[].step_voxels", "must lie within 0.01 .. 100");
     m.volumes.push_back(v);
   }
   auto count = [&](const ordered_json& o, const char* key, const std::string& where) {
@@ -548,7 +548,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
       v.emission = r.number(o, "emission", where);
       v.absorption = r.number(o, "absorption", where);
       v.step_voxels = r.number(o, "step_voxels", where);
-      if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
+      if (!valid_step_voxels(v.step_voxels)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
       const auto& cue = r.at(o, "depth_cue", where);
       const std::string type = r.string(cue, "type", where + "depth_cue.");
       if (!parse_depth_cue(type, v.cue))
@@ -612,7 +612,7 @@ Manifest read_manifest(const std::filesystem::path& file) {
       if (!(v.specular >= 0)) r.fail(where + "specular", "must be at least 0");
       if (!(v.shininess >= 1)) r.fail(where + "shininess", "must be at least 1");
       v.step_voxels = r.number(o, "step_voxels", where);
-      if (!(v.step_voxels >= 0.01 && v.step_voxels <= 100)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
+      if (!valid_step_voxels(v.step_voxels)) r.fail(where + "step_voxels", "must lie within 0.01 .. 100");
       m.isosurfaces.push_back(v);
     }
   if (j.contains("overlays"))

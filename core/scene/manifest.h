@@ -78,6 +78,12 @@ struct CurvesLayout {
 };
 CurvesLayout curves_layout(std::size_t curves, std::size_t points);
 
+// The ray-march step, in voxels, wherever one is given (scene files, manifests,
+// `flowscene reference --step`): finer than 0.01 a 256^3 volume would take tens of
+// thousands of samples a ray, coarser than 100 skips whole volumes.
+inline constexpr double min_step_voxels = 0.01, max_step_voxels = 100;
+inline bool valid_step_voxels(double s) { return s >= min_step_voxels && s <= max_step_voxels; }
+
 // t clamped to [0, 1], as std::clamp(t, 0.0, 1.0) for every number, and NaN to 0:
 // a NaN voxel (a hole in another tool's grid) then shows what t = 0 shows instead
 // of indexing a table with an undefined integer.

@@ -178,7 +178,7 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
   if (const toml::node* n = t.get("opacity")) v.opacity = parse_opacity(r, *n, path);
   v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
   v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
-  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, min_step_voxels, max_step_voxels);
   return v;
 }
 
@@ -289,7 +289,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
   }
   v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
   v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
-  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, min_step_voxels, max_step_voxels);
   v.param_shift = r.number(t, "param_shift", v.param_shift, path, -1e6, 1e6);
   v.animate = r.boolean(t, "animate", false, path);
   return v;
@@ -314,7 +314,7 @@ IsosurfaceLookSpec parse_isosurface(const SceneReader& r, const toml::table& t, 
   v.color = r.triple(t, "color", v.color, path);
   v.specular = r.number(t, "specular", v.specular, path, 0, 10);
   v.shininess = r.number(t, "shininess", v.shininess, path, 1, 10000);
-  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, min_step_voxels, max_step_voxels);
   return v;
 }
 
@@ -426,7 +426,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
   }
   v.emission = r.number(t, "emission", v.emission, path, 0, 1e6);
   v.absorption = r.number(t, "absorption", v.absorption, path, 0, 1e6);
-  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, 0.01, 100);
+  v.step_voxels = r.number(t, "step_voxels", v.step_voxels, path, min_step_voxels, max_step_voxels);
   v.half_float = r.boolean(t, "half_float", v.half_float, path);
   v.attenuation = r.string(t, "attenuation", v.attenuation, path, {"exponential", "per_cell"});
   v.lic_length = r.number(t, "lic_length", v.lic_length, path, 0.5, 10000);
@@ -628,7 +628,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         d.emission_color = r.triple(t, "emission_color", d.emission_color, path);
         d.emission = r.number(t, "emission", d.emission, path, 0, 1e6);
         d.absorption = r.number(t, "absorption", d.absorption, path, 0, 1e6);
-        d.step_voxels = r.number(t, "step_voxels", d.step_voxels, path, 0.01, 100);
+        d.step_voxels = r.number(t, "step_voxels", d.step_voxels, path, min_step_voxels, max_step_voxels);
         d.half_float = r.boolean(t, "half_float", d.half_float, path);
         s.density = d;
       }

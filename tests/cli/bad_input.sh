@@ -99,8 +99,8 @@ expect_fail 2 "endian" "$flowscene" info '../grid.xyz?q=sol.q&endian=middle'
 expect_fail 1 "missing.q: no such file" "$flowscene" info '../grid.xyz?q=missing.q'
 expect_fail 1 "missing.png: cannot read image" "$flowscene" compare missing.png missing2.png
 expect_fail 1 "manifest.json: cannot open manifest" "$flowscene" reference manifest.json --out x.png
-expect_fail 2 "--step must lie within 0.01 .. 100 voxels" "$flowscene" reference manifest.json --out x.png --step 1e-9
-expect_fail 2 "--step must lie within 0.01 .. 100 voxels" "$flowscene" reference manifest.json --out x.png --step -1
+expect_fail 2 "reference: a ray-march step of 1e-09 voxels; it must lie within 0.01 .. 100" "$flowscene" reference manifest.json --out x.png --step 1e-9
+expect_fail 2 "reference: a ray-march step of -1 voxels; it must lie within 0.01 .. 100" "$flowscene" reference manifest.json --out x.png --step -1
 
 # The surface looks, the lens and the styles: each mistake named by file, line and key.
 printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "isosurface"\nquantity = "speed"\nlevel = 99.0\n' >"$work/../isohigh.toml"
