@@ -232,7 +232,7 @@ struct DenseVolume {
   std::vector<openvdb::Vec3s> colors;  // per voxel, when the volume has a colour grid on the same lattice
   std::vector<unsigned char> shows;  // per block: can a sample in it be visible?
   // Per block: its chessboard distance, in blocks, to the nearest block that does
-  // not show or is not interior (block_interior), blocks off the array included;
+  // not show or is not interior (interior_block), blocks off the array included;
   // 0 for such a block itself, at most max_clear. From find_clear_runs(); empty
   // until then (the march then takes every block on its own).
   std::vector<unsigned char> clear;
@@ -293,14 +293,12 @@ struct DenseVolume {
     const Pair e = c0 + fy * (c1 - c0);  // (z = k, z = k + 1)
     return e[0] + fz * (e[1] - e[0]);
   }
-  // Is the block holding (x, y, z) surrounded by blocks on every side? Samples
-  // that belong to it, even rounded a voxel astray, then read inside the array.
-  // (fi, fj, fk) = floor(x, y, z): a marcher entering a block floors its position
-  // once for this, block_shows and block_exit.
-  bool block_interior(double x, double y, double z, int fi, int fj, int fk) const {
-    const int i = fi / block, j = fj / block, k = fk / block;
+  // Is block (i, j, k) surrounded by blocks on every side? Samples that belong to
+  // it, even rounded a voxel astray, then read inside the array. (A block on the
+  // array's first or last layer never is.)
+  bool interior_block(int i, int j, int k) const {
     // Rounded past its far face, a sample's corners reach voxel (i + 1) block + 1.
-    return x >= block && y >= block && z >= block && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny &&
+    return i >= 1 && j >= 1 && k >= 1 && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny &&
            (k + 1) * block + 2 <= nz;
   }
   openvdb::Vec3s color_at(int i, int j, int k) const {
@@ -336,9 +334,6 @@ struct DenseVolume {
   void find_clear_runs() {
     const int n[3] = {bx, by, bz};
     auto index = [&](int i, int j, int k) { return std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k)); };
-    auto interior = [&](int i, int j, int k) {
-      return i >= 1 && j >= 1 && k >= 1 && (i + 1) * block + 2 <= nx && (j + 1) * block + 2 <= ny && (k + 1) * block + 2 <= nz;
-    };
     clear.assign(shows.size(), 0);
     if (clear.empty()) return;
     std::vector<unsigned char> d(shows.size());
@@ -346,10 +341,11 @@ struct DenseVolume {
       for (int j = 0; j < by; ++j)
         for (int i = 0; i < bx; ++i) {
           const std::size_t b = index(i, j, k);
-          d[b] = shows[b] && interior(i, j, k) ? max_clear : 0;
+          d[b] = shows[b] && interior_block(i, j, k) ? max_clear : 0;
         }
-    // Axis a's pass: d = min over the line's blocks b' of max(|b - b'|, d(b')),
-    // with the blocks off the array at distance 0.
+    // Axis a's pass: d = min over the line's blocks b' of max(|b - b'|, d(b')).
+    // (The blocks off the array need no term: the first and last on each line are
+    // not interior, so they are 0.)
     for (int a = 0; a < 3; ++a) {
       const int len = n[a];
       std::vector<unsigned char> line(static_cast<std::size_t>(len)), out(static_cast<std::size_t>(len));
@@ -361,7 +357,7 @@ struct DenseVolume {
           };
           for (int w = 0; w < len; ++w) line[std::size_t(w)] = d[at(w)];
           for (int w = 0; w < len; ++w) {
-            int best = std::min({int(line[std::size_t(w)]), w + 1, len - w});  // off the array: w + 1 or len - w away
+            int best = line[std::size_t(w)];
             for (int o = 1; o < best; ++o) {
               if (w - o >= 0) best = std::min(best, std::max(o, int(line[std::size_t(w - o)])));
               if (w + o < len) best = std::min(best, std::max(o, int(line[std::size_t(w + o)])));
@@ -373,20 +369,16 @@ struct DenseVolume {
     }
     clear = std::move(d);
   }
-  // `clear` at the block holding (x, y, z), whose floors are (fi, fj, fk); 0 off the array.
-  int clear_at(double x, double y, double z, int fi, int fj, int fk) const {
-    assert(clear.empty() || clear.size() == shows.size());  // found for these flags
+  // The block holding (x, y, z), whose floors are (fi, fj, fk): its index in
+  // `shows` and `clear`, or -1 off the array.
+  std::ptrdiff_t block_index(double x, double y, double z, int fi, int fj, int fk) const {
     const int i = fi / block, j = fj / block, k = fk / block;
-    if (clear.empty() || x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return 0;
-    return clear[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))];
+    if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return -1;
+    return std::ptrdiff_t(i) + std::ptrdiff_t(bx) * (std::ptrdiff_t(j) + std::ptrdiff_t(by) * std::ptrdiff_t(k));
   }
   bool block_shows(double x, double y, double z) const {
-    return block_shows(x, y, z, floor_int(x), floor_int(y), floor_int(z));
-  }
-  bool block_shows(double x, double y, double z, int fi, int fj, int fk) const {  // (fi, fj, fk) = floor(x, y, z)
-    const int i = fi / block, j = fj / block, k = fk / block;
-    if (x < 0 || y < 0 || z < 0 || i >= bx || j >= by || k >= bz) return background_shows;
-    return shows[std::size_t(i) + std::size_t(bx) * (std::size_t(j) + std::size_t(by) * std::size_t(k))] != 0;
+    const std::ptrdiff_t b = block_index(x, y, z, floor_int(x), floor_int(y), floor_int(z));
+    return b < 0 ? background_shows : shows[std::size_t(b)] != 0;
   }
   // A ray's midpoint-rule samples through the array, in pieces. The ray is io + t id
   // (dense index space) over [t0, t1): step s covers [t0 + s step, min(t0 + (s + 1)
@@ -408,7 +400,7 @@ struct DenseVolume {
     double inv_advance = 0;  // 1 / the largest of |advance|'s components: steps per voxel along the ray's fastest axis
     long long s = 0, count = 0;  // the next step; the steps that start before t1
     long long end = 0;           // the end of the run of steps in the current block (s < end: inside it)
-    bool inside = false;         // the current block is interior (block_interior)
+    bool inside = false;         // the current block is interior (interior_block)
     // Where the next step starts, or infinity when none is left.
     double next_t() const { return s < count ? t0 + double(s) * step : std::numeric_limits<double>::infinity(); }
   };
@@ -446,12 +438,15 @@ struct DenseVolume {
     const Vec3 first = c.first, advance = c.advance;
     const double first_t = c.first_t;
     const long long last_step = c.count - 1;  // the one step t1 may cut short
+    auto whole = [&](long long i, double& x, double& y, double& z) {  // whole step i's midpoint
+      const double fi = double(i);
+      x = first.x + advance.x * fi, y = first.y + advance.y * fi, z = first.z + advance.z * fi;
+      return first_t + step * fi;
+    };
     auto at = [&](long long i, double& dt, double& x, double& y, double& z) {
       if (i < last_step) {
-        const double fi = double(i);
         dt = step;
-        x = first.x + advance.x * fi, y = first.y + advance.y * fi, z = first.z + advance.z * fi;
-        return first_t + step * fi;
+        return whole(i, x, y, z);
       }
       const double t = t0 + double(i) * step;
       dt = std::min(step, t1 - t);
@@ -464,7 +459,9 @@ struct DenseVolume {
       if (s >= end) {  // a new block: its run of steps, skipped when it shows nothing
         at(s, dt, x, y, z);
         const int fi = floor_int(x), fj = floor_int(y), fk = floor_int(z);
-        if (const int d = clear_at(x, y, z, fi, fj, fk); d >= 2) {
+        assert(clear.empty() || clear.size() == shows.size());  // found for these flags
+        const std::ptrdiff_t b = block_index(x, y, z, fi, fj, fk);
+        if (const int d = b < 0 || clear.empty() ? 0 : clear[std::size_t(b)]; d >= 2) {
           // Every sample within 8 (d - 1) voxels (max norm) of this one lies in a
           // block that shows and is interior: one run takes them all, however many
           // blocks they cross (a voxel kept back for rounding). In a volume dense
@@ -481,18 +478,17 @@ struct DenseVolume {
           // The first step whose midpoint lies past this block.
           const long long past = exit < 1e300 ? ceil_int<long long>((exit - t0) / step - 0.5) : c.count;
           end = std::clamp(past, s + 1, c.count);
-          if (!block_shows(x, y, z, fi, fj, fk)) {
+          if (!(b < 0 ? background_shows : shows[std::size_t(b)] != 0)) {
             s = end;
             continue;
           }
-          inside = block_interior(x, y, z, fi, fj, fk);
+          inside = b >= 0 && interior_block(fi / block, fj / block, fk / block);
         }
       }
       const long long last = std::min(end, stop);
-      for (const long long whole = std::min(last, last_step); s < whole && keep_going(); ++s) {
-        const double fs = double(s);
-        visit(first_t + step * fs, step, first.x + advance.x * fs, first.y + advance.y * fs, first.z + advance.z * fs,
-              inside);
+      for (const long long whole_end = std::min(last, last_step); s < whole_end && keep_going(); ++s) {
+        const double tm = whole(s, x, y, z);
+        visit(tm, step, x, y, z, inside);
       }
       if (s < last && keep_going()) {  // the ray's last step
         const double tm = at(s, dt, x, y, z);

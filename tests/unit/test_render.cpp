@@ -236,8 +236,7 @@ TEST(DenseVolume, ClearRunsAreChessboardDistances) {
   const DenseVolume dv = volume_with_holes(150, 139, 131, 4);
   auto bad = [&](int i, int j, int k) {
     if (i < 0 || j < 0 || k < 0 || i >= dv.bx || j >= dv.by || k >= dv.bz) return true;
-    const bool interior = i >= 1 && j >= 1 && k >= 1 && (i + 1) * 8 + 2 <= dv.nx && (j + 1) * 8 + 2 <= dv.ny && (k + 1) * 8 + 2 <= dv.nz;
-    return !(interior && dv.shows[std::size_t(i) + std::size_t(dv.bx) * (j + std::size_t(dv.by) * k)]);
+    return !(dv.interior_block(i, j, k) && dv.shows[std::size_t(i) + std::size_t(dv.bx) * (j + std::size_t(dv.by) * k)]);
   };
   int clear_somewhere = 0, holes = 0;
   for (int k = 0; k < dv.bz; ++k)
