@@ -139,6 +139,29 @@ struct BlockLeaves {
   Vec3Leaf* normal = nullptr;
 };
 
+// Writes one grid's voxels of one block straight into its leaf's buffer and
+// mask: setValueOn() tests the buffer for out-of-core data at every voxel (an
+// atomic load and a branch), about 5 % of the voxelization's instructions.
+template <typename Leaf>
+class LeafWriter {
+ public:
+  using Value = typename Leaf::ValueType;
+  LeafWriter(Leaf*& leaf, const openvdb::Coord& origin) : leaf_(leaf), origin_(origin) {}
+  void set(openvdb::Index at, const Value& value) {
+    if (!values_) {
+      if (!leaf_) leaf_ = new Leaf(origin_, openvdb::zeroVal<Value>(), false);
+      values_ = leaf_->buffer().data();
+    }
+    values_[at] = value;
+    leaf_->getValueMask().setOn(at);
+  }
+
+ private:
+  Leaf*& leaf_;
+  openvdb::Coord origin_;
+  Value* values_ = nullptr;
+};
+
 }  // namespace
 
 TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams& p, const VoxelLattice& L,
@@ -288,6 +311,9 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
         BlockLeaves& leaves = blocks[std::size_t(ib) + std::size_t(bx) * (jb + std::size_t(by) * kb)];
         const openvdb::Coord origin(ib * B, jb * B, kb * B);
         const bool near = near_winner[std::size_t(ib) + std::size_t(bx) * std::size_t(jb)] != 0;
+        LeafWriter<FloatLeaf> id_out(leaves.id, origin), id2_out(leaves.id2, origin), param_out(leaves.param, origin),
+            alpha_out(leaves.alpha, origin), speed_out(leaves.speed, origin);
+        LeafWriter<Vec3Leaf> normal_out(leaves.normal, origin);
         // A row of the block at a time, in phases: each phase's loop holds one
         // step of every voxel's tuple, whose long chains of divisions and square
         // roots then overlap from voxel to voxel (the arithmetic per voxel is
@@ -368,21 +394,16 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
               const double ar = p.edge > 0 ? radial_alpha(v.r * L.voxel, p.radius, p.edge) : 1.0;
               const float alpha = v.shell ? 0.0f : float(coverage * ar * along_alpha(v.s, ch.total, p.end_fade));
               const openvdb::Index at = FloatLeaf::coordToOffset(openvdb::Coord(v.i, j, k));
-              auto put = [&](FloatLeaf*& leaf, double value) {
-                if (!leaf) leaf = new FloatLeaf(origin, 0.0f, false);
-                leaf->setValueOn(at, float(value));
-              };
-              put(leaves.id, trace_id_of(ch.stripe, v.fa, p));
-              if (which.trace_id2) put(leaves.id2, trace_id2_of(v.fb));
-              put(leaves.param, trace_param_of(v.s, p.segment_length));
-              if (alpha > 0) put(leaves.alpha, alpha);
-              if (which.speed) put(leaves.speed, ch.speed0 * (1 - v.t) + ch.speed1 * v.t);
+              id_out.set(at, float(trace_id_of(ch.stripe, v.fa, p)));
+              if (which.trace_id2) id2_out.set(at, float(trace_id2_of(v.fb)));
+              param_out.set(at, float(trace_param_of(v.s, p.segment_length)));
+              if (alpha > 0) alpha_out.set(at, alpha);
+              if (which.speed) speed_out.set(at, float(ch.speed0 * (1 - v.t) + ch.speed1 * v.t));
               if (which.normal) {
                 const Vec3 nv = p.normal == NormalMode::light_tangent || !(v.r > 1e-6)
                                     ? light_tangent_normal(light, ch.dhat, v.u)
                                     : v.off / v.r;
-                if (!leaves.normal) leaves.normal = new Vec3Leaf(origin, openvdb::Vec3s(0.0f), false);
-                leaves.normal->setValueOn(at, openvdb::Vec3s(float(nv.x), float(nv.y), float(nv.z)));
+                normal_out.set(at, openvdb::Vec3s(float(nv.x), float(nv.y), float(nv.z)));
               }
             }
           }
