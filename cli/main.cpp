@@ -273,10 +273,10 @@ int main(int argc, char** argv) {
   try {
     return flowscene::run(argc, argv);
   } catch (const flowscene::UsageError& e) {
-    std::cerr << "flowscene: " << e.what() << "\n";
+    std::cerr << "flowscene: " << flowscene::one_line(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "flowscene: " << e.what() << "\n";
+    std::cerr << "flowscene: " << flowscene::one_line(e.what()) << "\n";
     return 1;
   }
 }

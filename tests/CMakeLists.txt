@@ -17,6 +17,7 @@ add_executable(flowscene_unit_tests
   unit/test_vdb_file.cpp
   unit/test_raycaster.cpp
   unit/test_field_io.cpp
+  unit/test_reader_fuzz_cases.cpp
   unit/test_derived_quantities.cpp
   unit/test_vector_color.cpp
   unit/test_streamline_density.cpp

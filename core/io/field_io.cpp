@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <sstream>
 
 namespace flowscene {
@@ -25,7 +26,7 @@ namespace {
 using io::FieldFileContents;
 
 // The reader for path: magic bytes first (they do not lie), then the extension.
-FieldFileContents read_contents(const std::string& path, const std::map<std::string, std::string>& options) {
+FieldFileContents read_contents_by_format(const std::string& path, const std::map<std::string, std::string>& options) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InputError(path, "", "no such file");
   const std::string ext = lower_extension(path);
@@ -57,6 +58,17 @@ FieldFileContents read_contents(const std::string& path, const std::map<std::str
   if (io::looks_like_plot3d_grid(path)) return io::read_plot3d_field(path, options);
   throw InputError(path, "", "unknown field file format (readable: .txt/.dat text grids, .vtk, .vti, .vtr, .vts, .raw, "
                              ".vdb, PLOT3D grids with ?q=SOLUTION)");
+}
+
+// Readers check every declared size against this machine's memory before they
+// allocate it, but a process may be allowed less (ulimit, containers): the
+// refusal still names the file.
+FieldFileContents read_contents(const std::string& path, const std::map<std::string, std::string>& options) {
+  try {
+    return read_contents_by_format(path, options);
+  } catch (const std::bad_alloc&) {
+    throw InputError(path, "", "not enough memory to read it");
+  }
 }
 
 std::string g6(double v) {

@@ -297,7 +297,11 @@ std::unique_ptr<Field> make_curvilinear_field(const std::string& path, const std
   }
   std::vector<CurvilinearBlock> blocks;
   blocks.push_back(std::move(block));
-  return std::make_unique<CurvilinearGrid>(std::move(blocks));
+  try {
+    return std::make_unique<CurvilinearGrid>(std::move(blocks));
+  } catch (const UsageError& e) {  // the grid's own checks: a fault of the file here
+    throw InputError(path, place, e.what());
+  }
 }
 
 }  // namespace flowscene::io

@@ -226,7 +226,8 @@ class LegacyVtkReader {
       for (std::size_t i = 0; i < count; ++i) out[i] = load_scalar(b_.data() + at + i * size, type.scalar, true);
       return out;
     }
-    out.reserve(count);
+    // Each ASCII value takes two bytes at least (a digit and a separator).
+    out.reserve(std::min(count, (b_.size() - std::min(b_.size(), pos_)) / 2 + 1));
     for (std::size_t i = 0; i < count; ++i) {
       std::string_view t = token();
       double v = 0;
@@ -274,6 +275,8 @@ class LegacyVtkReader {
       const std::string key = upper(tok);
       const std::string where = place();
       if (key == "DIMENSIONS") {
+        // The coordinates, points and data that follow are counted against the first.
+        if (have_dims_) fail(where, "a second DIMENSIONS");
         std::int64_t n[3];
         for (int a = 0; a < 3; ++a) n[a] = require_int("DIMENSIONS", INT64_MIN, INT64_MAX);
         geometry_.dims = checked_dims(path_, where, n[0], n[1], n[2], sizeof(float));

@@ -325,12 +325,14 @@ class VtkXmlReader {
     }
     if (const std::string* v = tag.attribute("compressor"); v && !v->empty()) {
       if (*v != "vtkZLibDataCompressor")
-        fail(line_at(tag.begin), "compressor " + *v + " is not supported (only vtkZLibDataCompressor)");
+        fail(line_at(tag.begin), "compressor " + quote_token(*v) + " is not supported (only vtkZLibDataCompressor)");
       compressed_ = true;
     }
   }
 
   void read_dataset(const XmlTag& tag) {
+    // Pieces are checked against the first element's extent as they come.
+    if (have_whole_) fail(line_at(tag.begin), "a second <" + dataset_ + "> element");
     read_extent(tag, "WholeExtent", whole_);
     have_whole_ = true;
     std::int64_t n[3];
@@ -435,6 +437,15 @@ class VtkXmlReader {
     if (total != double(expected) || last > block_size)
       fail(where(at), "DataArray " + a.name + ": compressed blocks hold " + std::to_string(std::uint64_t(total)) +
                           " bytes, the extent needs " + std::to_string(expected));
+    // Every block's bytes present, and deflate expands at most 1032:1 (RFC 1951's
+    // longest match per 2-bit code): checked before the output is made.
+    double compressed = 0;
+    for (std::uint64_t b = 0; b < blocks; ++b)
+      compressed += double(load_uint(data.data() + at + std::size_t(3 + b) * std::size_t(hs), hs, big_endian_));
+    need(at + std::size_t(3 + blocks) * std::size_t(hs), compressed, "the " + std::to_string(blocks) + " compressed blocks");
+    if (double(expected) > 1032.0 * compressed + 64.0 * double(blocks))
+      fail(where(at), "DataArray " + a.name + ": " + std::to_string(std::uint64_t(compressed)) +
+                          " compressed bytes cannot inflate to the " + std::to_string(expected) + " the extent needs");
     std::string out(expected, '\0');
     std::size_t src = at + std::size_t(3 + blocks) * std::size_t(hs), dst = 0;
     for (std::uint64_t b = 0; b < blocks; ++b) {
@@ -512,6 +523,19 @@ class VtkXmlReader {
     return out;
   }
 
+  // Each ASCII value takes at least two bytes of text (a digit and a separator):
+  // a large array whose text is too short is refused before room is made for
+  // what its extent claims. (A small one is read and counted, which names the
+  // token or the count that is wrong.)
+  void check_ascii_room(const ArrayDesc& a, std::size_t values) const {
+    std::size_t text = 0;
+    for (auto [from, to] : a.text) text += to - from;
+    if (values > (std::size_t(1) << 20) && double(values) > 0.5 * double(text) + 1)
+      fail(line_at(a.text.empty() ? a.tag_begin : a.text.back().second),
+           "DataArray " + a.name + ": " + std::to_string(text) + " bytes of text cannot hold the " +
+               std::to_string(values) + " values expected (truncated?)");
+  }
+
   // Calls take(token, index) for each of exactly `values` ASCII tokens.
   template <typename Take>
   void ascii_values(const ArrayDesc& a, std::size_t values, Take take) {
@@ -546,6 +570,7 @@ class VtkXmlReader {
     const std::size_t values = 3 * nodes;
     if (v.is_double) check_memory(path_, line_at(a.tag_begin), 3.0 * double(values) * 8, "the Float64 vectors");
     if (a.format == ArrayFormat::ascii) {
+      check_ascii_room(a, values);
       if (v.is_double) v.d.resize(values);
       else v.f.resize(values);
       ascii_values(a, values, [&](std::string_view t, std::size_t i) {
@@ -582,6 +607,13 @@ class VtkXmlReader {
     if (name.empty() && first3) name = first3->name;
     if (name.empty()) fail(line_at(pieces_[0].tag_begin), "no 3-component array in <PointData>");
 
+    // Pieces lie inside WholeExtent; together they must hold as many nodes as it
+    // does to cover it, checked before arrays of its size are made.
+    double piece_nodes = 0;
+    for (const Piece& piece : pieces_) piece_nodes += double(piece.count());
+    if (piece_nodes < double(geometry_.dims.count()))
+      fail(line_place(1), "the pieces do not cover WholeExtent (" + std::to_string(std::uint64_t(piece_nodes)) +
+                              " nodes in the pieces, " + std::to_string(geometry_.dims.count()) + " in the extent)");
     VectorValues whole;
     const bool single = pieces_.size() == 1 && pieces_[0].count() == geometry_.dims.count();
     std::vector<bool> covered;

@@ -119,6 +119,12 @@ printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "ribbon"\nstreamline
 expect_fail 1 "ribbon.toml:line 4, key 'looks\[0\].streamlines': no streamline set named 'nope'" "$flowscene" render ../ribbon.toml --out out
 printf 'field = "builtin:tornado?res=16"\n[style]\ntonne = true\n' >"$work/../style.toml"
 expect_fail 1 "style.toml:line 3, key 'style.tonne': unknown key \(did you mean 'tone'\?\)" "$flowscene" render ../style.toml --out out
+# A newline from the file (a percent-escaped VECTORS name) stays inside the one line.
+printf '# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS 2 1 1\nPOINT_DATA 2\nVECTORS a%%0Ab int\n1 0 0 1 0 0\n' >"$work/../name.vtk"
+expect_fail 1 "name.vtk:line 7: VECTORS a\?b are int" "$flowscene" trace ../name.vtk --random 4 --out c.csv
+# A second WholeExtent after the pieces were checked against the first (it was an overflow).
+printf '<VTKFile type="ImageData" version="1.0">\n<ImageData WholeExtent="0 1 0 0 0 0">\n<Piece Extent="0 1 0 0 0 0"><PointData><DataArray type="Float32" Name="v" NumberOfComponents="3" format="ascii">1 0 0 1 0 0</DataArray></PointData></Piece>\n</ImageData>\n<ImageData WholeExtent="0 9999 0 0 0 0"></ImageData></VTKFile>\n' >"$work/../twice.vti"
+expect_fail 1 "twice.vti:line 5: a second <ImageData> element" "$flowscene" convert ../twice.vti out.vti
 
 total=$(grep -c '^expect_fail ' "$0")
 echo "$((total - failures)) passed, $failures failed"
