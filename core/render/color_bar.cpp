@@ -24,6 +24,8 @@ std::vector<double> nice_ticks(double lo, double hi) {
   double step = power, best = 1e300;
   for (double m : {1.0, 2.0, 5.0, 10.0})
     if (double miss = std::abs(std::log(m * power / raw)); miss < best) best = miss, step = m * power;
+  // A range near the smallest doubles: its fifth rounds to 0, and no step counts it.
+  if (!(step > 0) || !((hi - lo) / step < 100)) return {lo, hi};
   for (long long k = (long long)std::ceil(lo / step - 1e-9); double(k) * step <= hi + 1e-9 * step; ++k)
     ticks.push_back(double(k) * step);
   return ticks;

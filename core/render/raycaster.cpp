@@ -271,6 +271,9 @@ VolumeGeometry load_volume(const std::filesystem::path& dir, const VolumeDesc& d
   if (!vol.grid) throw InputError(path, "grid '" + desc.grid + "'", "not a float grid");
   vol.voxel = vol.grid->voxelSize()[0];
   openvdb::CoordBBox bbox = vol.grid->evalActiveVoxelBoundingBox();
+  // No active voxel: the box is inverted, and widened by one it spans 2^31
+  // voxels that every ray would march. A few voxels of background draw nothing.
+  if (bbox.empty()) bbox = openvdb::CoordBBox(openvdb::Coord(0), openvdb::Coord(0));
   bbox.expand(1);
   openvdb::Vec3d a = vol.grid->indexToWorld(bbox.min().asVec3d()), b = vol.grid->indexToWorld(bbox.max().asVec3d());
   vol.world_box = {{std::min(a.x(), b.x()), std::min(a.y(), b.y()), std::min(a.z(), b.z())},

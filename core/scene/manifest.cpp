@@ -353,7 +353,11 @@ std::string manifest_to_json(const Manifest& m) {
   return j.dump(2) + "\n";
 }
 
-Manifest read_manifest(const std::filesystem::path& file) {
+namespace {
+// The largest camera coordinate or lens size a manifest may give.
+constexpr double max_camera_coordinate = 1e15;
+
+Manifest read_manifest_json(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file.string(), "", "cannot open manifest");
   ordered_json j;
@@ -403,6 +407,13 @@ Manifest read_manifest(const std::filesystem::path& file) {
     m.camera.ortho_width = r.number(c, "ortho_width", "camera.");
     if (!(m.camera.ortho_width > 0)) r.fail("camera.ortho_width", "must be positive");
   }
+  // Rays start at these in single precision, which Embree refuses beyond about
+  // 1.8e18 (an assertion that ends the process).
+  for (double v : {m.camera.position.x, m.camera.position.y, m.camera.position.z, m.camera.look_at.x,
+                   m.camera.look_at.y, m.camera.look_at.z, m.camera.ortho_width, m.camera.aperture_radius,
+                   m.camera.focus_distance})
+    if (!(std::fabs(v) <= max_camera_coordinate))
+      r.fail("camera", "positions and lens sizes must lie within +-1e15");
 
   for (const auto& l : r.at(j, "lights", "")) {
     m.lights.push_back({r.vec(l, "direction", "lights[]."), r.triple(l, "color", "lights[]."),
@@ -460,12 +471,17 @@ Manifest read_manifest(const std::filesystem::path& file) {
     m.render.transparent = rd.at("transparent").get<bool>();
   }
 
+  auto count = [&](const ordered_json& o, const char* key, const std::string& where) {
+    const double x = r.number(o, key, where);
+    if (!(x >= 0 && x <= 4e9) || x != std::floor(x)) r.fail(where + key, "expected a count");
+    return std::size_t(x);
+  };
   for (const auto& cj : r.at(j, "curves", "")) {
     CurvesDesc d;
     d.name = r.string(cj, "name", "curves[].");
     d.file = r.string(cj, "file", "curves[].");
-    d.curves = std::size_t(r.number(cj, "curves", "curves[]."));
-    d.points = std::size_t(r.number(cj, "points", "curves[]."));
+    d.curves = count(cj, "curves", "curves[].");
+    d.points = count(cj, "points", "curves[].");
     std::string shading = r.string(cj, "shading", "curves[].");
     if (shading != "emission" && shading != "diffuse") r.fail("curves[].shading", "unknown shading '" + shading + "'");
     d.shading = shading == "emission" ? Shading::emission : Shading::diffuse;
@@ -493,11 +509,6 @@ Manifest read_manifest(const std::filesystem::path& file) {
     if (!valid_step_voxels(v.step_voxels)) r.fail("volumes[].step_voxels", "must lie within 0.01 .. 100");
     m.volumes.push_back(v);
   }
-  auto count = [&](const ordered_json& o, const char* key, const std::string& where) {
-    const double x = r.number(o, key, where);
-    if (!(x >= 0 && x <= 4e9) || x != std::floor(x)) r.fail(where + key, "expected a count");
-    return std::size_t(x);
-  };
   auto shading = [&](const ordered_json& o, const std::string& where) {
     const std::string s = r.string(o, "shading", where);
     if (s != "emission" && s != "diffuse") r.fail(where + "shading", "unknown shading '" + s + "'");
@@ -632,6 +643,16 @@ Manifest read_manifest(const std::filesystem::path& file) {
       m.overlays.push_back(d);
     }
   return m;
+}
+}  // namespace
+
+Manifest read_manifest(const std::filesystem::path& file) {
+  // A value of the wrong JSON type, or a number beyond double, is the file's fault.
+  try {
+    return read_manifest_json(file);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file.string(), "", std::string("unexpected JSON value (") + e.what() + ")");
+  }
 }
 
 namespace {

@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -18,6 +19,13 @@
 namespace flowscene {
 
 namespace {
+
+// A number node's value (callers have checked it is a number). toml++'s
+// value<double>() gives nothing for integers beyond 2^53, which are numbers too.
+double number_of(const toml::node& n) {
+  if (auto i = n.as_integer()) return double(i->get());
+  return n.as_floating_point()->get();
+}
 
 // Levenshtein distance, for "did you mean" suggestions on typos.
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -94,6 +102,22 @@ class SceneReader {
     return v;
   }
 
+  // A set's or a look's name: it becomes part of the exported files' names, so
+  // it may hold only letters, digits, '_' and '-' (no '/' or '..' to leave the
+  // output folder), 1 to 64 of them.
+  std::string name(const toml::node& n, const std::string& text, const std::string& where) const {
+    const bool ok = !text.empty() && text.size() <= 64 && std::all_of(text.begin(), text.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+    });
+    if (!ok) fail(n, where, "name '" + text + "' must be 1 to 64 letters, digits, '_' or '-' (it names files)");
+    return text;
+  }
+  std::string name(const toml::table& t, const std::string& fallback, const std::string& path) const {
+    const std::string v = string(t, "name", fallback, path);
+    if (const toml::node* n = t.get("name")) return name(*n, v, path + "name");
+    return v;
+  }
+
   bool boolean(const toml::table& t, const std::string& key, bool fallback, const std::string& path) const {
     const toml::node* n = t.get(key);
     if (!n) return fallback;
@@ -154,7 +178,7 @@ std::vector<std::array<double, 2>> parse_opacity(const SceneReader& r, const tom
     auto p = pt.as_array();
     if (!p || p->size() != 2 || !p->get(0)->is_number() || !p->get(1)->is_number())
       r.fail(n, path + "opacity", "expected [t, opacity] pairs");
-    std::array<double, 2> point{p->get(0)->value<double>().value(), p->get(1)->value<double>().value()};
+    std::array<double, 2> point{number_of(*p->get(0)), number_of(*p->get(1))};
     if (!(point[0] >= 0 && point[0] <= 1 && point[1] >= 0 && point[1] <= 1))
       r.fail(n, path + "opacity", "t and opacity must lie in [0, 1]");
     if (!out.empty() && !(point[0] > out.back()[0])) r.fail(n, path + "opacity", "t must increase from point to point");
@@ -214,7 +238,7 @@ std::vector<double> parse_numbers(const SceneReader& r, const toml::node& n, con
     r.fail(n, key, "expected an array of 1 to " + std::to_string(max_count) + " numbers");
   for (const auto& e : *a) {
     if (!e.is_number()) r.fail(n, key, "expected numbers");
-    const double v = e.value<double>().value();
+    const double v = number_of(e);
     if (!std::isfinite(v)) r.fail(n, key, "values must be finite");
     if (!out.empty() && !(v > out.back())) r.fail(n, key, "values must increase");
     out.push_back(v);
@@ -242,7 +266,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
                          "step_voxels", "param_shift", "animate"});
   TraceVolumeLookSpec v;
   v.streamlines = streamline_set_key(r, t, path, sets);
-  v.name = r.string(t, "name", "trace_" + v.streamlines, path);
+  v.name = r.name(t, "trace_" + v.streamlines, path);
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
   ThickLineParams& l = v.line;
   l.radius = r.number(t, "radius", 1.5 * v.voxel_size, path, 1e-9, 1e9);
@@ -281,7 +305,7 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
       std::array<double, 4> c{};
       for (std::size_t k = 0; k < 4; ++k) {
         if (!plane->get(k)->is_number()) r.fail(*n, path + "clip_planes", "expected numbers");
-        c[k] = plane->get(k)->value<double>().value();
+        c[k] = number_of(*plane->get(k));
       }
       if (!(std::hypot(c[0], c[1], c[2]) > 0)) r.fail(*n, path + "clip_planes", "a plane's normal (a, b, c) must not be zero");
       v.clip_planes.push_back(c);
@@ -299,7 +323,7 @@ IsosurfaceLookSpec parse_isosurface(const SceneReader& r, const toml::table& t, 
   r.check_keys(t, path, {"type", "name", "quantity", "level", "level_fraction", "voxel_size", "color", "specular",
                          "shininess", "step_voxels"});
   IsosurfaceLookSpec v;
-  v.name = r.string(t, "name", "", path);
+  v.name = r.name(t, "", path);
   v.quantity = r.string(t, "quantity", v.quantity, path);
   try {
     parse_quantity(v.quantity);
@@ -323,7 +347,7 @@ SectionLookSpec parse_section(const SceneReader& r, const toml::table& t, const 
                          "coloring", "bands", "levels", "range", "resolution", "contour_lines", "line_radius",
                          "line_color", "outline", "outline_color", "color_bar", "title"});
   SectionLookSpec v;
-  v.name = r.string(t, "name", "", path);
+  v.name = r.name(t, "", path);
   v.plane = parse_plane(r, t, path);
   v.quantity = r.string(t, "quantity", v.quantity, path);
   try {
@@ -358,7 +382,7 @@ ArrowsLookSpec parse_arrows(const SceneReader& r, const toml::table& t, const st
   r.check_keys(t, path, {"type", "name", "axis", "position", "origin", "normal", "animate", "counts", "scale",
                          "max_length", "color_by", "colormap", "color", "sides"});
   ArrowsLookSpec v;
-  v.name = r.string(t, "name", "", path);
+  v.name = r.name(t, "", path);
   v.plane = parse_plane(r, t, path);
   if (const toml::node* n = t.get("counts")) {
     auto a = n->as_array();
@@ -402,7 +426,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
     auto a = n->as_array();
     if (!a || a->size() != 2 || !a->get(0)->is_number() || !a->get(1)->is_number())
       r.fail(*n, path + "range", "expected [min, max]");
-    std::array<double, 2> range{a->get(0)->value<double>().value(), a->get(1)->value<double>().value()};
+    std::array<double, 2> range{number_of(*a->get(0)), number_of(*a->get(1))};
     if (!(range[1] > range[0]) || !std::isfinite(range[0]) || !std::isfinite(range[1]))
       r.fail(*n, path + "range", "expected finite [min, max] with max > min");
     v.range = range;
@@ -417,7 +441,7 @@ ScalarVolumeLookSpec parse_scalar_volume(const SceneReader& r, const toml::table
       std::array<double, 4> c{};
       for (std::size_t k = 0; k < 4; ++k) {
         if (!p->get(k)->is_number()) r.fail(*n, path + "colors", "expected [t, r, g, b] numbers");
-        c[k] = p->get(k)->value<double>().value();
+        c[k] = number_of(*p->get(k));
         if (!(c[k] >= 0 && c[k] <= (k == 0 ? 1.0 : 1e3))) r.fail(*n, path + "colors", "t in [0, 1], colours >= 0");
       }
       if (!v.colors.empty() && !(c[0] > v.colors.back()[0])) r.fail(*n, path + "colors", "t must increase");
@@ -494,7 +518,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
                              "direction", "step", "rtol", "atol", "max_steps", "max_length", "min_speed", "d_sep",
                              "d_test_ratio", "max_lines"});
       StreamlineSetSpec set;
-      set.name = std::string(k.str());
+      set.name = r.name(node, std::string(k.str()), "streamlines." + std::string(k.str()));
       set.seeding.type = r.string(t, "seeding", "random", path, {"random", "rake", "evenly"});
       set.seeding.count = int(r.number(t, "count", 32, path, 1, 1e7));
       set.seeding.rng_seed = std::uint64_t(r.number(t, "rng_seed", 1, path, 0, 9e15));
@@ -663,7 +687,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       const auto* a = shift_node->as_array();
       if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
         r.fail(*shift_node, "camera.shift", "expected 2 numbers (fractions of the picture's larger side)");
-      s.camera.shift_x = (*a)[0].value<double>().value(), s.camera.shift_y = (*a)[1].value<double>().value();
+      s.camera.shift_x = number_of((*a)[0]), s.camera.shift_y = number_of((*a)[1]);
       if (!(std::fabs(s.camera.shift_x) <= 10 && std::fabs(s.camera.shift_y) <= 10))
         r.fail(*shift_node, "camera.shift", "values must lie within [-10, 10]");
     }

@@ -68,6 +68,18 @@ TEST(SceneSpec, RejectsBadValues) {
   EXPECT_NE(error_of("[camera]\nposition = [0,0,0]\nlook_at = [0,0,0]\n").find("camera"), std::string::npos);
 }
 
+// Names become file names: nothing that leaves the output folder or is not a
+// plain name. Integers beyond 2^53 are numbers too (toml++ gave no double for them).
+TEST(SceneSpec, NamesAreFileNamesAndBigIntegersAreNumbers) {
+  EXPECT_NE(error_of("[streamlines.\"../x\"]\n").find("name '../x' must be 1 to 64 letters"), std::string::npos);
+  EXPECT_NE(error_of("[[looks]]\ntype = \"section\"\nname = \"a/b\"\n").find("s.toml:line 3, key 'looks[0].name'"),
+            std::string::npos);
+  EXPECT_NE(error_of("[[looks]]\ntype = \"section\"\nname = \"" + std::string(65, 'n') + "\"\n").find("1 to 64"),
+            std::string::npos);
+  EXPECT_EQ(error_of("[streamlines.core-2_b]\n"), "");
+  EXPECT_NE(error_of("[camera]\nshift = [9007199254740993, 0]\n"), "");  // a clear message, not a bad optional
+}
+
 // A 50 mm lens on Blender's default 36 mm sensor (fit Horizontal) spans
 // 2 atan(18 / 50) = 39.6 degrees across.
 TEST(SceneSpec, FocalLengthGivesTheFieldOfView) {
@@ -162,6 +174,34 @@ TEST(Manifest, RoundTrip) {
   // A curves file whose size does not match its manifest entry is refused.
   std::ofstream(dir / "short.bin") << "abc";
   EXPECT_THROW(read_curves_file(dir / "short.bin", 2, 10), InputError);
+
+  // Edited manifests a fuzzer found: a negative curve count (its size check
+  // wrapped around, then an empty file was read: SIGSEGV), a camera 1e30 away
+  // (Embree's assertion ended the process), a number beyond double and a value of
+  // the wrong type (the JSON library's own message, no file).
+  const std::string good = manifest_to_json(m);
+  auto error_of_edit = [&](const std::string& from, const std::string& to) {
+    std::string text = good;
+    const std::size_t at = text.find(from);
+    if (at == std::string::npos) return std::string("edit not found: ") + from;
+    text.replace(at, from.size(), to);
+    std::ofstream(dir / "edited.json") << text;
+    try {
+      read_manifest(dir / "edited.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of_edit("\"curves\": 2", "\"curves\": -1").find("key 'curves[].curves': expected a count"),
+            std::string::npos);
+  EXPECT_NE(error_of_edit("\"points\": 10", "\"points\": 4.6e18").find("curves[].points"), std::string::npos);
+  EXPECT_NE(error_of_edit("\"ortho_width\": 2.5", "\"ortho_width\": 1e300").find("within +-1e15"), std::string::npos);
+  EXPECT_NE(error_of_edit("\"ortho_width\": 2.5", "\"ortho_width\": 1e999").find("edited.json: unexpected JSON value"),
+            std::string::npos);
+  const std::string validation = std::string("\"validation\": ") + (m.render.validation ? "true" : "false");
+  const std::string wrong_type = error_of_edit(validation, "\"validation\": 3");
+  EXPECT_NE(wrong_type.find("type must be boolean"), std::string::npos) << wrong_type;
   std::filesystem::remove_all(dir);
 }
 

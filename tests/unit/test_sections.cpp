@@ -203,6 +203,10 @@ TEST(ColorBar, TicksAreRoundNumbersInsideTheRange) {
   ASSERT_EQ(t.size(), 5u);
   EXPECT_DOUBLE_EQ(t.front(), -2);
   EXPECT_DOUBLE_EQ(t.back(), 6);
+  // A range whose fifth rounds to zero (it counted ticks of step 0 until memory ran out).
+  const auto tiny = nice_ticks(0, 5e-324);
+  ASSERT_EQ(tiny.size(), 2u);
+  EXPECT_EQ(tiny.back(), 5e-324);
 }
 
 // Large and tiny ranges factor out a power of ten, so labels stay short and fit: no
