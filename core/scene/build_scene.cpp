@@ -397,6 +397,7 @@ std::vector<Point3> make_seeds(const SeedingSpec& s) {
 }  // namespace
 
 BuiltScene build_scene(const SceneSpec& spec, const ProgressCallback& progress) {
+  plan_scene(spec);  // refuses a scene whose looks would overwrite each other's files, before any work
   BuiltScene out;
   StageTimer timer(out.stage_seconds);
   std::shared_ptr<const Field> field = load_field(parse_field_spec(spec.field));

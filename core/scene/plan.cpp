@@ -1,9 +1,11 @@
 #include "scene/plan.h"
 
 #include "shape/appearance_texture.h"
+#include "util/errors.h"
 
 #include <algorithm>
 #include <cctype>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -250,6 +252,19 @@ Plan plan_scene(const SceneSpec& spec) {
   plan.left_out.push_back(std::string("velocity grid: not written, ") +
                           (any_volume ? "volume and isosurface looks store only their own quantity" : "no look samples it"));
   if (spec.render.validation) plan.left_out.push_back("shading normals and lights: validation mode draws emission only");
+  // Two artifacts with one file (a trace volume named after the density volume,
+  // a streamline set named box): the second would overwrite the first.
+  std::map<std::string, const PlannedStep*> writer;
+  auto named = [](const PlannedStep& step) {
+    std::string looks;
+    for (const std::string& u : step.used_by) looks += (looks.empty() ? "" : ", ") + u;
+    return step.artifact + " (for " + looks + ")";
+  };
+  for (const PlannedStep& step : plan.steps)
+    for (const std::string& f : step.files)
+      if (auto [at, fresh] = writer.emplace(f, &step); !fresh && at->second != &step)
+        throw UsageError("scene '" + spec.name + "': " + named(*at->second) + " and " + named(step) +
+                         " would both write " + f + "; rename one");
   return plan;
 }
 

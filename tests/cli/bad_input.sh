@@ -125,6 +125,9 @@ expect_fail 1 "name.vtk:line 7: VECTORS a\?b are int" "$flowscene" trace ../name
 # A second WholeExtent after the pieces were checked against the first (it was an overflow).
 printf '<VTKFile type="ImageData" version="1.0">\n<ImageData WholeExtent="0 1 0 0 0 0">\n<Piece Extent="0 1 0 0 0 0"><PointData><DataArray type="Float32" Name="v" NumberOfComponents="3" format="ascii">1 0 0 1 0 0</DataArray></PointData></Piece>\n</ImageData>\n<ImageData WholeExtent="0 9999 0 0 0 0"></ImageData></VTKFile>\n' >"$work/../twice.vti"
 expect_fail 1 "twice.vti:line 5: a second <ImageData> element" "$flowscene" convert ../twice.vti out.vti
+# Two looks' files with one name: refused before anything is computed or written.
+printf 'field = "builtin:tornado?res=16"\n[streamlines.box]\nseeding = "rake"\ncount = 2\n[[looks]]\ntype = "box"\n[[looks]]\ntype = "tube"\nstreamlines = "box"\n' >"$work/../collide.toml"
+expect_fail 2 "would both write curves/box.bin; rename one" "$flowscene" export ../collide.toml --out out
 
 total=$(grep -c '^expect_fail ' "$0")
 echo "$((total - failures)) passed, $failures failed"
