@@ -8,13 +8,19 @@
 // frustum transforms are rejected, because a UniformGrid cannot hold them.
 #include "io/field_readers.h"
 
+#include "io/reader_support.h"
 #include "io/vdb_file.h"
 
 #include "util/errors.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <new>
 #include <sstream>
@@ -35,7 +41,7 @@ class HoldBackCerr {
   std::string note() const {
     std::string text = held_.str();
     text = text.substr(0, text.find('\n'));
-    return text.empty() ? "" : " (OpenVDB: " + text + ")";
+    return text.empty() ? "" : " (OpenVDB: " + openvdb_text(text) + ")";
   }
 
  private:
@@ -73,8 +79,78 @@ openvdb::Vec3SGrid::Ptr read_vector_grid(const std::string& path, const std::str
   if (chosen.empty()) return openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid(chosen));  // an unnamed grid
   file.close();
   // The values through read_grids_in_parallel's buffered stream: io::File made an
-  // lseek per leaf (65,575 for a 256^3 field).
-  return openvdb::gridPtrCast<openvdb::Vec3SGrid>(read_grids_in_parallel(path, {chosen})[0]);
+  // lseek per leaf (65,575 for a 256^3 field). read_vdb_field checked the file.
+  return openvdb::gridPtrCast<openvdb::Vec3SGrid>(read_checked_grids_in_parallel(path, {chosen})[0]);
+}
+
+std::string box_name(const GridDims& d) {
+  return std::to_string(d.nx) + "x" + std::to_string(d.ny) + "x" + std::to_string(d.nz);
+}
+
+std::string gigabytes(double bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g GB", bytes / 1e9);
+  return text;
+}
+
+// What this process may still allocate: physical memory, or less under an
+// address-space or data limit (ulimit -v), less what it already maps.
+double allocatable_bytes() {
+  double most = io::physical_memory_bytes();
+  rlimit limit{};
+  for (int resource : {RLIMIT_AS, RLIMIT_DATA}) {
+    if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) continue;
+    double used = 0;  // the virtual size, in pages (/proc/self/statm)
+    std::ifstream("/proc/self/statm") >> used;
+    most = std::min(most, double(limit.rlim_cur) - used * double(sysconf(_SC_PAGESIZE)));
+  }
+  return most;
+}
+
+// The active voxels' box is filled densely, and the Field copies it once: two
+// active voxels far apart make a box of gigabytes from a file of kilobytes.
+void check_dense_memory(const std::string& path, const std::string& place, const GridDims& d) {
+  const double dense = double(d.count()) * 3 * sizeof(float), most = allocatable_bytes();
+  if (!(2 * dense <= most))
+    throw InputError(path, place,
+                     "its active voxels span a " + box_name(d) + " box: " + gigabytes(dense) + " filled densely, " +
+                         gigabytes(2 * dense) + " with the field's copy, more than the " +
+                         gigabytes(std::max(0.0, most)) + " this process may allocate");
+}
+
+// The grid's values over `box` (d nodes), x fastest: the background, then every
+// active voxel and the active part of every active tile.
+VectorValues dense_values(const openvdb::Vec3SGrid& grid, const openvdb::CoordBBox& box, const GridDims& d) {
+  const openvdb::Coord lo = box.min();
+  const openvdb::Vec3f background = grid.background();
+  VectorValues values;
+  values.f.resize(3 * d.count());
+  for (std::size_t n = 0; n < d.count(); ++n) {
+    values.f[3 * n] = background.x();
+    values.f[3 * n + 1] = background.y();
+    values.f[3 * n + 2] = background.z();
+  }
+  auto put = [&](const openvdb::Coord& c, const openvdb::Vec3f& v) {
+    const std::size_t n = std::size_t(c.x() - lo.x()) +
+                          std::size_t(d.nx) * (std::size_t(c.y() - lo.y()) + std::size_t(d.ny) * std::size_t(c.z() - lo.z()));
+    values.f[3 * n] = v.x();
+    values.f[3 * n + 1] = v.y();
+    values.f[3 * n + 2] = v.z();
+  };
+  // Active values: single voxels, and tiles that stand for whole blocks of them.
+  for (auto v = grid.cbeginValueOn(); v; ++v) {
+    if (v.isVoxelValue()) {
+      put(v.getCoord(), *v);
+      continue;
+    }
+    openvdb::CoordBBox tile;
+    v.getBoundingBox(tile);
+    tile.intersect(box);
+    for (int z = tile.min().z(); z <= tile.max().z(); ++z)
+      for (int y = tile.min().y(); y <= tile.max().y(); ++y)
+        for (int x = tile.min().x(); x <= tile.max().x(); ++x) put(openvdb::Coord(x, y, z), *v);
+  }
+  return values;
 }
 
 }  // namespace
@@ -94,13 +170,13 @@ FieldFileContents read_vdb_field(const std::string& path, const FieldOptions& op
     } catch (const std::bad_alloc&) {
       throw InputError(path, "", "OpenVDB ran out of memory reading the file (corrupt sizes?)" + held.note());
     } catch (const openvdb::Exception& e) {
-      throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what() + held.note());
+      throw InputError(path, "", "cannot read OpenVDB file: " + openvdb_text(e.what()) + held.note());
     } catch (const InputError&) {
       throw;
     } catch (const UsageError&) {
       throw;
     } catch (const std::exception& e) {
-      throw InputError(path, "", std::string("cannot read OpenVDB file: ") + e.what() + held.note());
+      throw InputError(path, "", "cannot read OpenVDB file: " + openvdb_text(e.what()) + held.note());
     }
   }
   const std::string place = "grid '" + grid->getName() + "'";
@@ -129,41 +205,19 @@ FieldFileContents read_vdb_field(const std::string& path, const FieldOptions& op
   check_uniform_geometry(path, place, geometry);
 
   const GridDims d = geometry.dims;
-  const openvdb::Vec3f background = grid->background();
-  VectorValues values;
-  values.f.resize(3 * d.count());
-  for (std::size_t n = 0; n < d.count(); ++n) {
-    values.f[3 * n] = background.x();
-    values.f[3 * n + 1] = background.y();
-    values.f[3 * n + 2] = background.z();
+  check_dense_memory(path, place, d);
+  try {
+    FieldFileContents out;
+    out.field = make_grid_field(geometry, dense_values(*grid, box, d));
+    out.format = "OpenVDB, grid '" + grid->getName() + "' (" + std::to_string(grid->activeVoxelCount()) +
+                 " active voxels, transform " + xf.mapType() + ")";
+    out.arrays = std::move(rows);
+    return out;
+  } catch (const std::bad_alloc&) {
+    throw InputError(path, place,
+                     "out of memory filling the " + box_name(d) + " box of its active voxels densely (" +
+                         gigabytes(double(d.count()) * 3 * sizeof(float)) + ", twice that with the field's copy)");
   }
-  auto put = [&](const openvdb::Coord& c, const openvdb::Vec3f& v) {
-    const std::size_t n = std::size_t(c.x() - lo.x()) +
-                          std::size_t(d.nx) * (std::size_t(c.y() - lo.y()) + std::size_t(d.ny) * std::size_t(c.z() - lo.z()));
-    values.f[3 * n] = v.x();
-    values.f[3 * n + 1] = v.y();
-    values.f[3 * n + 2] = v.z();
-  };
-  // Active values: single voxels, and tiles that stand for whole blocks of them.
-  for (auto v = grid->cbeginValueOn(); v; ++v) {
-    if (v.isVoxelValue()) {
-      put(v.getCoord(), *v);
-      continue;
-    }
-    openvdb::CoordBBox tile;
-    v.getBoundingBox(tile);
-    tile.intersect(box);
-    for (int z = tile.min().z(); z <= tile.max().z(); ++z)
-      for (int y = tile.min().y(); y <= tile.max().y(); ++y)
-        for (int x = tile.min().x(); x <= tile.max().x(); ++x) put(openvdb::Coord(x, y, z), *v);
-  }
-
-  FieldFileContents out;
-  out.field = make_grid_field(geometry, std::move(values));
-  out.format = "OpenVDB, grid '" + grid->getName() + "' (" + std::to_string(grid->activeVoxelCount()) +
-               " active voxels, transform " + xf.mapType() + ")";
-  out.arrays = std::move(rows);
-  return out;
 }
 
 }  // namespace flowscene::io

@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
 #include <openvdb/openvdb.h>
 #include <zlib.h>
 
@@ -888,6 +889,184 @@ TEST_F(FieldIo, BadVdbFiles) {
   bad.replace(name, 4, std::string("\xff\xff\xff\x0f", 4));
   write("string.vdb", bad);
   expect_input_error([&] { read(file("string.vdb")); }, {"string.vdb", "byte " + std::to_string(name), "runs past"});
+}
+
+// The trees of the grids flowscene reads, walked before OpenVDB reads them: every
+// valid file still reads (both compressions, none, half floats, inactive values
+// of every kind, tiles, a stream without grid offsets), and each corrupt field
+// gets one InputError at its byte.
+TEST_F(FieldIo, CorruptVdbTrees) {
+  openvdb::initialize();
+  const auto bytes_of = [&](const std::string& name) {
+    std::ifstream in(file(name), std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  const auto get64 = [](const std::string& b, std::size_t at) {
+    std::int64_t v = 0;
+    std::memcpy(&v, &b[at], 8);
+    return v;
+  };
+  const auto set32 = [](std::string b, std::size_t at, std::uint32_t v) {
+    std::memcpy(&b[at], &v, 4);
+    return b;
+  };
+  const auto set64 = [](std::string b, std::size_t at, std::int64_t v) {
+    std::memcpy(&b[at], &v, 8);
+    return b;
+  };
+  const std::string vec3_type = openvdb::Vec3SGrid::gridType();
+  // A one-grid file's buffers start at its descriptor's second offset (after the
+  // type name, "_HalfFloat" and all, and an empty instance parent name).
+  const auto buffers_at = [&](const std::string& b) {
+    const std::size_t type_at = b.find(vec3_type) - 4;
+    std::uint32_t type_bytes = 0;
+    std::memcpy(&type_bytes, &b[type_at], 4);
+    return std::size_t(get64(b, type_at + 4 + type_bytes + 4 + 8));
+  };
+  // The root's tile count: after the transform (a ScaleTranslateMap, six Vec3d),
+  // the tree's buffer count and the background.
+  const auto root_counts_at = [](const std::string& b) {
+    return b.find("ScaleTranslateMap") + std::strlen("ScaleTranslateMap") + 6 * 24 + 4 + 12;
+  };
+
+  // A sparse vector grid: a first leaf of 64 equal active voxels (inactive ones
+  // the background, so its buffer is its mask, a flag byte and one chunk), then
+  // leaves whose inactive values take each of the value blocks' flags, an active
+  // 8^3 tile and an inactive root tile. Values are exact in half floats.
+  const openvdb::Vec3f bg(0.5f, -1.0f, 2.0f);
+  const auto sparse = [&](bool half) {
+    auto g = openvdb::Vec3SGrid::create(bg);
+    g->setName("wind");
+    auto xf = openvdb::math::Transform::createLinearTransform(0.5);
+    xf->postTranslate(openvdb::Vec3d(1, 2, 3));
+    g->setTransform(xf);
+    g->setSaveFloatAsHalf(half);
+    auto acc = g->getAccessor();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        for (int k = 0; k < 4; ++k) acc.setValueOn(openvdb::Coord(-64 + i, -64 + j, -64 + k), {1, 2, 3});
+    // A leaf filled with inactive `off` (a tile until a voxel is set), voxel x0 active.
+    const auto leaf = [&](int x0, const openvdb::Vec3f& off, const openvdb::Vec3f& on) {
+      g->tree().fill(openvdb::CoordBBox(openvdb::Coord(x0, 0, 0), openvdb::Coord(x0 + 7, 7, 7)), off, false);
+      acc.setValueOn(openvdb::Coord(x0, 0, 0), on);
+    };
+    acc.setValueOn(openvdb::Coord(-8, 0, 0), {1, 0, 1});  // inactive: the background and one other value
+    acc.setValueOff(openvdb::Coord(-7, 0, 0), {7, 7, 7});
+    acc.setValueOn(openvdb::Coord(0, 0, 0), {1, 1, 0});  // the background and -background
+    acc.setValueOff(openvdb::Coord(1, 0, 0), -bg);
+    leaf(8, {7, 7, 7}, {4, 5, 6});  // one value, not the background
+    leaf(16, {2, 2, 2}, {1, 1, 1});  // two values, neither the background
+    acc.setValueOff(openvdb::Coord(17, 0, 0), {3, 3, 3});
+    leaf(24, -bg, {1, 0, 0});  // -background
+    acc.setValueOn(openvdb::Coord(32, 1, 0), {0, 1, 0});  // many values
+    for (int n = 0; n < 5; ++n) acc.setValueOff(openvdb::Coord(32 + n, 0, 0), openvdb::Vec3f(float(n)));
+    g->tree().addTile(1, openvdb::Coord(40, 0, 0), {0.25f, 0.75f, -4}, /*active=*/true);
+    g->tree().addTile(3, openvdb::Coord(8192, 0, 0), {9, 9, 9}, /*active=*/false);
+    return g;
+  };
+  // The grid's active box, -64..47 x -64..7 x -64..7, as read_field_file reads it.
+  const auto expect_sparse = [&](const std::string& name) {
+    SCOPED_TRACE(name);
+    std::unique_ptr<Field> f;
+    ASSERT_NO_THROW(f = read(file(name)));
+    const UniformGrid& u = as_uniform(f);
+    EXPECT_EQ(u.dims().nx, 112);
+    EXPECT_EQ(u.dims().ny, 72);
+    EXPECT_EQ(u.dims().nz, 72);
+    const auto at = [&](int x, int y, int z) { return node_of(*f, x + 64, y + 64, z + 64); };
+    EXPECT_EQ(at(-61, -62, -63).y, 2);
+    EXPECT_EQ(at(-8, 0, 0).z, 1);
+    EXPECT_EQ(at(0, 0, 0).y, 1);
+    EXPECT_EQ(at(8, 0, 0).z, 6);
+    EXPECT_EQ(at(9, 0, 0).x, 0.5);  // inactive: the background
+    EXPECT_EQ(at(16, 0, 0).x, 1);
+    EXPECT_EQ(at(24, 0, 0).x, 1);
+    EXPECT_EQ(at(25, 0, 0).y, -1);
+    EXPECT_EQ(at(32, 1, 0).y, 1);
+    EXPECT_EQ(at(44, 5, 6).z, -4);  // in the active tile
+  };
+  const auto write_sparse = [&](const std::string& name, std::uint32_t compression, bool half) {
+    openvdb::io::File out(file(name));
+    out.setCompression(compression);
+    out.write(openvdb::GridPtrVec{sparse(half)});
+    out.close();
+    expect_sparse(name);
+    return bytes_of(name);
+  };
+  namespace vio = openvdb::io;
+  const std::string blosc = write_sparse("blosc.vdb", vio::COMPRESS_BLOSC | vio::COMPRESS_ACTIVE_MASK, false);
+  const std::string zip = write_sparse("zip.vdb", vio::COMPRESS_ZIP | vio::COMPRESS_ACTIVE_MASK, false);
+  write_sparse("none.vdb", vio::COMPRESS_NONE, false);
+  write_sparse("mask.vdb", vio::COMPRESS_ACTIVE_MASK, false);
+  write_sparse("zip_all.vdb", vio::COMPRESS_ZIP, false);
+  const std::string half = write_sparse("half.vdb", vio::COMPRESS_BLOSC | vio::COMPRESS_ACTIVE_MASK, true);
+  write_sparse("half_zip.vdb", vio::COMPRESS_ZIP | vio::COMPRESS_ACTIVE_MASK, true);
+  write_sparse("half_none.vdb", vio::COMPRESS_NONE, true);
+  {
+    std::ofstream out(file("stream.vdb"), std::ios::binary);
+    openvdb::io::Stream(out).write(openvdb::GridPtrVec{sparse(false)});
+  }
+  expect_sparse("stream.vdb");
+  write_field_file(make_builtin_field("tornado", {{"res", "4"}}), file("t.vdb"));
+  const std::string tornado = bytes_of("t.vdb");
+  ASSERT_NO_THROW(read(file("t.vdb")));
+
+  const auto bad = [&](const std::string& name, const std::string& bytes, std::size_t at,
+                       std::initializer_list<std::string> problem) {
+    SCOPED_TRACE(name);
+    write(name, bytes);
+    expect_input_error([&] { read(file(name)); }, {name, "byte " + std::to_string(at)});
+    expect_input_error([&] { read(file(name)); }, problem);
+  };
+  // The tornado's one leaf: its buffer is its mask, a flag byte, then a blosc
+  // chunk of 64 active vectors. A negative size is read into the node's buffer
+  // before OpenVDB compares it with the buffer's size.
+  const std::size_t t_chunk = buffers_at(tornado) + 64 + 1;
+  bad("t_negative.vdb", set64(tornado, t_chunk, -100000), t_chunk,
+      {"blosc chunk stored uncompressed holds 100000 bytes", "values take 768"});
+  bad("t_past.vdb", set64(tornado, t_chunk, 1000000), t_chunk, {"blosc chunk of 1000000 bytes runs past the end"});
+  const std::size_t t_counts = root_counts_at(tornado);
+  bad("t_tiles.vdb", set32(tornado, t_counts, 0xFFFFFFFFu), t_counts, {"4294967295 tiles", "cannot fit"});
+  bad("t_children.vdb", set32(tornado, t_counts + 4, 1000), t_counts + 4, {"1000 children", "cannot fit"});
+  // Every bit of the 32^3 node's child mask (after the root's counts and its
+  // child's origin).
+  std::string all = tornado;
+  all.replace(t_counts + 8 + 12, 4096, std::string(4096, '\xff'));
+  bad("t_mask.vdb", all, t_counts + 8 + 12, {"child mask holds 32768 children"});
+
+  // The sparse grid's first leaf, blosc and zip; its root holds one tile.
+  const std::size_t chunk = buffers_at(blosc) + 64 + 1;
+  ASSERT_GT(get64(blosc, chunk), 16);  // compressed
+  bad("b_negative.vdb", set64(blosc, chunk, -769), chunk, {"blosc chunk stored uncompressed holds 769", "take 768"});
+  bad("b_past.vdb", set64(blosc, chunk, std::int64_t(blosc.size())), chunk, {"runs past the end of its grid"});
+  // Blosc trusts its header's compressed size as the length of its input.
+  bad("b_header.vdb", set32(blosc, chunk + 8 + 12, std::uint32_t(get64(blosc, chunk) + 1)), chunk + 8 + 12,
+      {"header claims", "compressed bytes"});
+  std::string flipped = blosc;
+  flipped[buffers_at(blosc)] ^= 1;
+  bad("b_leaf_mask.vdb", flipped, buffers_at(blosc), {"value mask differs"});
+  const std::size_t counts = root_counts_at(blosc);
+  bad("b_tiles.vdb", set32(blosc, counts, 0xFFFFFFFFu), counts, {"4294967295 tiles of 25 bytes"});
+  bad("b_children.vdb", set32(blosc, counts + 4, 70000), counts + 4, {"70000 children"});
+  const std::size_t zchunk = buffers_at(zip) + 64 + 1;
+  bad("z_negative.vdb", set64(zip, zchunk, -100000), zchunk,
+      {"zip chunk stored uncompressed holds 100000", "take 768"});
+  bad("z_past.vdb", set64(zip, zchunk, 1 << 30), zchunk, {"zip chunk of 1073741824 bytes runs past"});
+  // Half floats: 64 vectors take 384 bytes, not 768.
+  const std::size_t hchunk = buffers_at(half) + 64 + 1;
+  bad("h_negative.vdb", set64(half, hchunk, -768), hchunk, {"holds 768 bytes", "take 384"});
+  // A stream (no grid offsets): the grid follows its descriptor.
+  const std::string stream = bytes_of("stream.vdb");
+  const std::size_t s_counts = root_counts_at(stream);
+  bad("s_tiles.vdb", set32(stream, s_counts, 0xFFFFFFFFu), s_counts, {"4294967295 tiles"});
+
+  // OpenVDB reads a typed metadata value by its type's size, whatever the file says.
+  const std::size_t voxels = tornado.find("file_voxel_count") + std::strlen("file_voxel_count") + 4 + 5;
+  bad("t_meta.vdb", set32(tornado, voxels, 9), voxels, {"'int64' holds 9 bytes, not 8"});
+  // A newline in a grid type name (OpenVDB's message would quote it raw).
+  std::string type = tornado;
+  type[type.find(vec3_type) + 2] = '\n';
+  bad("t_type.vdb", type, tornado.find(vec3_type) - 4, {"unknown grid type 'Tr?e_vec3s_5_4_3'"});
 }
 
 TEST_F(FieldIo, MissingAndUnknownFiles) {
