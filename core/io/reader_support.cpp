@@ -4,6 +4,7 @@
 #include "field/rectilinear_grid.h"
 #include "util/errors.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -43,12 +44,24 @@ std::string gigabytes(double bytes) {
 }
 }  // namespace
 
+double allocatable_bytes() {
+  double most = physical_memory_bytes();
+  rlimit limit{};
+  for (int resource : {RLIMIT_AS, RLIMIT_DATA}) {
+    if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) continue;
+    double used = 0;  // the virtual size, in pages (/proc/self/statm)
+    std::ifstream("/proc/self/statm") >> used;
+    most = std::min(most, double(limit.rlim_cur) - used * double(sysconf(_SC_PAGESIZE)));
+  }
+  return std::max(most, 0.0);
+}
+
 void check_memory(const std::string& path, const std::string& place, double bytes, const std::string& what) {
-  const double limit = physical_memory_bytes();
+  const double limit = allocatable_bytes();
   if (!(bytes <= limit))
     throw InputError(path, place,
-                     what + " needs " + gigabytes(bytes) + ", more than this machine's " + gigabytes(limit) +
-                         " of memory (corrupt header?)");
+                     what + " needs " + gigabytes(bytes) + ", more than the " + gigabytes(limit) +
+                         " of memory this process may allocate (corrupt header?)");
 }
 
 std::string read_file_bytes(const std::string& path) {

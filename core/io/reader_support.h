@@ -34,7 +34,11 @@ std::string read_file_bytes(const std::string& path);
 // Physical memory of this machine in bytes (sysconf), the bound on any allocation.
 double physical_memory_bytes();
 
-// Throws InputError(path, place, ...) when bytes exceed physical memory. what names
+// What this process may still allocate: physical memory, or less under an
+// address-space or data limit (ulimit -v), less what it already maps.
+double allocatable_bytes();
+
+// Throws InputError(path, place, ...) when bytes exceed allocatable_bytes(). what names
 // the thing, e.g. "a 76x49x45 grid of float vectors".
 void check_memory(const std::string& path, const std::string& place, double bytes, const std::string& what);
 

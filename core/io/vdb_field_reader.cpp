@@ -15,12 +15,7 @@
 
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
-#include <sys/resource.h>
-#include <unistd.h>
 
-#include <algorithm>
-#include <cstdio>
-#include <fstream>
 #include <iostream>
 #include <new>
 #include <sstream>
@@ -81,41 +76,6 @@ openvdb::Vec3SGrid::Ptr read_vector_grid(const std::string& path, const std::str
   // The values through read_grids_in_parallel's buffered stream: io::File made an
   // lseek per leaf (65,575 for a 256^3 field). read_vdb_field checked the file.
   return openvdb::gridPtrCast<openvdb::Vec3SGrid>(read_checked_grids_in_parallel(path, {chosen})[0]);
-}
-
-std::string box_name(const GridDims& d) {
-  return std::to_string(d.nx) + "x" + std::to_string(d.ny) + "x" + std::to_string(d.nz);
-}
-
-std::string gigabytes(double bytes) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3g GB", bytes / 1e9);
-  return text;
-}
-
-// What this process may still allocate: physical memory, or less under an
-// address-space or data limit (ulimit -v), less what it already maps.
-double allocatable_bytes() {
-  double most = io::physical_memory_bytes();
-  rlimit limit{};
-  for (int resource : {RLIMIT_AS, RLIMIT_DATA}) {
-    if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) continue;
-    double used = 0;  // the virtual size, in pages (/proc/self/statm)
-    std::ifstream("/proc/self/statm") >> used;
-    most = std::min(most, double(limit.rlim_cur) - used * double(sysconf(_SC_PAGESIZE)));
-  }
-  return most;
-}
-
-// The active voxels' box is filled densely, and the Field copies it once: two
-// active voxels far apart make a box of gigabytes from a file of kilobytes.
-void check_dense_memory(const std::string& path, const std::string& place, const GridDims& d) {
-  const double dense = double(d.count()) * 3 * sizeof(float), most = allocatable_bytes();
-  if (!(2 * dense <= most))
-    throw InputError(path, place,
-                     "its active voxels span a " + box_name(d) + " box: " + gigabytes(dense) + " filled densely, " +
-                         gigabytes(2 * dense) + " with the field's copy, more than the " +
-                         gigabytes(std::max(0.0, most)) + " this process may allocate");
 }
 
 // The grid's values over `box` (d nodes), x fastest: the background, then every
@@ -204,20 +164,14 @@ FieldFileContents read_vdb_field(const std::string& path, const FieldOptions& op
   geometry.spacing = {m(0, 0), m(1, 1), m(2, 2)};
   check_uniform_geometry(path, place, geometry);
 
-  const GridDims d = geometry.dims;
-  check_dense_memory(path, place, d);
-  try {
-    FieldFileContents out;
-    out.field = make_grid_field(geometry, dense_values(*grid, box, d));
-    out.format = "OpenVDB, grid '" + grid->getName() + "' (" + std::to_string(grid->activeVoxelCount()) +
-                 " active voxels, transform " + xf.mapType() + ")";
-    out.arrays = std::move(rows);
-    return out;
-  } catch (const std::bad_alloc&) {
-    throw InputError(path, place,
-                     "out of memory filling the " + box_name(d) + " box of its active voxels densely (" +
-                         gigabytes(double(d.count()) * 3 * sizeof(float)) + ", twice that with the field's copy)");
-  }
+  // (checked_dims bounded the dense box, twice over for the Field's copy: two
+  // active voxels far apart can make gigabytes of a file of kilobytes.)
+  FieldFileContents out;
+  out.field = make_grid_field(geometry, dense_values(*grid, box, geometry.dims));
+  out.format = "OpenVDB, grid '" + grid->getName() + "' (" + std::to_string(grid->activeVoxelCount()) +
+               " active voxels, transform " + xf.mapType() + ")";
+  out.arrays = std::move(rows);
+  return out;
 }
 
 }  // namespace flowscene::io
