@@ -50,9 +50,10 @@ namespace {
 using nlohmann::ordered_json;
 
 // Exports one scene (one frame) into `out` and renders it with each backend;
-// returns its report and sets exit_code to 1 when a renderer failed.
+// returns its report and sets exit_code to 1 when a renderer failed. `shown` is
+// where `out`'s files will be once the run ends, for messages.
 ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, const std::filesystem::path& out,
-                          int& exit_code) {
+                          const std::filesystem::path& shown, int& exit_code) {
   ProgressCallback progress = terminal_progress();
   BuiltScene built = build_scene(spec, progress);
   finish_progress_line();
@@ -168,10 +169,10 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
           if (const auto check = check_resampling_in_images(built, manifest, out); !check.empty())
             report["resampling_images"] = check;
         } else if (backend == "blender") {
-          std::cerr << "blender: rendering " << png.string() << "\n";
+          std::cerr << "blender: rendering " << (shown / png.filename()).string() << "\n";
           r["seconds"] = render_with_blender(manifest_file, png).seconds;
         } else {
-          std::cerr << "povray: rendering " << png.string() << "\n";
+          std::cerr << "povray: rendering " << (shown / png.filename()).string() << "\n";
           // The same n x n supersampling as the reference.
           int aa = pixel_grid_side(manifest.render.samples, ReferenceOptions{}.aa_max);
           r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, aa,
@@ -207,10 +208,15 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
   if (request.width > 0) spec.render.width = request.width, spec.render.height = request.height;
   if (request.validation) spec.render.validation = true;
   int exit_code = 0;
-  const std::filesystem::path out = request.out_dir;
+  // Everything goes to a staging folder first: bad input found part way (a
+  // manifest the export cannot read back, a frame that fails) leaves the output
+  // folder as it was. A renderer that fails is reported, not bad input: the rest
+  // of the run is kept.
+  StagingFolder staging(request.out_dir);
+  const std::filesystem::path& out = staging.path();
   ordered_json report;
   if (request.frames <= 0) {
-    report = render_scene(spec, request, out, exit_code);
+    report = render_scene(spec, request, out, request.out_dir, exit_code);
   } else {
     // Each frame is a scene of its own (animated planes move), exported into
     // frames/NNNN; its images are also copied out as BACKEND_NNNN.png.
@@ -222,7 +228,7 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
       std::cerr << "frame " << f << " of " << request.frames << "\n";
       spec.frame = f;
       const std::filesystem::path dir = out / "frames" / number;
-      ordered_json r = render_scene(spec, request, dir, exit_code);
+      ordered_json r = render_scene(spec, request, dir, std::filesystem::path(request.out_dir) / "frames" / number, exit_code);
       for (const auto& backend : request.export_only ? std::vector<std::string>{} : request.backends)
         if (std::filesystem::exists(dir / (backend + ".png")))
           std::filesystem::copy_file(dir / (backend + ".png"), out / (backend + "_" + number + ".png"),
@@ -233,6 +239,7 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
     }
   }
   write_file_atomic(out / "report.json", report.dump(2) + "\n");
+  staging.commit();
   std::cout << report.dump(2) << "\n";
   return exit_code;
 }

@@ -7,6 +7,7 @@ include(GoogleTest)
 add_executable(flowscene_unit_tests
   unit/test_uniform_grid.cpp
   unit/test_floor_int.cpp
+  unit/test_write_file.cpp
   unit/test_helper_thread.cpp
   unit/test_builtin_fields.cpp
   unit/test_rk4.cpp

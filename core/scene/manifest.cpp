@@ -354,9 +354,6 @@ std::string manifest_to_json(const Manifest& m) {
 }
 
 namespace {
-// The largest camera coordinate or lens size a manifest may give.
-constexpr double max_camera_coordinate = 1e15;
-
 Manifest read_manifest_json(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file.string(), "", "cannot open manifest");
@@ -407,8 +404,6 @@ Manifest read_manifest_json(const std::filesystem::path& file) {
     m.camera.ortho_width = r.number(c, "ortho_width", "camera.");
     if (!(m.camera.ortho_width > 0)) r.fail("camera.ortho_width", "must be positive");
   }
-  // Rays start at these in single precision, which Embree refuses beyond about
-  // 1.8e18 (an assertion that ends the process).
   for (double v : {m.camera.position.x, m.camera.position.y, m.camera.position.z, m.camera.look_at.x,
                    m.camera.look_at.y, m.camera.look_at.z, m.camera.ortho_width, m.camera.aperture_radius,
                    m.camera.focus_distance})

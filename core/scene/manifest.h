@@ -18,6 +18,10 @@
 namespace flowscene {
 
 inline constexpr int manifest_version = 1;
+// The largest camera coordinate or lens size a manifest may give: rays start at
+// these in single precision, which Embree refuses beyond about 1.8e18 (an
+// assertion that ends the process). Scene files are held to the same bound.
+inline constexpr double max_camera_coordinate = 1e15;
 
 using Rgb = std::array<double, 3>;
 

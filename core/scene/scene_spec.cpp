@@ -146,6 +146,24 @@ class SceneReader {
     auto v = triple(t, key, {fallback.x, fallback.y, fallback.z}, path);
     return {v[0], v[1], v[2]};
   }
+  // A direction: any finite nonzero triple, returned scaled so that its largest
+  // component is 1 in magnitude. Its length then neither overflows nor underflows
+  // ([1e200, 1e200, 1e200] would otherwise normalize to zero), and it points the same way.
+  Vec3 direction(const toml::table& t, const std::string& key, Vec3 fallback, const std::string& path) const {
+    if (!t.get(key)) return fallback;
+    const auto v = triple(t, key, {fallback.x, fallback.y, fallback.z}, path);
+    const double largest = std::max({std::fabs(v[0]), std::fabs(v[1]), std::fabs(v[2])});
+    if (!(largest > 0)) fail(*t.get(key), path + key, "must not be zero");
+    return Vec3{v[0], v[1], v[2]} / largest;
+  }
+  // A world position the renderers can start rays from (manifest.h, max_camera_coordinate).
+  Point3 camera_point(const toml::table& t, const std::string& key, Point3 fallback, const std::string& path) const {
+    const Point3 p = point(t, key, fallback, path);
+    for (int a = 0; a < 3; ++a)
+      if (!(std::fabs(p[a]) <= max_camera_coordinate))
+        fail(*t.get(key), path + key, "coordinates must lie within +-" + format(max_camera_coordinate));
+    return p;
+  }
 
  private:
   static std::string format(double v) {
@@ -193,9 +211,7 @@ VectorVolumeLookSpec parse_vector_volume(const SceneReader& r, const toml::table
   VectorVolumeLookSpec v;
   v.vector = r.string(t, "vector", v.vector, path, {"velocity", "perturbation_velocity", "vorticity"});
   if (t.get("axis")) {
-    auto a = r.triple(t, "axis", {0, 0, 1}, path);
-    v.axis = Vec3{a[0], a[1], a[2]};
-    if (length(*v.axis) == 0) r.fail(*t.get("axis"), path + "axis", "must not be zero");
+    v.axis = r.direction(t, "axis", {0, 0, 1}, path);
   }
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
   if (t.get("max_magnitude")) v.max_magnitude = r.number(t, "max_magnitude", 1, path, 1e-30, 1e30);
@@ -216,10 +232,7 @@ PlaneSpec parse_plane(const SceneReader& r, const toml::table& t, const std::str
   if (general) {
     p.axis = -1;
     p.origin = r.point(t, "origin", p.origin, path);
-    auto n = r.triple(t, "normal", {0, 0, 1}, path);
-    p.normal = {n[0], n[1], n[2]};
-    if (length(p.normal) == 0) r.fail(*t.get("normal"), path + "normal", "must not be zero");
-    p.normal = normalize(p.normal);
+    p.normal = normalize(r.direction(t, "normal", {0, 0, 1}, path));
     if (!t.get("origin")) r.fail(t, path + "origin", "a plane with a normal needs an origin");
   } else {
     const std::string axis = r.string(t, "axis", "z", path, {"x", "y", "z"});
@@ -306,8 +319,14 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
       for (std::size_t k = 0; k < 4; ++k) {
         if (!plane->get(k)->is_number()) r.fail(*n, path + "clip_planes", "expected numbers");
         c[k] = number_of(*plane->get(k));
+        if (!std::isfinite(c[k])) r.fail(*n, path + "clip_planes", "values must be finite");
       }
-      if (!(std::hypot(c[0], c[1], c[2]) > 0)) r.fail(*n, path + "clip_planes", "a plane's normal (a, b, c) must not be zero");
+      // The same plane with its normal's largest component 1 in magnitude, so
+      // that the renderers' normalization cannot overflow; d must stay finite.
+      const double largest = std::max({std::fabs(c[0]), std::fabs(c[1]), std::fabs(c[2])});
+      if (!(largest > 0)) r.fail(*n, path + "clip_planes", "a plane's normal (a, b, c) must not be zero");
+      for (double& k : c) k /= largest;
+      if (!std::isfinite(c[3])) r.fail(*n, path + "clip_planes", "the plane's distance d is too large for its normal");
       v.clip_planes.push_back(c);
     }
   }
@@ -663,10 +682,9 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     const auto& t = r.table(*n, "camera");
     r.check_keys(t, "camera.", {"position", "look_at", "up", "fov", "focal_length", "sensor_width", "projection",
                                 "ortho_width", "shift", "aperture_radius", "fstop", "focus_distance"});
-    s.camera.position = r.point(t, "position", s.camera.position, "camera.");
-    s.camera.look_at = r.point(t, "look_at", s.camera.look_at, "camera.");
-    auto up = r.triple(t, "up", {s.camera.up.x, s.camera.up.y, s.camera.up.z}, "camera.");
-    s.camera.up = {up[0], up[1], up[2]};
+    s.camera.position = r.camera_point(t, "position", s.camera.position, "camera.");
+    s.camera.look_at = r.camera_point(t, "look_at", s.camera.look_at, "camera.");
+    s.camera.up = r.direction(t, "up", s.camera.up, "camera.");
     s.camera.fov_deg = r.number(t, "fov", s.camera.fov_deg, "camera.", 1, 170);
     // Or as a photographer gives it (Blender's lens and sensor fit Horizontal):
     // fov = 2 atan(sensor_width / (2 focal_length)), both in millimetres.
@@ -682,7 +700,9 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
         r.string(t, "projection", "perspective", "camera.", {"perspective", "orthographic"}) == "orthographic";
     // Orthographic width: given, or what the perspective view shows at look_at.
     const double fit = 2.0 * distance(s.camera.position, s.camera.look_at) * std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
-    s.camera.ortho_width = r.number(t, "ortho_width", fit, "camera.", 1e-12, 1e30);
+    s.camera.ortho_width = r.number(t, "ortho_width", fit, "camera.", 1e-12, max_camera_coordinate);
+    if (s.camera.orthographic && !(s.camera.ortho_width <= max_camera_coordinate))
+      r.fail(t, "camera", "the view fitted from position, look_at and fov is wider than 1e15; give ortho_width");
     if (const toml::node* shift_node = t.get("shift")) {
       const auto* a = shift_node->as_array();
       if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
@@ -696,13 +716,13 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     // reads them: radius = focal_length / 1000 / (2 fstop)).
     if (t.get("aperture_radius") && t.get("fstop"))
       r.fail(*t.get("fstop"), "camera.fstop", "give either aperture_radius or fstop");
-    if (t.get("aperture_radius")) s.camera.aperture_radius = r.number(t, "aperture_radius", 0, "camera.", 0, 1e30);
+    if (t.get("aperture_radius")) s.camera.aperture_radius = r.number(t, "aperture_radius", 0, "camera.", 0, max_camera_coordinate);
     if (t.get("fstop")) {
       const double sensor = t.get("sensor_width") ? r.number(t, "sensor_width", 36, "camera.", 1, 1000) : 36.0;
       const double focal_mm = 0.5 * sensor / std::tan(s.camera.fov_deg * std::numbers::pi / 360.0);
       s.camera.aperture_radius = focal_mm / 1000.0 / (2.0 * r.number(t, "fstop", 2.8, "camera.", 0.01, 1e6));
     }
-    if (t.get("focus_distance")) s.camera.focus_distance = r.number(t, "focus_distance", 1, "camera.", 1e-12, 1e30);
+    if (t.get("focus_distance")) s.camera.focus_distance = r.number(t, "focus_distance", 1, "camera.", 1e-12, max_camera_coordinate);
     if (s.camera.orthographic && s.camera.aperture_radius > 0)
       r.fail(*t.get(t.get("fstop") ? "fstop" : "aperture_radius"),
              t.get("fstop") ? "camera.fstop" : "camera.aperture_radius", "depth of field needs a perspective camera");
@@ -715,9 +735,7 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
     const auto& t = r.table(*n, "light");
     r.check_keys(t, "light.", {"direction", "color", "intensity", "angle", "preset"});
     LightDesc l;
-    auto d = r.triple(t, "direction", {l.direction.x, l.direction.y, l.direction.z}, "light.");
-    l.direction = {d[0], d[1], d[2]};
-    if (!(length(l.direction) > 0)) r.fail(*t.get("direction"), "light.direction", "must not be zero");
+    l.direction = r.direction(t, "direction", l.direction, "light.");
     l.color = r.triple(t, "color", l.color, "light.");
     l.intensity = r.number(t, "intensity", l.intensity, "light.", 0, 1e6);
     l.angle_deg = r.number(t, "angle", l.angle_deg, "light.", 0, 90);

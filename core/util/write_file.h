@@ -1,5 +1,6 @@
 // Atomic file writes: every output is written to a temporary name beside its
-// destination and renamed into place, so a failed run leaves no partial file.
+// destination and renamed into place, so a failed run leaves no partial file;
+// a StagingFolder does the same for a run that writes many files.
 #pragma once
 
 #include <filesystem>
@@ -14,5 +15,29 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view bytes
 // Calls write(tmp_path) and renames tmp_path to path on success (for libraries that
 // write files themselves, such as OpenVDB). Throws RunError.
 void write_via_temp(const std::filesystem::path& path, const std::function<void(const std::filesystem::path&)>& write);
+
+// The files of one run (an exported scene, its renders and report), written first
+// into a hidden folder inside `destination` and moved into place together by
+// commit(). A run that throws before commit() leaves `destination` as it found
+// it: the earlier files there are kept and none of this run's is added (the
+// folder itself is removed again if the run created it and it stayed empty).
+class StagingFolder {
+ public:
+  // Creates destination (if missing) and the staging folder in it. Throws RunError.
+  explicit StagingFolder(std::filesystem::path destination);
+  ~StagingFolder();
+  StagingFolder(const StagingFolder&) = delete;
+  StagingFolder& operator=(const StagingFolder&) = delete;
+
+  // Where the run writes its files, laid out as they are to appear in destination.
+  const std::filesystem::path& path() const { return staging_; }
+  // Moves every staged file to its place in destination (replacing a file of the
+  // same name) and removes the staging folder. Throws RunError.
+  void commit();
+
+ private:
+  std::filesystem::path destination_, staging_;
+  bool created_destination_ = false, committed_ = false;
+};
 
 }  // namespace flowscene

@@ -13,6 +13,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace flowscene {
 namespace {
@@ -78,6 +79,45 @@ TEST(SceneSpec, NamesAreFileNamesAndBigIntegersAreNumbers) {
             std::string::npos);
   EXPECT_EQ(error_of("[streamlines.core-2_b]\n"), "");
   EXPECT_NE(error_of("[camera]\nshift = [9007199254740993, 0]\n"), "");  // a clear message, not a bad optional
+}
+
+// What the manifest reader or the renderers refuse is refused when the scene is
+// read, with the scene file's line, before any work (a fuzzer found each).
+TEST(SceneSpec, WhatTheRenderersCannotTakeIsRefusedFirst) {
+  const std::string trace =
+      "[streamlines.s]\nseeding = \"evenly\"\n[[looks]]\ntype = \"trace_volume\"\nstreamlines = \"s\"\nclip_planes = ";
+  EXPECT_NE(error_of(trace + "[[1, 0, 0, nan]]\n").find("line 6, key 'looks[0].clip_planes': values must be finite"),
+            std::string::npos);
+  EXPECT_NE(error_of(trace + "[[1e-300, 0, 0, 1e300]]\n").find("too large for its normal"), std::string::npos);
+  EXPECT_NE(error_of("[camera]\nposition = [1e308, -1e308, 1e308]\n").find("key 'camera.position': coordinates must lie within"),
+            std::string::npos);
+  EXPECT_NE(error_of("[camera]\nposition = [1e15, 1e15, 1e15]\nlook_at = [-1e15, -1e15, -1e15]\nup = [0, 1, 0]\n"
+                     "projection = \"orthographic\"\n")
+                .find("wider than 1e15; give ortho_width"),
+            std::string::npos);
+  EXPECT_NE(error_of("[camera]\northo_width = 1e30\n").find("camera.ortho_width"), std::string::npos);
+  EXPECT_NE(error_of("[light]\ndirection = [0, 0, 0]\n").find("light.direction': must not be zero"), std::string::npos);
+
+  // Huge and tiny directions are directions: they normalize to the unit vector
+  // they point along, where |v| itself would overflow to inf or underflow to 0.
+  for (double scale : {1e200, 1e-300}) {
+    std::ostringstream text;
+    text << "[light]\ndirection = [" << scale << ", " << -scale << ", " << scale << "]\n[style]\ntone = true\n"
+         << "[camera]\nup = [0, 0, " << scale << "]\n"
+         << trace << "[[" << scale << ", 0, 0, 0.5]]\n";
+    const SceneSpec s = parse_scene(text.str(), "s.toml");
+    ASSERT_EQ(s.lights.size(), 1u);
+    const Vec3 l = normalize(s.lights[0].direction);
+    EXPECT_NEAR(l.x, 1 / std::sqrt(3.0), 1e-15) << scale;
+    EXPECT_NEAR(l.y, -1 / std::sqrt(3.0), 1e-15) << scale;
+    EXPECT_NEAR(length(s.render.style.light), 1.0, 1e-15) << scale;
+    EXPECT_EQ(s.camera.up.z, 1.0) << scale;
+    ASSERT_EQ(s.trace_volumes.size(), 1u);
+    // The plane x = -0.5 / scale: the same plane, its normal now (1, 0, 0).
+    const auto& c = s.trace_volumes[0].clip_planes.at(0);
+    EXPECT_EQ(c[0], 1.0);
+    EXPECT_DOUBLE_EQ(c[3], 0.5 / scale);
+  }
 }
 
 // A 50 mm lens on Blender's default 36 mm sensor (fit Horizontal) spans
