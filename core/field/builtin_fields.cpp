@@ -1,11 +1,13 @@
 #include "field/builtin_fields.h"
 
+#include "io/reader_support.h"
 #include "util/errors.h"
 #include "util/parse_number.h"
 
 #include <tbb/parallel_for.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace flowscene {
@@ -76,6 +78,14 @@ UniformGrid make_builtin_field(const std::string& name, const std::map<std::stri
   if (res_d != std::floor(res_d) || res_d < 2 || res_d > 1024)
     throw UsageError("builtin:" + name + ": res must be an integer in [2, 1024], got " + options.at("res"));  // (as written)
   const int res = int(res_d);
+  // The grid's float vectors, before any is allocated.
+  const double bytes = 12.0 * res_d * res_d * res_d, limit = io::allocatable_bytes();
+  if (!(bytes <= limit)) {
+    char text[160];
+    std::snprintf(text, sizeof text, "res=%d needs about %.3g GB, more than the %.3g GB of memory this process may allocate",
+                  res, bytes / 1e9, limit / 1e9);
+    throw UsageError("builtin:" + name + ": " + text);
+  }
   const float time = float(option("time", 0));
 
   const double extent = name == "abc" ? 2.0 * std::numbers::pi : 1.0;

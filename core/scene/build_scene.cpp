@@ -51,7 +51,9 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   std::vector<float> value;
   std::vector<unsigned char> keep;
   if (lines) {
-    lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, look.quantity + " volume");
+    // Splatted values, the keep flags and the sparse grid.
+    lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, look.quantity + " volume",
+                                     4 + 1 + sparse_float_bytes);
     const SplatMode mode = look.quantity == "line_density" ? SplatMode::line_density : SplatMode::tube_occupancy;
     value = splat_streamlines(*lines, lattice, look.radius, mode);
     keep.assign(value.size(), 1);
@@ -124,7 +126,9 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
 // A vector_volume look (seed 002): magnitude grid, HLS colour grid, legend.
 BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& look) {
   BuiltVolume out;
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, "vector volume");
+  // The vectors (doubles), their flags, magnitudes, colours and keep flags, and the two sparse grids.
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, "vector volume",
+                                                      24 + 1 + 4 + 12 + 1 + sparse_float_bytes + sparse_vec3_bytes);
   const bool perturbation = look.vector == "perturbation_velocity", vorticity_of = look.vector == "vorticity";
   const Vec3 free_stream = estimate_free_stream(field);
   Vec3 axis = look.axis ? *look.axis : free_stream;
@@ -367,7 +371,8 @@ BuiltTraceVolume build_trace_volume(const TraceVolumeLookSpec& look, const Curve
   ThickLineParams params = look.line;
   params.light = normalize(-light.direction);
   const TraceVolumeGrids which = trace_volume_grids(look);  // the plan's rule (scene/plan.h)
-  const VoxelLattice lattice = VoxelLattice::covering(bounds, look.voxel_size, "trace volume");
+  // Sparse from the start: its memory follows the lines, not the lattice (docs/trace-volumes.md).
+  const VoxelLattice lattice = VoxelLattice::covering(bounds, look.voxel_size, "trace volume", 0);
   out.volume = voxelize_trace_volume(lines, params, lattice, which, progress);
 
   TraceVolumeDesc& d = out.desc;

@@ -365,10 +365,12 @@ Manifest read_manifest_json(const std::filesystem::path& file) {
   }
   JsonReader r(file.string());
   if (r.string(j, "format", "") != "flowscene-scene") r.fail("format", "not a flowscene scene");
-  int version = int(r.number(j, "manifest_version", ""));
-  if (version != manifest_version)
-    r.fail("manifest_version", "version " + std::to_string(version) + " is not supported (this build reads " +
-                                   std::to_string(manifest_version) + ")");
+  const double version = r.number(j, "manifest_version", "");
+  if (version != manifest_version) {
+    std::ostringstream text;
+    text << "version " << version << " is not supported (this build reads " << manifest_version << ")";
+    r.fail("manifest_version", text.str());
+  }
 
   Manifest m;
   m.scene_name = r.string(j, "scene_name", "");

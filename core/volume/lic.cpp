@@ -526,9 +526,13 @@ LicVolume run_lic(const Field& field, const LicParams& params, const VoxelLattic
 
 }  // namespace
 
+// The speed fractions (doubles), the noise, the convolved values and their keep
+// flags, and the sparse grid.
+constexpr double lic_bytes_per_voxel = 8 + 4 + 4 + 1 + sparse_float_bytes;
+
 LicVolume compute_volume_lic(const Field& field, const LicParams& params, const ProgressCallback& progress) {
   check_params(params);
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume");
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume", lic_bytes_per_voxel);
   const std::vector<double> fraction = speed_fractions(field, lattice);
   return run_lic(field, params, lattice, fraction, lattice_noise(lattice, fraction, params), progress);
 }
@@ -536,7 +540,7 @@ LicVolume compute_volume_lic(const Field& field, const LicParams& params, const 
 LicVolume compute_volume_lic_with_noise(const Field& field, const LicParams& params, const std::vector<float>& noise,
                                         const ProgressCallback& progress) {
   check_params(params);
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume");
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume", lic_bytes_per_voxel);
   if (noise.size() != lattice.count())
     throw UsageError("lic: the noise has " + std::to_string(noise.size()) + " values, the lattice " +
                      std::to_string(lattice.count()) + " voxels");
@@ -545,7 +549,7 @@ LicVolume compute_volume_lic_with_noise(const Field& field, const LicParams& par
 
 std::vector<float> make_lic_noise(const Field& field, const LicParams& params) {
   check_params(params);
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume");
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "lic volume", lic_bytes_per_voxel);
   return lattice_noise(lattice, speed_fractions(field, lattice), params);
 }
 

@@ -16,7 +16,9 @@ QuantityVolume sample_quantity_volume(const Field& field, Quantity q, double vox
   require_quantity(field, q);
   QuantityVolume vol;
   vol.quantity = q;
-  vol.lattice = VoxelLattice::covering(field.bounds(), voxel_size, std::string(to_string(q)) + " volume");
+  // The values and their flags, and the sparse grid a volume look makes of them.
+  vol.lattice =
+      VoxelLattice::covering(field.bounds(), voxel_size, std::string(to_string(q)) + " volume", 4 + 1 + sparse_float_bytes);
   vol.free_stream = free_stream ? *free_stream : (q == Quantity::perturbation_speed ? estimate_free_stream(field) : Vec3{});
   const VoxelLattice& l = vol.lattice;
   vol.value.assign(l.count(), 0.0f);

@@ -11,7 +11,9 @@
 namespace flowscene {
 
 openvdb::FloatGrid::Ptr make_speed_density(const Field& field, const SpeedDensityParams& params) {
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "density volume");
+  // Dense speeds, then the sparse grid.
+  const VoxelLattice lattice =
+      VoxelLattice::covering(field.bounds(), params.voxel_size, "density volume", 4 + sparse_float_bytes);
   // Dense speed samples first (parallel over z-slices, each voxel written once), then
   // the sparse grid in a fixed order: the result does not depend on thread count.
   std::vector<float> value(lattice.count());

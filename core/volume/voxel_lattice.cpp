@@ -1,14 +1,17 @@
 #include "volume/voxel_lattice.h"
 
+#include "io/reader_support.h"
 #include "util/errors.h"
 #include "util/format_number.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace flowscene {
 
-VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std::string& what) {
+VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std::string& what,
+                                    double bytes_per_voxel) {
   if (!(voxel > 0) || !std::isfinite(voxel)) throw UsageError(what + ": voxel_size must be positive");
   const Vec3 e = box.extent();
   VoxelLattice l;
@@ -20,6 +23,15 @@ VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std:
     throw UsageError(message + " gives more than 1024^3 voxels");
   }
   l.nx = std::max(1, int(n[0])), l.ny = std::max(1, int(n[1])), l.nz = std::max(1, int(n[2]));
+  const double bytes = double(l.count()) * bytes_per_voxel, limit = io::allocatable_bytes();
+  if (!(bytes <= limit)) {
+    char text[200];
+    std::snprintf(text, sizeof text, "%dx%dx%d voxels, which need about %.3g GB, more than the %.3g GB", l.nx, l.ny, l.nz,
+                  bytes / 1e9, limit / 1e9);
+    std::string message = what + ": voxel_size ";
+    append_general(message, voxel, 6);
+    throw UsageError(message + " gives " + text + " of memory this process may allocate; use a larger voxel_size");
+  }
   l.origin = box.min + Vec3{0.5 * voxel, 0.5 * voxel, 0.5 * voxel};
   return l;
 }

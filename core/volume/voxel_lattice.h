@@ -25,8 +25,13 @@ struct VoxelLattice {
   int nx = 0, ny = 0, nz = 0;
 
   // The lattice of voxels of edge `voxel` that fits inside `box` (at least one
-  // voxel per axis). Throws UsageError beyond 1024^3 voxels or for voxel <= 0.
-  static VoxelLattice covering(const Bounds3& box, double voxel, const std::string& what);
+  // voxel per axis). Throws UsageError beyond 1024^3 voxels, for voxel <= 0, or
+  // when bytes_per_voxel (what the caller's dense arrays and a full sparse grid
+  // take for each voxel) times the voxels exceeds what this process may
+  // allocate: failing part way would be worse, as OpenVDB's trees end the
+  // process when memory runs out while they are torn down. 0 checks nothing
+  // (a caller whose memory does not grow with the lattice).
+  static VoxelLattice covering(const Bounds3& box, double voxel, const std::string& what, double bytes_per_voxel = 0);
 
   std::size_t count() const { return std::size_t(nx) * std::size_t(ny) * std::size_t(nz); }
   std::size_t index(int i, int j, int k) const {
@@ -38,6 +43,10 @@ struct VoxelLattice {
   // The OpenVDB transform that puts index (i, j, k) at centre(i, j, k).
   openvdb::math::Transform::Ptr transform() const;
 };
+
+// About what a full sparse grid takes per voxel: a leaf's 512 values, its masks
+// and its bookkeeping (OpenVDB's LeafNode<float, 3>: 2.1 kB for 512 floats).
+inline constexpr double sparse_float_bytes = 4.3, sparse_vec3_bytes = 12.3;
 
 // A sparse FloatGrid (fog volume) from dense lattice values: voxel n becomes
 // active when keep(n, value) says so, the rest stay background 0 (they change no

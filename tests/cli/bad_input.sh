@@ -128,6 +128,13 @@ expect_fail 1 "twice.vti:line 5: a second <ImageData> element" "$flowscene" conv
 # Two looks' files with one name: refused before anything is computed or written.
 printf 'field = "builtin:tornado?res=16"\n[streamlines.box]\nseeding = "rake"\ncount = 2\n[[looks]]\ntype = "box"\n[[looks]]\ntype = "tube"\nstreamlines = "box"\n' >"$work/../collide.toml"
 expect_fail 2 "would both write curves/box.bin; rename one" "$flowscene" export ../collide.toml --out out
+# Work that would outgrow what the process may allocate (here under a 3 GB
+# ulimit) is refused before any of it is allocated, not ended by std::bad_alloc.
+expect_fail 2 "builtin:tornado: res=1024 needs about 12.9 GB, more than the" \
+  bash -c 'ulimit -v 3000000 && exec "$0" info "builtin:tornado?res=1024"' "$flowscene"
+printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "density_volume"\nvoxel_size = 0.001\n' >"$work/../fine_voxels.toml"
+expect_fail 2 "density volume: voxel_size 0.001 gives 1000x1000x1000 voxels, which need about 8.3 GB" \
+  bash -c 'ulimit -v 3000000 && exec "$0" export ../fine_voxels.toml --out out' "$flowscene"
 
 total=$(grep -c '^expect_fail ' "$0")
 echo "$((total - failures)) passed, $failures failed"

@@ -204,12 +204,17 @@ TEST(Manifest, RoundTrip) {
     EXPECT_NEAR(r.volumes[0].transfer.emission_at(t)[2], v.transfer.emission_at(t)[2], 1e-12);
   }
 
-  std::ofstream(dir / "bad.json") << "{\"format\": \"flowscene-scene\", \"manifest_version\": 99}";
-  try {
-    read_manifest(dir / "bad.json");
-    ADD_FAILURE() << "version 99 accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("manifest_version"), std::string::npos);
+  // Other versions, 1.9 included (it was once read as 1), are refused.
+  for (const char* version : {"99", "1.9"}) {
+    std::ofstream(dir / "bad.json") << "{\"format\": \"flowscene-scene\", \"manifest_version\": " << version << "}";
+    try {
+      read_manifest(dir / "bad.json");
+      ADD_FAILURE() << "version " << version << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("manifest_version': version " + std::string(version) + " is not supported"),
+                std::string::npos)
+          << e.what();
+    }
   }
   // A curves file whose size does not match its manifest entry is refused.
   std::ofstream(dir / "short.bin") << "abc";
