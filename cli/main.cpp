@@ -159,11 +159,12 @@ int run(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // One line, like every other error; `--help` has the details.
-    std::cerr << "flowscene: " << e.what() << " (see flowscene --help)\n";
+    std::cerr << "flowscene: " << one_line(e.what()) << " (see flowscene --help)\n";
     return 2;
   }
   std::optional<tbb::global_control> thread_limit;
-  if (threads < 0) throw UsageError("--threads must be >= 0");
+  // Past a thousand, TBB's per-thread bookkeeping alone ran out of memory.
+  if (threads < 0 || threads > 1024) throw UsageError("--threads must be in 0..1024 (0: all cores)");
   if (threads > 0) thread_limit.emplace(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
 
   if (*demo) return run_render(parse_scene(demo_scene_text(), "<demo scene>"), make_request(demo_args));

@@ -128,6 +128,11 @@ expect_fail 1 "twice.vti:line 5: a second <ImageData> element" "$flowscene" conv
 # Two looks' files with one name: refused before anything is computed or written.
 printf 'field = "builtin:tornado?res=16"\n[streamlines.box]\nseeding = "rake"\ncount = 2\n[[looks]]\ntype = "box"\n[[looks]]\ntype = "tube"\nstreamlines = "box"\n' >"$work/../collide.toml"
 expect_fail 2 "would both write curves/box.bin; rename one" "$flowscene" export ../collide.toml --out out
+# Option values a fuzzer of the command line found: a newline inside a value
+# split the parser's message in two; a huge thread count ran out of memory.
+expect_fail 2 "^flowscene: Could not convert: --step = a\?b \(see flowscene --help\)$" \
+  "$flowscene" trace "builtin:tornado?res=8" --step $'a\nb' --out out.csv
+expect_fail 2 "--threads must be in 0..1024" "$flowscene" --threads 2147483647 info "builtin:tornado?res=8"
 # Work that would outgrow what the process may allocate (here under a 3 GB
 # ulimit) is refused before any of it is allocated, not ended by std::bad_alloc.
 expect_fail 2 "builtin:tornado: res=1024 needs about 12.9 GB, more than the" \
