@@ -25,7 +25,7 @@ void BM_SparseTornadoDensity(benchmark::State& state) {
   sparse->setSaveFloatAsHalf(state.range(1) != 0);
   write_vdb(dir / "sparse.vdb", {sparse});
   // The same values with every lattice voxel active (a dense grid).
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), 1.0 / 128, "dense");
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), 1.0 / 128, "dense", 0);
   auto dense = openvdb::FloatGrid::create(0.0f);
   dense->setTransform(lattice.transform());
   dense->setName("density");

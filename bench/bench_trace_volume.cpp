@@ -36,7 +36,7 @@ void BM_TraceVolumeTornado15k(benchmark::State& state) {
   const UniformGrid field = make_builtin_field("tornado", {{"res", "96"}});
   EvenlySpacedParams placement;
   placement.d_sep = 0.0113;
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), 1.0 / 256, "bench");
+  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), 1.0 / 256, "bench", 0);
   ThickLineParams line;
   line.radius = 1.5 / 256;
   double advect = 0, voxelize = 0;

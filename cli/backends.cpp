@@ -59,10 +59,9 @@ BackendRun run_renderer(const std::string& name, const std::vector<std::string>&
   BackendRun run;
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (rc == 127) throw RunError(name + ": cannot run '" + argv[0] + "' (is it installed? see scripts/install-deps.sh)");
-  // The log by its name: the run's files are moved into place once it ends (StagingFolder).
-  const std::string see = "; see " + log.filename().string() + " beside the image";
-  if (rc != 0) throw RunError(name + " failed with exit status " + std::to_string(rc) + see);
-  if (!std::filesystem::exists(out_png)) throw RunError(name + " wrote no image " + out_png.filename().string() + see);
+  if (rc != 0) throw RunError(name + " failed with exit status " + std::to_string(rc) + "; see " + log.string());
+  if (!std::filesystem::exists(out_png))
+    throw RunError(name + " wrote no image " + out_png.string() + "; see " + log.string());
   return run;
 }
 

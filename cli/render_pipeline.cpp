@@ -49,11 +49,11 @@ void parse_size(const std::string& text, int& width, int& height) {
 namespace {
 using nlohmann::ordered_json;
 
-// Exports one scene (one frame) into `out` and renders it with each backend;
-// returns its report and sets exit_code to 1 when a renderer failed. `shown` is
-// where `out`'s files will be once the run ends, for messages.
+// Exports one scene (one frame) into `out`, a folder in `staging`, and renders
+// it with each backend; returns its report and sets exit_code to 1 when a
+// renderer failed.
 ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, const std::filesystem::path& out,
-                          const std::filesystem::path& shown, int& exit_code) {
+                          StagingFolder& staging, int& exit_code) {
   ProgressCallback progress = terminal_progress();
   BuiltScene built = build_scene(spec, progress);
   finish_progress_line();
@@ -169,10 +169,10 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
           if (const auto check = check_resampling_in_images(built, manifest, out); !check.empty())
             report["resampling_images"] = check;
         } else if (backend == "blender") {
-          std::cerr << "blender: rendering " << (shown / png.filename()).string() << "\n";
+          std::cerr << "blender: rendering " << staging.shown(png.string()) << "\n";
           r["seconds"] = render_with_blender(manifest_file, png).seconds;
         } else {
-          std::cerr << "povray: rendering " << (shown / png.filename()).string() << "\n";
+          std::cerr << "povray: rendering " << staging.shown(png.string()) << "\n";
           // The same n x n supersampling as the reference.
           int aa = pixel_grid_side(manifest.render.samples, ReferenceOptions{}.aa_max);
           r["seconds"] = render_with_povray(out, png, manifest.render.width, manifest.render.height, aa,
@@ -193,14 +193,53 @@ ordered_json render_scene(const SceneSpec& spec, const RenderRequest& request, c
           r["differing_fraction_vs_reference"] = mt.differing_fraction;
         }
       } catch (const std::exception& e) {
-        std::cerr << "flowscene: " << e.what() << "\n";
-        r["error"] = e.what();
+        const std::string message = one_line(staging.shown(e.what()));
+        std::cerr << "flowscene: " << message << "\n";
+        r["error"] = message;
         exit_code = 1;
+        // An image of an earlier run must not stand beside a report of this one.
+        for (const std::string& stale : {backend + ".png", backend + "_diff.png"})
+          staging.remove_on_commit((out / stale).lexically_relative(staging.path()));
       }
       report["renderers"][backend] = r;
     }
   }
   return report;
+}
+
+// run_render's work, every file written into the staging folder.
+void run_staged(SceneSpec& spec, const RenderRequest& request, StagingFolder& staging, int& exit_code) {
+  const std::filesystem::path& out = staging.path();
+  ordered_json report;
+  if (request.frames <= 0) {
+    report = render_scene(spec, request, out, staging, exit_code);
+  } else {
+    // Each frame is a scene of its own (animated planes move), exported into
+    // frames/NNNN; its images are also copied out as BACKEND_NNNN.png.
+    report = {{"scene", spec.name}, {"frames", ordered_json::array()}};
+    spec.frames = request.frames;
+    for (int f = 1; f <= request.frames; ++f) {
+      char number[16];
+      std::snprintf(number, sizeof number, "%04d", f);
+      std::cerr << "frame " << f << " of " << request.frames << "\n";
+      spec.frame = f;
+      const std::filesystem::path dir = out / "frames" / number;
+      ordered_json r = render_scene(spec, request, dir, staging, exit_code);
+      for (const auto& backend : request.export_only ? std::vector<std::string>{} : request.backends) {
+        const std::string copy = backend + "_" + number + ".png";
+        if (std::filesystem::exists(dir / (backend + ".png")))
+          std::filesystem::copy_file(dir / (backend + ".png"), out / copy, std::filesystem::copy_options::overwrite_existing);
+        else
+          staging.remove_on_commit(copy);
+      }
+      r["frame"] = f;
+      r["folder"] = "frames/" + std::string(number);
+      report["frames"].push_back(r);
+    }
+  }
+  write_file_atomic(out / "report.json", report.dump(2) + "\n");
+  staging.commit();
+  std::cout << report.dump(2) << "\n";
 }
 }  // namespace
 
@@ -213,34 +252,13 @@ int run_render(SceneSpec spec, const RenderRequest& request) {
   // folder as it was. A renderer that fails is reported, not bad input: the rest
   // of the run is kept.
   StagingFolder staging(request.out_dir);
-  const std::filesystem::path& out = staging.path();
-  ordered_json report;
-  if (request.frames <= 0) {
-    report = render_scene(spec, request, out, request.out_dir, exit_code);
-  } else {
-    // Each frame is a scene of its own (animated planes move), exported into
-    // frames/NNNN; its images are also copied out as BACKEND_NNNN.png.
-    report = {{"scene", spec.name}, {"frames", ordered_json::array()}};
-    spec.frames = request.frames;
-    for (int f = 1; f <= request.frames; ++f) {
-      char number[16];
-      std::snprintf(number, sizeof number, "%04d", f);
-      std::cerr << "frame " << f << " of " << request.frames << "\n";
-      spec.frame = f;
-      const std::filesystem::path dir = out / "frames" / number;
-      ordered_json r = render_scene(spec, request, dir, std::filesystem::path(request.out_dir) / "frames" / number, exit_code);
-      for (const auto& backend : request.export_only ? std::vector<std::string>{} : request.backends)
-        if (std::filesystem::exists(dir / (backend + ".png")))
-          std::filesystem::copy_file(dir / (backend + ".png"), out / (backend + "_" + number + ".png"),
-                                     std::filesystem::copy_options::overwrite_existing);
-      r["frame"] = f;
-      r["folder"] = "frames/" + std::string(number);
-      report["frames"].push_back(r);
-    }
+  try {
+    run_staged(spec, request, staging, exit_code);
+  } catch (const UsageError& e) {
+    throw UsageError(staging.shown(e.what()));  // messages name files where they would have been
+  } catch (const std::exception& e) {
+    throw RunError(staging.shown(e.what()));
   }
-  write_file_atomic(out / "report.json", report.dump(2) + "\n");
-  staging.commit();
-  std::cout << report.dump(2) << "\n";
   return exit_code;
 }
 

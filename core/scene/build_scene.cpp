@@ -42,6 +42,10 @@ class StageTimer {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
+// The most a scalar volume look holds per voxel: its values and keep flags and
+// the sparse grid, or, once the values are gone, the grid and what export adds.
+constexpr double scalar_volume_bytes = std::max(4 + 1 + sparse_float_bytes, sparse_float_bytes + export_float_bytes);
+
 // A scalar_volume look: the quantity (or LIC) on its lattice, its range and
 // transfer table, and the sparse grid of the voxels that change the image.
 BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& look, const CurveSet* lines,
@@ -51,9 +55,7 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
   std::vector<float> value;
   std::vector<unsigned char> keep;
   if (lines) {
-    // Splatted values, the keep flags and the sparse grid.
-    lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, look.quantity + " volume",
-                                     4 + 1 + sparse_float_bytes);
+    lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, look.quantity + " volume", scalar_volume_bytes);
     const SplatMode mode = look.quantity == "line_density" ? SplatMode::line_density : SplatMode::tube_occupancy;
     value = splat_streamlines(*lines, lattice, look.radius, mode);
     keep.assign(value.size(), 1);
@@ -76,7 +78,7 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
     lattice = lic.lattice, value = std::move(lic.value), keep = std::move(lic.keep);
   } else {
     QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt,
-                                              progress);
+                                              progress, scalar_volume_bytes);
     if (const auto* curvilinear = dynamic_cast<const CurvilinearGrid*>(&field)) {
       out.resampling = measure_resampling_error(*curvilinear, q.lattice, q.value, q.valid, [&](Point3 p) {
         return evaluate_quantity(field, q.quantity, p, q.free_stream);
@@ -126,7 +128,8 @@ BuiltVolume build_scalar_volume(const Field& field, const ScalarVolumeLookSpec& 
 // A vector_volume look (seed 002): magnitude grid, HLS colour grid, legend.
 BuiltVolume build_vector_volume(const Field& field, const VectorVolumeLookSpec& look) {
   BuiltVolume out;
-  // The vectors (doubles), their flags, magnitudes, colours and keep flags, and the two sparse grids.
+  // The vectors (doubles), their flags, magnitudes, colours and keep flags, and
+  // the two sparse grids: more than export adds later (both grids read back, df3s).
   const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), look.voxel_size, "vector volume",
                                                       24 + 1 + 4 + 12 + 1 + sparse_float_bytes + sparse_vec3_bytes);
   const bool perturbation = look.vector == "perturbation_velocity", vorticity_of = look.vector == "vorticity";
@@ -284,7 +287,11 @@ std::vector<Rgb> point_colors(const CurveSet& c, const std::string& color_by, co
 
 BuiltIsosurface build_isosurface(const Field& field, const IsosurfaceLookSpec& look, const std::string& name,
                                  Shading shading, const ProgressCallback& progress) {
-  QuantityVolume q = sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt, progress);
+  // The values and flags, make_isosurface_grid's inside, keep and stored arrays
+  // and its sparse grid; export adds less (export_float_bytes) once they are gone.
+  constexpr double isosurface_bytes = quantity_bytes_per_voxel + 1 + 1 + 4 + sparse_float_bytes;
+  QuantityVolume q =
+      sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt, progress, isosurface_bytes);
   BuiltIsosurface out;
   out.name = name;
   out.value_min = q.min, out.value_max = q.max;

@@ -146,22 +146,25 @@ class SceneReader {
     auto v = triple(t, key, {fallback.x, fallback.y, fallback.z}, path);
     return {v[0], v[1], v[2]};
   }
-  // A direction: any finite nonzero triple, returned scaled so that its largest
-  // component is 1 in magnitude. Its length then neither overflows nor underflows
-  // ([1e200, 1e200, 1e200] would otherwise normalize to zero), and it points the same way.
+  // A direction: any finite nonzero triple. One whose length would overflow or
+  // underflow ([1e200, 1e200, 1e200] normalized to zero) is scaled so that its
+  // largest component is 1 in magnitude; it points the same way.
   Vec3 direction(const toml::table& t, const std::string& key, Vec3 fallback, const std::string& path) const {
     if (!t.get(key)) return fallback;
     const auto v = triple(t, key, {fallback.x, fallback.y, fallback.z}, path);
     const double largest = std::max({std::fabs(v[0]), std::fabs(v[1]), std::fabs(v[2])});
     if (!(largest > 0)) fail(*t.get(key), path + key, "must not be zero");
-    return Vec3{v[0], v[1], v[2]} / largest;
+    return Vec3{v[0], v[1], v[2]} / (needs_rescaling(largest) ? largest : 1.0);
   }
+  // Is a vector whose largest component has this magnitude too large or too
+  // small for its squared length to be a normal double?
+  static bool needs_rescaling(double largest) { return !(largest > 1e-100 && largest < 1e100); }
   // A world position the renderers can start rays from (manifest.h, max_camera_coordinate).
   Point3 camera_point(const toml::table& t, const std::string& key, Point3 fallback, const std::string& path) const {
     const Point3 p = point(t, key, fallback, path);
     for (int a = 0; a < 3; ++a)
       if (!(std::fabs(p[a]) <= max_camera_coordinate))
-        fail(*t.get(key), path + key, "coordinates must lie within +-" + format(max_camera_coordinate));
+        fail(*t.get(key), path + key, "coordinates must lie within +-1e15");  // max_camera_coordinate
     return p;
   }
 
@@ -321,11 +324,12 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
         c[k] = number_of(*plane->get(k));
         if (!std::isfinite(c[k])) r.fail(*n, path + "clip_planes", "values must be finite");
       }
-      // The same plane with its normal's largest component 1 in magnitude, so
-      // that the renderers' normalization cannot overflow; d must stay finite.
+      // A normal whose length would overflow or underflow: the same plane with
+      // the normal's largest component 1 in magnitude; d must stay finite.
       const double largest = std::max({std::fabs(c[0]), std::fabs(c[1]), std::fabs(c[2])});
       if (!(largest > 0)) r.fail(*n, path + "clip_planes", "a plane's normal (a, b, c) must not be zero");
-      for (double& k : c) k /= largest;
+      if (SceneReader::needs_rescaling(largest))
+        for (double& coefficient : c) coefficient /= largest;
       if (!std::isfinite(c[3])) r.fail(*n, path + "clip_planes", "the plane's distance d is too large for its normal");
       v.clip_planes.push_back(c);
     }
@@ -723,6 +727,9 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
       s.camera.aperture_radius = focal_mm / 1000.0 / (2.0 * r.number(t, "fstop", 2.8, "camera.", 0.01, 1e6));
     }
     if (t.get("focus_distance")) s.camera.focus_distance = r.number(t, "focus_distance", 1, "camera.", 1e-12, max_camera_coordinate);
+    // Without focus_distance the focus is look_at's distance, held to the same bound.
+    if (s.camera.aperture_radius > 0 && !(s.camera.focus() <= max_camera_coordinate))
+      r.fail(t, "camera", "look_at is more than 1e15 from the camera, too far to focus on; give focus_distance");
     if (s.camera.orthographic && s.camera.aperture_radius > 0)
       r.fail(*t.get(t.get("fstop") ? "fstop" : "aperture_radius"),
              t.get("fstop") ? "camera.fstop" : "camera.aperture_radius", "depth of field needs a perspective camera");

@@ -12,13 +12,11 @@
 namespace flowscene {
 
 QuantityVolume sample_quantity_volume(const Field& field, Quantity q, double voxel_size, std::optional<Vec3> free_stream,
-                                      const ProgressCallback& progress) {
+                                      const ProgressCallback& progress, double bytes_per_voxel) {
   require_quantity(field, q);
   QuantityVolume vol;
   vol.quantity = q;
-  // The values and their flags, and the sparse grid a volume look makes of them.
-  vol.lattice =
-      VoxelLattice::covering(field.bounds(), voxel_size, std::string(to_string(q)) + " volume", 4 + 1 + sparse_float_bytes);
+  vol.lattice = VoxelLattice::covering(field.bounds(), voxel_size, std::string(to_string(q)) + " volume", bytes_per_voxel);
   vol.free_stream = free_stream ? *free_stream : (q == Quantity::perturbation_speed ? estimate_free_stream(field) : Vec3{});
   const VoxelLattice& l = vol.lattice;
   vol.value.assign(l.count(), 0.0f);

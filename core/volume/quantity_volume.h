@@ -22,9 +22,14 @@ struct QuantityVolume {
 
 // Parallel over z-slices, each voxel written by one task: the same values for any
 // thread count. free_stream: for perturbation_speed; estimated when absent.
+// bytes_per_voxel: what the values take (value and flag) and whatever the caller
+// makes of them; the lattice is refused when that outgrows memory
+// (VoxelLattice::covering).
+inline constexpr double quantity_bytes_per_voxel = 4 + 1;
 QuantityVolume sample_quantity_volume(const Field& field, Quantity q, double voxel_size,
                                       std::optional<Vec3> free_stream = std::nullopt,
-                                      const ProgressCallback& progress = {});
+                                      const ProgressCallback& progress = {},
+                                      double bytes_per_voxel = quantity_bytes_per_voxel);
 
 struct Histogram {
   double lo = 0, hi = 0;             // range the bins cover

@@ -31,7 +31,7 @@ struct VoxelLattice {
   // allocate: failing part way would be worse, as OpenVDB's trees end the
   // process when memory runs out while they are torn down. 0 checks nothing
   // (a caller whose memory does not grow with the lattice).
-  static VoxelLattice covering(const Bounds3& box, double voxel, const std::string& what, double bytes_per_voxel = 0);
+  static VoxelLattice covering(const Bounds3& box, double voxel, const std::string& what, double bytes_per_voxel);
 
   std::size_t count() const { return std::size_t(nx) * std::size_t(ny) * std::size_t(nz); }
   std::size_t index(int i, int j, int k) const {
@@ -47,6 +47,10 @@ struct VoxelLattice {
 // About what a full sparse grid takes per voxel: a leaf's 512 values, its masks
 // and its bookkeeping (OpenVDB's LeafNode<float, 3>: 2.1 kB for 512 floats).
 inline constexpr double sparse_float_bytes = 4.3, sparse_vec3_bytes = 12.3;
+// What exporting a float volume adds while its built grid is still held: the
+// POV-Ray writer reads the .vdb back (a second sparse grid) and fills a df3 of
+// up to 4 bytes a voxel over its box.
+inline constexpr double export_float_bytes = sparse_float_bytes + 4;
 
 // A sparse FloatGrid (fog volume) from dense lattice values: voxel n becomes
 // active when keep(n, value) says so, the rest stay background 0 (they change no

@@ -135,12 +135,18 @@ expect_fail 2 "^flowscene: Could not convert: --step = a\?b \(see flowscene --he
 expect_fail 2 "--threads must be in 0..1024" "$flowscene" --threads 2147483647 info "builtin:tornado?res=8"
 # Work that would outgrow what the process may allocate (here under a 3 GB
 # ulimit) is refused before any of it is allocated, not ended by std::bad_alloc.
-expect_fail 2 "builtin:tornado: res=1024 needs about 12.9 GB, more than the" \
-  bash -c 'ulimit -v 3000000 && exec "$0" info "builtin:tornado?res=1024"' "$flowscene"
-printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "density_volume"\nvoxel_size = 0.001\n' >"$work/../fine_voxels.toml"
-expect_fail 2 "density volume: voxel_size 0.001 gives 1000x1000x1000 voxels, which need about 8.3 GB" \
-  bash -c 'ulimit -v 3000000 && exec "$0" export ../fine_voxels.toml --out out' "$flowscene"
+# Skipped where a 3 GB limit cannot be set or flowscene cannot start under it.
+if bash -c 'ulimit -v 3000000 && exec "$0" --help' "$flowscene" >/dev/null 2>&1; then
+  expect_fail 2 "builtin:tornado: res=1024 needs about 12.9 GB, more than the" \
+    bash -c 'ulimit -v 3000000 && exec "$0" info "builtin:tornado?res=1024"' "$flowscene"
+  printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "density_volume"\nvoxel_size = 0.001\n' >"$work/../fine_voxels.toml"
+  expect_fail 2 "density volume: voxel_size 0.001 gives 1000x1000x1000 voxels, which need about 12.6 GB" \
+    bash -c 'ulimit -v 3000000 && exec "$0" --threads 2 export ../fine_voxels.toml --out out' "$flowscene"
+else
+  echo "skipped: the memory-bound cases (no 3 GB ulimit here)"
+  skipped=2
+fi
 
-total=$(grep -c '^expect_fail ' "$0")
+total=$(($(grep -c '^ *expect_fail ' "$0") - ${skipped:-0}))
 echo "$((total - failures)) passed, $failures failed"
 [ "$failures" -eq 0 ]

@@ -26,7 +26,7 @@ class IsosurfaceTest : public testing::TempDirTest {
  protected:
   // The unit cube's n^3 lattice with values value(centre).
   IsosurfaceGrid grid_of(int n, const std::function<double(Point3)>& value, double level) {
-    lattice_ = VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test");
+    lattice_ = VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test", 0);
     dense_.assign(lattice_.count(), 0.0f);
     std::vector<unsigned char> valid(lattice_.count(), 1);
     for (int k = 0; k < n; ++k)

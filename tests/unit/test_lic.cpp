@@ -189,7 +189,7 @@ TEST(VolumeLic, SymmetricKernelsOfLinearNoiseGiveTheCentre) {
       p.length_voxels = L;
       p.kernel = kernel;
       p.custom_weights = {0.0, 0.3, 1.0, 0.3, 0.0};
-      const VoxelLattice l = VoxelLattice::covering(g.bounds(), p.voxel_size, "test");
+      const VoxelLattice l = VoxelLattice::covering(g.bounds(), p.voxel_size, "test", 0);
       const std::vector<float> noise = ramp_noise(l);
       const LicVolume lic = compute_volume_lic_with_noise(g, p, noise);
       double worst = 0;
@@ -210,7 +210,7 @@ TEST(VolumeLic, TruncatedHannWindowAtTheLatticeEnd) {
   LicParams p;
   p.voxel_size = 1.0 / 64;
   p.length_voxels = 10;
-  const VoxelLattice l = VoxelLattice::covering(g.bounds(), p.voxel_size, "test");
+  const VoxelLattice l = VoxelLattice::covering(g.bounds(), p.voxel_size, "test", 0);
   const std::vector<float> noise = ramp_noise(l);
   const LicVolume lic = compute_volume_lic_with_noise(g, p, noise);
   const double L = p.length_voxels, pi = std::acos(-1.0);

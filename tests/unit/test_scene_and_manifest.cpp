@@ -97,6 +97,15 @@ TEST(SceneSpec, WhatTheRenderersCannotTakeIsRefusedFirst) {
             std::string::npos);
   EXPECT_NE(error_of("[camera]\northo_width = 1e30\n").find("camera.ortho_width"), std::string::npos);
   EXPECT_NE(error_of("[light]\ndirection = [0, 0, 0]\n").find("light.direction': must not be zero"), std::string::npos);
+  // Depth of field focuses on look_at unless told otherwise: it too must be in reach.
+  EXPECT_NE(error_of("[camera]\nposition = [1e15, 1e15, 1e15]\nlook_at = [-1e15, -1e15, -1e15]\nup = [0, 1, 0]\n"
+                     "aperture_radius = 0.01\n")
+                .find("too far to focus on; give focus_distance"),
+            std::string::npos);
+  // Directions of ordinary size are kept as written (the manifest shows them so).
+  const SceneSpec plain = parse_scene("[light]\ndirection = [-1, 2, -3]\n", "s.toml");
+  EXPECT_EQ(plain.lights.at(0).direction.x, -1.0);
+  EXPECT_EQ(plain.lights.at(0).direction.z, -3.0);
 
   // Huge and tiny directions are directions: they normalize to the unit vector
   // they point along, where |v| itself would overflow to inf or underflow to 0.

@@ -32,7 +32,7 @@ double polyline_length(const CurveSet& c) {
   return len;
 }
 
-VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test"); }
+VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test", 0); }
 
 TEST(StreamlineDensity, WendlandKernelIntegratesToOne) {
   // Radial integral 4 pi \int_0^r K(d) d^2 dd by the midpoint rule.

@@ -54,7 +54,7 @@ std::vector<Point3> straight(Point3 a, Point3 b, int n) {
   return p;
 }
 
-VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test"); }
+VoxelLattice unit_lattice(int n) { return VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1.0 / n, "test", 0); }
 
 // A straight line from a to b (12 points, speed `speed`) of radius `radius_voxels`
 // voxelized on the unit cube's n^3 lattice.
@@ -334,7 +334,7 @@ TEST(TraceVolume, AShellAroundTheLinesHoldsTuplesAndTheAtlasMirrorsTheGrids) {
 
 TEST(VoxelLattice, TooFineAVoxelIsRefusedWithItsSizeInTheMessage) {
   try {
-    VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1e-7, "trace volume");
+    VoxelLattice::covering({{0, 0, 0}, {1, 1, 1}}, 1e-7, "trace volume", 0);
     FAIL() << "a lattice of 1e21 voxels was accepted";
   } catch (const UsageError& e) {
     // (std::to_string wrote this voxel size as 0.000000.)
@@ -358,7 +358,7 @@ TEST(TraceVolume, SameGridsForAnyThreadCount) {
   // neighbours' edge layers too) and a band 20 voxels deep (one run, its block
   // rows made on both threads).
   for (const VoxelLattice& lattice :
-       {unit_lattice(96), VoxelLattice::covering({{0, 0, 0.4}, {1, 1, 0.4 + 19.5 / 96}}, 1.0 / 96, "band")}) {
+       {unit_lattice(96), VoxelLattice::covering({{0, 0, 0.4}, {1, 1, 0.4 + 19.5 / 96}}, 1.0 / 96, "band", 0)}) {
     auto run = [&](int threads) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
       return voxelize_trace_volume(lines, p, lattice, which);

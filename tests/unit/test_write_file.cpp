@@ -7,9 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
-#include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace flowscene {
 namespace {
@@ -47,15 +49,71 @@ TEST_F(WriteFile, AFailedRunLeavesTheFolderAsItWas) {
   EXPECT_EQ(listing(out), before);
   EXPECT_EQ(contents(out / "manifest.json"), "old manifest");
 
-  // A folder the run created is removed again.
-  const auto fresh = dir_ / "fresh" / "out";
+  // Folders the run created are removed again, every one of them.
+  const auto fresh = dir_ / "fresh" / "a" / "out";
   try {
     StagingFolder staging(fresh);
     write_file_atomic(staging.path() / "report.json", "{}");
     throw RunError("failed");
   } catch (const RunError&) {
   }
-  EXPECT_FALSE(std::filesystem::exists(fresh));
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "fresh"));
+}
+
+// A commit that cannot put every file in place moves none of them: here a file
+// stands where the run's povray folder is to go.
+TEST_F(WriteFile, ARefusedCommitMovesNothing) {
+  const auto out = dir_ / "out";
+  write_file_atomic(out / "manifest.json", "old manifest");
+  write_file_atomic(out / "povray", "a file in the way");
+  const auto before = listing(out);
+  try {
+    StagingFolder staging(out);
+    write_file_atomic(staging.path() / "manifest.json", "new manifest");
+    write_file_atomic(staging.path() / "povray" / "scene.pov", "#version 3.7;");
+    staging.commit();
+    FAIL() << "the commit went through";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("povray: not a folder, so povray/scene.pov cannot be written there"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(listing(out), before);
+  EXPECT_EQ(contents(out / "manifest.json"), "old manifest");
+}
+
+// Messages name files where they will be; files of an earlier run that this
+// run did not make again can be removed on commit.
+TEST_F(WriteFile, MessagesNameTheDestinationAndStaleFilesGo) {
+  const auto out = dir_ / "out";
+  write_file_atomic(out / "povray.png", "an earlier run's image");
+  write_file_atomic(out / "reference.png", "an earlier reference");
+  StagingFolder staging(out);
+  const std::string inside = (staging.path() / "povray.log").string();
+  EXPECT_EQ(staging.shown("see " + inside + " and " + inside), "see " + (out / "povray.log").string() + " and " +
+                                                                   (out / "povray.log").string());
+  write_file_atomic(staging.path() / "reference.png", "this run's reference");
+  staging.remove_on_commit("povray.png");
+  staging.remove_on_commit("reference.png");  // made again: kept
+  staging.commit();
+  EXPECT_EQ(listing(out), (std::vector<std::string>{"reference.png"}));
+  EXPECT_EQ(contents(out / "reference.png"), "this run's reference");
+}
+
+// A run killed by a signal leaves its staging folder; the next run removes it
+// (its process is gone), but not one of a process still running.
+TEST_F(WriteFile, AbandonedStagingFoldersAreRemoved) {
+  const auto out = dir_ / "out";
+  // Process ids above the kernel's largest (4194304 at most) belong to nobody.
+  std::filesystem::create_directories(out / ".flowscene-staging-999999999-abcdef" / "volumes");
+  const auto own = out / (".flowscene-staging-" + std::to_string(::getpid()) + "-ghijkl");
+  std::filesystem::create_directories(own);
+  {
+    StagingFolder staging(out);
+    staging.commit();
+  }
+  EXPECT_FALSE(std::filesystem::exists(out / ".flowscene-staging-999999999-abcdef"));
+  EXPECT_TRUE(std::filesystem::exists(own));
 }
 
 TEST_F(WriteFile, ACommittedRunMovesEveryFileIntoPlace) {
