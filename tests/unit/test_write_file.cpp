@@ -16,7 +16,30 @@
 namespace flowscene {
 namespace {
 
-using WriteFile = testing::TempDirTest;
+class WriteFile : public testing::TempDirTest {
+ protected:
+  // An output folder holding an earlier run's manifest and one more file.
+  std::filesystem::path earlier_run(const std::string& other, const std::string& bytes) const {
+    write_file_atomic(dir_ / "out" / "manifest.json", "old manifest");
+    write_file_atomic(dir_ / "out" / other, bytes);
+    return dir_ / "out";
+  }
+  // Stages a new manifest and `other`, then commits or, with commit false, fails
+  // as a run does part way; returns the commit's RunError message, if any.
+  static std::string run_into(const std::filesystem::path& out, const std::filesystem::path& other, bool commit) {
+    try {
+      StagingFolder staging(out);
+      write_file_atomic(staging.path() / "manifest.json", "new manifest");
+      write_file_atomic(staging.path() / other, "new");
+      if (!commit) throw InputError("scene.toml", "line 3", "found part way");
+      staging.commit();
+    } catch (const InputError&) {
+    } catch (const RunError& e) {
+      return e.what();
+    }
+    return "";
+  }
+};
 
 std::string contents(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -35,49 +58,25 @@ std::vector<std::string> listing(const std::filesystem::path& dir) {
 }
 
 TEST_F(WriteFile, AFailedRunLeavesTheFolderAsItWas) {
-  const auto out = dir_ / "out";
-  write_file_atomic(out / "manifest.json", "old manifest");
-  write_file_atomic(out / "keep.txt", "a file of the user's");
+  const auto out = earlier_run("keep.txt", "a file of the user's");
   const auto before = listing(out);
-  try {
-    StagingFolder staging(out);
-    write_file_atomic(staging.path() / "manifest.json", "new manifest");
-    write_file_atomic(staging.path() / "volumes" / "density.vdb", "grid");
-    throw InputError("scene.toml", "line 3", "found part way");
-  } catch (const InputError&) {
-  }
+  EXPECT_EQ(run_into(out, "volumes/density.vdb", false), "");
   EXPECT_EQ(listing(out), before);
   EXPECT_EQ(contents(out / "manifest.json"), "old manifest");
 
   // Folders the run created are removed again, every one of them.
-  const auto fresh = dir_ / "fresh" / "a" / "out";
-  try {
-    StagingFolder staging(fresh);
-    write_file_atomic(staging.path() / "report.json", "{}");
-    throw RunError("failed");
-  } catch (const RunError&) {
-  }
+  EXPECT_EQ(run_into(dir_ / "fresh" / "a" / "out", "report.json", false), "");
   EXPECT_FALSE(std::filesystem::exists(dir_ / "fresh"));
 }
 
 // A commit that cannot put every file in place moves none of them: here a file
 // stands where the run's povray folder is to go.
 TEST_F(WriteFile, ARefusedCommitMovesNothing) {
-  const auto out = dir_ / "out";
-  write_file_atomic(out / "manifest.json", "old manifest");
-  write_file_atomic(out / "povray", "a file in the way");
+  const auto out = earlier_run("povray", "a file in the way");
   const auto before = listing(out);
-  try {
-    StagingFolder staging(out);
-    write_file_atomic(staging.path() / "manifest.json", "new manifest");
-    write_file_atomic(staging.path() / "povray" / "scene.pov", "#version 3.7;");
-    staging.commit();
-    FAIL() << "the commit went through";
-  } catch (const RunError& e) {
-    EXPECT_NE(std::string(e.what()).find("povray: not a folder, so povray/scene.pov cannot be written there"),
-              std::string::npos)
-        << e.what();
-  }
+  const std::string message = run_into(out, "povray/scene.pov", true);
+  EXPECT_NE(message.find("povray: not a folder, so povray/scene.pov cannot be written there"), std::string::npos)
+      << message;
   EXPECT_EQ(listing(out), before);
   EXPECT_EQ(contents(out / "manifest.json"), "old manifest");
 }
@@ -117,9 +116,7 @@ TEST_F(WriteFile, AbandonedStagingFoldersAreRemoved) {
 }
 
 TEST_F(WriteFile, ACommittedRunMovesEveryFileIntoPlace) {
-  const auto out = dir_ / "out";
-  write_file_atomic(out / "manifest.json", "old manifest");
-  write_file_atomic(out / "keep.txt", "a file of the user's");
+  const auto out = earlier_run("keep.txt", "a file of the user's");
   {
     StagingFolder staging(out);
     EXPECT_EQ(staging.path().parent_path(), out);
