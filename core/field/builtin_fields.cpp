@@ -62,7 +62,7 @@ std::string builtin_names() {
 
 }  // namespace
 
-UniformGrid make_builtin_field(const std::string& name, const std::map<std::string, std::string>& options) {
+BuiltinRequest check_builtin_field(const std::string& name, const std::map<std::string, std::string>& options) {
   const BuiltinInfo* info = find_builtin(name);
   if (!info) throw UsageError("unknown built-in field 'builtin:" + name + "' (known: " + builtin_names() + ")");
   for (const auto& [key, value] : options) {
@@ -86,8 +86,11 @@ UniformGrid make_builtin_field(const std::string& name, const std::map<std::stri
                   res, bytes / 1e9, limit / 1e9);
     throw UsageError("builtin:" + name + ": " + text);
   }
-  const float time = float(option("time", 0));
+  return {res, float(option("time", 0))};
+}
 
+UniformGrid make_builtin_field(const std::string& name, const std::map<std::string, std::string>& options) {
+  const auto [res, time] = check_builtin_field(name, options);
   const double extent = name == "abc" ? 2.0 * std::numbers::pi : 1.0;
   const double h = extent / (res - 1);
   UniformGrid grid({res, res, res}, {0, 0, 0}, {h, h, h});

@@ -35,6 +35,15 @@ struct BuiltinInfo {
 };
 const std::vector<BuiltinInfo>& builtin_fields();
 
+// What a built-in's name and options ask for, checked as make_builtin_field
+// checks them (names, option keys and values, and the memory the grid needs)
+// without building anything. Throws UsageError.
+struct BuiltinRequest {
+  int res = 64;
+  float time = 0;
+};
+BuiltinRequest check_builtin_field(const std::string& name, const std::map<std::string, std::string>& options);
+
 // Samples the named built-in onto a res^3 grid. options hold the parsed field-spec
 // options (res, time); unknown names or options throw UsageError.
 UniformGrid make_builtin_field(const std::string& name, const std::map<std::string, std::string>& options);

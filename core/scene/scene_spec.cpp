@@ -2,7 +2,9 @@
 
 #include "shape/appearance_texture.h"
 
+#include "field/builtin_fields.h"
 #include "field/derived_quantities.h"
+#include "field/field_spec.h"
 #include "shape/colormap.h"
 #include "util/errors.h"
 
@@ -286,6 +288,10 @@ TraceVolumeLookSpec parse_trace_volume(const SceneReader& r, const toml::table& 
   v.voxel_size = r.number(t, "voxel_size", v.voxel_size, path, 1e-9, 1e9);
   ThickLineParams& l = v.line;
   l.radius = r.number(t, "radius", 1.5 * v.voxel_size, path, 1e-9, 1e9);
+  // The voxelizer works in voxels (volume/trace_volume.h): a line a millionth of
+  // a voxel thick covers nothing.
+  if (!(l.radius > 1e-6 * v.voxel_size))
+    r.fail(t.get("radius") ? *t.get("radius") : t, path + "radius", "must be more than a millionth of voxel_size");
   l.segment_length = r.number(t, "segment_length", l.segment_length, path, 1e-9, 1e9);
   l.edge = r.number(t, "edge", l.edge, path, 0, 1);
   l.end_fade = r.number(t, "end_fade", l.end_fade, path, 0, 1e9);
@@ -532,6 +538,16 @@ SceneSpec parse_scene(const std::string& text, const std::string& source) {
   SceneSpec s;
   s.name = r.string(root, "name", s.name, "");
   s.field = r.string(root, "field", s.field, "");
+  if (const toml::node* n = root.get("field")) {
+    // The spec's form and a built-in's options are checked here, where the
+    // message can name this file and line; a field file is read when the scene is built.
+    try {
+      const FieldSpec f = parse_field_spec(s.field);
+      if (f.builtin) check_builtin_field(f.name, f.options);
+    } catch (const UsageError& e) {
+      r.fail(*n, "field", e.what());
+    }
+  }
 
   if (const toml::node* n = root.get("streamlines")) {
     for (const auto& [k, node] : r.table(*n, "streamlines")) {

@@ -169,7 +169,7 @@ TraceVolume voxelize_trace_volume(const CurveSet& medial, const ThickLineParams&
   if (double(L.count()) > double(1 << 28))
     throw UsageError("trace volume: " + std::to_string(L.nx) + " x " + std::to_string(L.ny) + " x " +
                      std::to_string(L.nz) + " voxels exceed 2^28; use a larger voxel_size");
-  if (!(p.radius > 1e-6 * L.voxel)) throw UsageError("trace volume: radius must be positive");
+  if (!(p.radius > 1e-6 * L.voxel)) throw UsageError("trace volume: radius must be more than a millionth of the voxel");
   // Chords within a twentieth of a voxel of the line: far below what the
   // nearest-voxel tuple can show.
   const Segments seg = make_segments(medial, p, 0.05 * L.voxel);

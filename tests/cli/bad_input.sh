@@ -72,7 +72,7 @@ expect_fail 2 "" "$flowscene" demo --bogus
 expect_fail 1 "missing.toml: cannot open scene file" "$flowscene" render missing.toml --out out
 expect_fail 1 "typo.toml:line 3, key 'camera.fvo': unknown key \(did you mean 'fov'\?\)" \
   "$flowscene" render ../typo.toml --out out
-expect_fail 2 "unknown built-in field 'builtin:tornadoo'" "$flowscene" render ../badfield.toml --out out
+expect_fail 1 "badfield.toml:line 1, key 'field': unknown built-in field 'builtin:tornadoo'" "$flowscene" render ../badfield.toml --out out
 expect_fail 1 "badplane.toml:line 3, key 'looks\[0\].axis': give either axis and position or origin and normal" \
   "$flowscene" render ../badplane.toml --out out
 expect_fail 1 "badarrows.toml:line 3, key 'looks\[0\].counts': needs 2 to 1000 arrows per direction" \

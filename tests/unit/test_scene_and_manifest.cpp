@@ -102,6 +102,17 @@ TEST(SceneSpec, WhatTheRenderersCannotTakeIsRefusedFirst) {
                      "aperture_radius = 0.01\n")
                 .find("too far to focus on; give focus_distance"),
             std::string::npos);
+  // A built-in field's name and options, and a trace volume's radius against its
+  // voxel, are checked where the message can name the scene file and line.
+  EXPECT_NE(error_of("field = \"builtin:tornadoo\"\n").find("s.toml:line 1, key 'field': unknown built-in field"),
+            std::string::npos);
+  EXPECT_NE(error_of("field = \"builtin:tornado?res=abc\"\n").find("key 'field': builtin:tornado option res"),
+            std::string::npos);
+  EXPECT_NE(error_of("field = \"builtin:tornado?res=16&&time=0\"\n").find("option '' is not key=value"),
+            std::string::npos);
+  EXPECT_NE(error_of(trace.substr(0, trace.find("clip_planes")) + "voxel_size = 16385\nradius = 0.012\n")
+                .find("line 7, key 'looks[0].radius': must be more than a millionth of voxel_size"),
+            std::string::npos);
   // Directions of ordinary size are kept as written (the manifest shows them so).
   const SceneSpec plain = parse_scene("[light]\ndirection = [-1, 2, -3]\n", "s.toml");
   EXPECT_EQ(plain.lights.at(0).direction.x, -1.0);
