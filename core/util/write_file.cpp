@@ -80,7 +80,7 @@ void move_file(const std::filesystem::path& from, const std::filesystem::path& t
 
 StagingFolder::StagingFolder(std::filesystem::path destination) : destination_(std::move(destination)) {
   namespace fs = std::filesystem;
-  if (destination_.empty()) throw RunError("the output folder must not be empty");
+  if (destination_.empty()) throw UsageError("--out: the output folder must not be empty");
   std::error_code ec;
   if (fs::exists(destination_, ec) && !fs::is_directory(destination_, ec))
     throw RunError(destination_.string() + ": not a folder");

@@ -26,7 +26,8 @@ void write_via_temp(const std::filesystem::path& path, const std::function<void(
 // leaves its staging folder; the next run into the same destination removes it.
 class StagingFolder {
  public:
-  // Creates destination (if missing) and the staging folder in it. Throws RunError.
+  // Creates destination (if missing) and the staging folder in it. Throws
+  // UsageError for an empty destination, RunError when a folder cannot be made.
   explicit StagingFolder(std::filesystem::path destination);
   ~StagingFolder();
   StagingFolder(const StagingFolder&) = delete;

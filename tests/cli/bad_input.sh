@@ -133,6 +133,8 @@ expect_fail 2 "would both write curves/box.bin; rename one" "$flowscene" export 
 expect_fail 2 "^flowscene: Could not convert: --step = a\?b \(see flowscene --help\)$" \
   "$flowscene" trace "builtin:tornado?res=8" --step $'a\nb' --out out.csv
 expect_fail 2 "--threads must be in 0..1024" "$flowscene" --threads 2147483647 info "builtin:tornado?res=8"
+printf 'field = "builtin:tornado?res=8"\n' >"$work/../plain.toml"
+expect_fail 2 "--out: the output folder must not be empty" "$flowscene" export ../plain.toml --out ""
 # Work that would outgrow what the process may allocate (here under a 3 GB
 # ulimit) is refused before any of it is allocated, not ended by std::bad_alloc.
 # Skipped where a 3 GB limit cannot be set or flowscene cannot start under it.
