@@ -7,7 +7,6 @@
 #include <tbb/parallel_for.h>
 
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 
 namespace flowscene {
@@ -79,13 +78,8 @@ BuiltinRequest check_builtin_field(const std::string& name, const std::map<std::
     throw UsageError("builtin:" + name + ": res must be an integer in [2, 1024], got " + options.at("res"));  // (as written)
   const int res = int(res_d);
   // The grid's float vectors, before any is allocated.
-  const double bytes = 12.0 * res_d * res_d * res_d, limit = io::allocatable_bytes();
-  if (!(bytes <= limit)) {
-    char text[160];
-    std::snprintf(text, sizeof text, "res=%d needs about %.3g GB, more than the %.3g GB of memory this process may allocate",
-                  res, bytes / 1e9, limit / 1e9);
-    throw UsageError("builtin:" + name + ": " + text);
-  }
+  if (const std::string shortfall = io::memory_shortfall(12.0 * res_d * res_d * res_d); !shortfall.empty())
+    throw UsageError("builtin:" + name + ": res=" + std::to_string(res) + " needs " + shortfall);
   return {res, float(option("time", 0))};
 }
 

@@ -56,12 +56,15 @@ double allocatable_bytes() {
   return std::max(most, 0.0);
 }
 
-void check_memory(const std::string& path, const std::string& place, double bytes, const std::string& what) {
+std::string memory_shortfall(double bytes) {
   const double limit = allocatable_bytes();
-  if (!(bytes <= limit))
-    throw InputError(path, place,
-                     what + " needs " + gigabytes(bytes) + ", more than the " + gigabytes(limit) +
-                         " of memory this process may allocate (corrupt header?)");
+  if (bytes <= limit) return "";
+  return gigabytes(bytes) + ", more than the " + gigabytes(limit) + " of memory this process may allocate";
+}
+
+void check_memory(const std::string& path, const std::string& place, double bytes, const std::string& what) {
+  if (const std::string shortfall = memory_shortfall(bytes); !shortfall.empty())
+    throw InputError(path, place, what + " needs " + shortfall + " (corrupt header?)");
 }
 
 std::string read_file_bytes(const std::string& path) {

@@ -38,6 +38,10 @@ double physical_memory_bytes();
 // address-space or data limit (ulimit -v), less what it already maps.
 double allocatable_bytes();
 
+// Empty when `bytes` can be allocated; otherwise what the messages say, e.g.
+// "12.6 GB, more than the 2.9 GB of memory this process may allocate".
+std::string memory_shortfall(double bytes);
+
 // Throws InputError(path, place, ...) when bytes exceed allocatable_bytes(). what names
 // the thing, e.g. "a 76x49x45 grid of float vectors".
 void check_memory(const std::string& path, const std::string& place, double bytes, const std::string& what);

@@ -42,9 +42,8 @@ class StageTimer {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
-// The most a scalar volume look holds per voxel: its values and keep flags and
-// the sparse grid, or, once the values are gone, the grid and what export adds.
-constexpr double scalar_volume_bytes = std::max(4 + 1 + sparse_float_bytes, sparse_float_bytes + export_float_bytes);
+// A scalar volume look's values and keep flags, then its grid (voxel_lattice.h).
+constexpr double scalar_volume_bytes = float_volume_bytes(4 + 1);
 
 // A scalar_volume look: the quantity (or LIC) on its lattice, its range and
 // transfer table, and the sparse grid of the voxels that change the image.
@@ -287,9 +286,8 @@ std::vector<Rgb> point_colors(const CurveSet& c, const std::string& color_by, co
 
 BuiltIsosurface build_isosurface(const Field& field, const IsosurfaceLookSpec& look, const std::string& name,
                                  Shading shading, const ProgressCallback& progress) {
-  // The values and flags, make_isosurface_grid's inside, keep and stored arrays
-  // and its sparse grid; export adds less (export_float_bytes) once they are gone.
-  constexpr double isosurface_bytes = quantity_bytes_per_voxel + 1 + 1 + 4 + sparse_float_bytes;
+  // The values and flags, and make_isosurface_grid's inside, keep and stored arrays.
+  constexpr double isosurface_bytes = float_volume_bytes(quantity_bytes_per_voxel + 1 + 1 + 4);
   QuantityVolume q =
       sample_quantity_volume(field, parse_quantity(look.quantity), look.voxel_size, std::nullopt, progress, isosurface_bytes);
   BuiltIsosurface out;

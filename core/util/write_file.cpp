@@ -62,19 +62,21 @@ void remove_abandoned_staging(const std::filesystem::path& folder) {
   }
 }
 
-// Moves `from` to `to` (a file), across file systems too: there a copy goes to a
-// temporary name beside `to` first, so `to` is never half written.
-void move_file(const std::filesystem::path& from, const std::filesystem::path& to, std::error_code& ec) {
+// Moves `from` to `to` (a file), across file systems too: there it is copied
+// through write_via_temp, so `to` is never half written. Throws RunError.
+void move_file(const std::filesystem::path& from, const std::filesystem::path& to) {
+  std::error_code ec;
   std::filesystem::rename(from, to, ec);
-  if (ec != std::errc::cross_device_link) return;
-  std::filesystem::path tmp = to;
-  tmp += ".tmp";
-  ec.clear();
-  std::filesystem::copy_file(from, tmp, std::filesystem::copy_options::overwrite_existing, ec);
-  if (!ec) std::filesystem::rename(tmp, to, ec);
-  std::error_code ignored;
-  if (ec) std::filesystem::remove(tmp, ignored);
-  else std::filesystem::remove(from, ignored);
+  if (ec == std::errc::cross_device_link) {
+    write_via_temp(to, [&](const std::filesystem::path& tmp) {
+      std::error_code copy;
+      std::filesystem::copy_file(from, tmp, std::filesystem::copy_options::overwrite_existing, copy);
+      if (copy) throw RunError(to.string() + ": cannot copy into place: " + copy.message());
+    });
+    std::filesystem::remove(from, ec);
+  } else if (ec) {
+    throw RunError(to.string() + ": cannot move into place: " + ec.message());
+  }
 }
 }  // namespace
 
@@ -146,8 +148,8 @@ void StagingFolder::commit() {
   for (const fs::path& file : files) {
     const fs::path to = destination_ / file;
     fs::create_directories(to.parent_path(), ec);
-    if (!ec) move_file(staging_ / file, to, ec);
-    if (ec) throw RunError(to.string() + ": cannot move into place: " + ec.message());
+    if (ec) throw RunError(to.parent_path().string() + ": cannot create folder: " + ec.message());
+    move_file(staging_ / file, to);
   }
   for (const fs::path& file : stale_)
     if (!std::binary_search(files.begin(), files.end(), file)) fs::remove(destination_ / file, ec);

@@ -527,8 +527,8 @@ LicVolume run_lic(const Field& field, const LicParams& params, const VoxelLattic
 }  // namespace
 
 // The speed fractions (doubles), the noise, the convolved values and their keep
-// flags, and the sparse grid.
-constexpr double lic_bytes_per_voxel = 8 + 4 + 4 + 1 + sparse_float_bytes;
+// flags, then the grid (voxel_lattice.h).
+constexpr double lic_bytes_per_voxel = float_volume_bytes(8 + 4 + 4 + 1);
 
 LicVolume compute_volume_lic(const Field& field, const LicParams& params, const ProgressCallback& progress) {
   check_params(params);

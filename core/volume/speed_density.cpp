@@ -11,9 +11,9 @@
 namespace flowscene {
 
 openvdb::FloatGrid::Ptr make_speed_density(const Field& field, const SpeedDensityParams& params) {
-  // Dense speeds and the sparse grid, or the grid and what its export adds.
-  constexpr double bytes = std::max(4 + sparse_float_bytes, sparse_float_bytes + export_float_bytes);
-  const VoxelLattice lattice = VoxelLattice::covering(field.bounds(), params.voxel_size, "density volume", bytes);
+  // Dense speeds, then the grid (voxel_lattice.h).
+  const VoxelLattice lattice =
+      VoxelLattice::covering(field.bounds(), params.voxel_size, "density volume", float_volume_bytes(4));
   // Dense speed samples first (parallel over z-slices, each voxel written once), then
   // the sparse grid in a fixed order: the result does not depend on thread count.
   std::vector<float> value(lattice.count());

@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 namespace flowscene {
 
@@ -23,14 +22,11 @@ VoxelLattice VoxelLattice::covering(const Bounds3& box, double voxel, const std:
     throw UsageError(message + " gives more than 1024^3 voxels");
   }
   l.nx = std::max(1, int(n[0])), l.ny = std::max(1, int(n[1])), l.nz = std::max(1, int(n[2]));
-  const double bytes = double(l.count()) * bytes_per_voxel, limit = io::allocatable_bytes();
-  if (!(bytes <= limit)) {
-    char text[200];
-    std::snprintf(text, sizeof text, "%dx%dx%d voxels, which need about %.3g GB, more than the %.3g GB", l.nx, l.ny, l.nz,
-                  bytes / 1e9, limit / 1e9);
+  if (const std::string shortfall = io::memory_shortfall(double(l.count()) * bytes_per_voxel); !shortfall.empty()) {
     std::string message = what + ": voxel_size ";
     append_general(message, voxel, 6);
-    throw UsageError(message + " gives " + text + " of memory this process may allocate; use a larger voxel_size");
+    throw UsageError(message + " gives " + std::to_string(l.nx) + "x" + std::to_string(l.ny) + "x" +
+                     std::to_string(l.nz) + " voxels, which need about " + shortfall + "; use a larger voxel_size");
   }
   l.origin = box.min + Vec3{0.5 * voxel, 0.5 * voxel, 0.5 * voxel};
   return l;

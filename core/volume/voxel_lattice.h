@@ -12,6 +12,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <functional>
 #include <string>
@@ -47,10 +48,13 @@ struct VoxelLattice {
 // About what a full sparse grid takes per voxel: a leaf's 512 values, its masks
 // and its bookkeeping (OpenVDB's LeafNode<float, 3>: 2.1 kB for 512 floats).
 inline constexpr double sparse_float_bytes = 4.3, sparse_vec3_bytes = 12.3;
-// What exporting a float volume adds while its built grid is still held: the
-// POV-Ray writer reads the .vdb back (a second sparse grid) and fills a df3 of
-// up to 4 bytes a voxel over its box.
-inline constexpr double export_float_bytes = sparse_float_bytes + 4;
+// The most a float volume holds per voxel: while it is built, its dense arrays
+// (dense_bytes) and its sparse grid; once they are freed, the grid and what its
+// export adds (the POV-Ray writer reads the .vdb back, a second sparse grid, and
+// fills a df3 of up to 4 bytes a voxel).
+constexpr double float_volume_bytes(double dense_bytes) {
+  return std::max(dense_bytes + sparse_float_bytes, 2 * sparse_float_bytes + 4);
+}
 
 // A sparse FloatGrid (fog volume) from dense lattice values: voxel n becomes
 // active when keep(n, value) says so, the rest stay background 0 (they change no

@@ -139,7 +139,7 @@ expect_fail 2 "--out: the output folder must not be empty" "$flowscene" export .
 # ulimit) is refused before any of it is allocated, not ended by std::bad_alloc.
 # Skipped where a 3 GB limit cannot be set or flowscene cannot start under it.
 if bash -c 'ulimit -v 3000000 && exec "$0" --help' "$flowscene" >/dev/null 2>&1; then
-  expect_fail 2 "builtin:tornado: res=1024 needs about 12.9 GB, more than the" \
+  expect_fail 2 "builtin:tornado: res=1024 needs 12.9 GB, more than the" \
     bash -c 'ulimit -v 3000000 && exec "$0" info "builtin:tornado?res=1024"' "$flowscene"
   printf 'field = "builtin:tornado?res=16"\n[[looks]]\ntype = "density_volume"\nvoxel_size = 0.001\n' >"$work/../fine_voxels.toml"
   expect_fail 2 "density volume: voxel_size 0.001 gives 1000x1000x1000 voxels, which need about 12.6 GB" \
